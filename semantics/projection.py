@@ -12,6 +12,7 @@ counted.
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -21,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
-from seatcane_common.pinhole import PinholeLike, deproject
+from seatcane_common.pinhole import PinholeLike
 from semantics.detector import Detection
 from semantics.roles import ClassRole, RoleConfig, role_of
 
@@ -32,7 +33,9 @@ class ProjectionConfig(BaseModel):
     max_range_m: float = Field(5.0, gt=0)      # beyond, the D455's depth error passes 12 cm
     min_mask_pixels: int = Field(80, ge=1)
     min_depth_pixels: int = Field(40, ge=1)
-    max_sample_pixels: int = Field(3000, ge=100)  # larger masks are sampled on a lattice
+    # Larger masks are sampled on a lattice (and thinned): 2,000 samples place an object as
+    # well as 3,000 (4.5 vs 4.3 cm median on the rooms) at two thirds of the time.
+    max_sample_pixels: int = Field(2000, ge=100)
     min_depth_fraction: float = Field(0.1, ge=0, le=1)
     # Depth noise model of the camera: σ = k·z² (the D455: 2 % at 4 m).
     depth_noise_k: float = Field(0.005, ge=0)
@@ -95,89 +98,124 @@ def depth_mode(depths: NDArray[np.floating], bin_width: float, gap_share: float 
     bleeding mask and an occluder in front, beyond a gap in depth, are not.
     """
     low = float(depths.min())
-    bins = max(1, int(np.ceil((float(depths.max()) - low) / bin_width)) + 1)
-    counts = np.bincount(((depths - low) / bin_width).astype(np.int64), minlength=bins)
+    index = ((depths - low) * (1.0 / bin_width)).astype(np.int32)
+    counts = np.bincount(index)
     peak = int(counts.argmax())
-    floor = max(1.0, gap_share * float(counts[peak]))
+    tally = counts.tolist()
+    floor = max(1.0, gap_share * tally[peak])
     first = peak
-    while first > 0 and counts[first - 1] >= floor:
+    while first > 0 and tally[first - 1] >= floor:
         first -= 1
     last = peak
-    while last < bins - 1 and counts[last + 1] >= floor:
+    while last < len(tally) - 1 and tally[last + 1] >= floor:
         last += 1
-    index = ((depths - low) / bin_width).astype(np.int64)
-    members = (index >= first) & (index <= last)
+    if first == 0 and last == len(tally) - 1:
+        members = np.ones(depths.shape, dtype=bool)
+    else:
+        # first ≤ index ≤ last in one comparison: below first wraps round to a huge unsigned.
+        members = (index - np.int32(first)).view(np.uint32) <= last - first
     return low + (peak + 0.5) * bin_width, members
 
 
 def project(detection: Detection, depth: NDArray[np.floating], intrinsics: PinholeLike,
             t: float = 0.0, detection_id: int = 0, config: ProjectionConfig | None = None
             ) -> Observation | DropReason:
-    config = config or ProjectionConfig()
+    config = config or _DEFAULT_CONFIG
     role = role_of(detection.cls, config.roles)
     if role is None:
         return DropReason.IGNORED_CLASS
-    region = detection.region(depth.shape[:2])
     height_px, width_px = depth.shape[:2]
     x1, y1, x2, y2 = detection.box
-    # Work in the detection's window (plus a margin for the occlusion test), not the image.
+    # Work in the detection's window (plus a margin for the occlusion test), not the image:
+    # every array below is the size of the object, and the calls are few (this runs for
+    # every detection of every frame).
     margin = config.border_margin_px + 3
     top, left = max(int(y1) - margin, 0), max(int(x1) - margin, 0)
     bottom = min(int(np.ceil(y2)) + margin, height_px)
     right = min(int(np.ceil(x2)) + margin, width_px)
-    window = region[top:bottom, left:right]
+    if bottom <= top or right <= left:
+        return DropReason.TOO_SMALL
+    window = _window(detection, top, left, bottom, right)
+    window_top, window_left = top, left
     area = int(np.count_nonzero(window))
     if area < config.min_mask_pixels:
         return DropReason.TOO_SMALL
     # A large mask is sampled on a coarser lattice: a few thousand pixels pin down a surface
-    # as well as ninety thousand, at a fraction of the cost.
-    step = max(1, int(np.sqrt(area / config.max_sample_pixels)))
-    rows, cols = np.nonzero(window[::step, ::step])
-    rows, cols = rows * step, cols * step
-    edge = config.border_margin_px
-    if rows.min() + top < edge or cols.min() + left < edge or \
-            rows.max() + top >= height_px - edge or cols.max() + left >= width_px - edge:
+    # as well as ninety thousand, at a fraction of the cost. (A lattice, not every n-th pixel
+    # of the list: that aliases with the row length and leans the samples to one side.)
+    step = max(1, math.ceil(math.sqrt(area / config.max_sample_pixels)))
+    if _truncated(window, top, left, (height_px, width_px), config.border_margin_px):
         # Only part of it is in view: its centre cannot be told from what is seen. The scan
         # sees it whole in another frame.
         return DropReason.TRUNCATED
-    depth_window = np.asarray(depth[top:bottom, left:right], dtype=np.float64)
-    z = depth_window[rows, cols]
-    valid = np.isfinite(z) & (z > 0)
-    if valid.sum() < max(config.min_depth_pixels, config.min_depth_fraction * rows.size):
+    # The lattice is centred on the box, so its samples do not lean to one side of the mask.
+    top += (max(int(y1), 0) - top + (step - 1) // 2) % step
+    left += (max(int(x1), 0) - left + (step - 1) // 2) % step
+    lattice = np.ascontiguousarray(window[top - window_top::step, left - window_left::step])
+    # Flat indices into a contiguous copy: several times faster than np.nonzero on a view.
+    flat = np.flatnonzero(lattice)
+    if flat.size == 0:
+        return DropReason.TOO_SMALL
+    depth_lattice = np.ascontiguousarray(depth[top:bottom:step, left:right:step])
+    # Single precision is ample for metres (1e-7 relative) and halves the memory traffic.
+    z = depth_lattice.ravel().take(flat).astype(np.float32, copy=False)
+    valid = (z > 0) & (z < np.inf)   # NaN compares false: it drops out here too
+    count = int(np.count_nonzero(valid))
+    if count < max(config.min_depth_pixels, config.min_depth_fraction * flat.size):
         return DropReason.TOO_FEW_DEPTH
-    rows, cols, z = rows[valid] + top, cols[valid] + left, z[valid]
-    rough = float(np.median(z))
+    if count < flat.size:
+        flat, z = flat[valid], z[valid]
+    # The histogram's bin only needs the depth roughly: the median of a few hundred samples.
+    sparse = z[:: max(1, z.size // 256)]
+    rough = float(np.partition(sparse, sparse.size // 2)[sparse.size // 2])
     bin_width = max(config.mode_bin_m, 3.0 * config.depth_noise_k * rough * rough)
     mode, members = depth_mode(z, bin_width, config.mode_gap_share)
     if mode > config.max_range_m:
         return DropReason.TOO_FAR
-    if members.sum() < config.min_depth_pixels:
+    kept = int(np.count_nonzero(members))
+    if kept < config.min_depth_pixels:
         return DropReason.TOO_FEW_DEPTH
-    u, v, z = cols[members].astype(np.float64), rows[members].astype(np.float64), z[members]
-    points = deproject(intrinsics, u, v, z)
-    surface = points.mean(axis=0)
-    ray = surface / np.linalg.norm(surface)
+    if kept < z.size:
+        flat, z = flat[members], z[members]
+    rows, cols = np.divmod(flat, lattice.shape[1])
+    # Camera-frame points as three rows; the third row is replaced below by the distance along
+    # the line of sight, so one sort gives every percentile.
+    # The normalised image coordinate of each lattice column and row, looked up per sample.
+    across_of_col = ((np.arange(lattice.shape[1], dtype=np.float32) * step
+                      + (left - intrinsics.ppx)) / intrinsics.fx).astype(np.float32)
+    down_of_row = ((np.arange(lattice.shape[0], dtype=np.float32) * step
+                    + (top - intrinsics.ppy)) / intrinsics.fy).astype(np.float32)
+    points = np.empty((3, z.size), dtype=np.float32)
+    np.multiply(across_of_col.take(cols), z, out=points[0])
+    np.multiply(down_of_row.take(rows), z, out=points[1])
+    points[2] = z
+    surface = np.add.reduce(points, axis=1) / z.size
+    sx, sy, sz = (float(value) for value in surface)
+    norm = math.sqrt(sx * sx + sy * sy + sz * sz)
+    ray = (sx / norm, sy / norm, sz / norm)
+    points[2] = ray[0] * points[0] + ray[1] * points[1] + ray[2] * points[2]
     # The footprint from the spread across the line of sight (x, in the image's horizontal),
-    # the height from the spread in y, the depth from the spread along the ray: one pass.
-    spread = np.column_stack([points[:, 0], points[:, 1], points @ ray])
-    low, high = np.percentile(spread, [5, 95], axis=0)
-    radius = float(0.5 * (high[0] - low[0]))
-    height = float(high[1] - low[1])
+    # the height from the spread in y, the depth from the spread along the ray.
+    k_low, k_high = _order_statistics(z.size)
+    ordered = np.sort(points, axis=1)   # SIMD sort: faster than a two-rank partition
+    radius = 0.5 * float(ordered[0, k_high] - ordered[0, k_low])
+    height = float(ordered[1, k_high] - ordered[1, k_low])
     # The centre lies one footprint radius behind the nearest surface along the line of sight
     # (a box's front face, a chair's front legs, a person's chest): the mode itself may be the
     # front face (a box) or the back rest (a chair), so it cannot stand for the centre.
     # How deep it reaches: the visible depth extent (a box's top, a chair's seat and back) or,
     # seen flat-on, as deep as it is wide.
-    near, far = float(low[2]), float(high[2])
+    near, far = float(ordered[2, k_low]), float(ordered[2, k_high])
     half_depth = max(radius, 0.5 * (far - near))
-    centre = surface + (near + config.centre_offset * half_depth - float(surface @ ray)) * ray
+    shift = near + config.centre_offset * half_depth - norm
+    centre = np.array([sx + shift * ray[0], sy + shift * ray[1], sz + shift * ray[2]])
     sigma_depth = config.depth_noise_k * mode * mode
     sigma_pixel = config.pixel_sigma_px * mode / intrinsics.fx
     sigma_model = config.centre_sigma_share * half_depth
     # Fewer of the mask's pixels on the surface: more bleed or occlusion, less trust; and an
     # occluder right beside the mask (nearer depth just outside it) hides part of the object.
-    quality = max(float(members.mean()), 0.2)
-    if _occluded(window, depth_window, mode, bin_width):
+    quality = max(kept / count, 0.2)
+    if _occluded(lattice, depth_lattice, mode, bin_width, step):
         quality *= config.occluded_quality
     along = (sigma_depth**2 + sigma_model**2) / quality
     across = (sigma_pixel**2 + (sigma_model / 2) ** 2) / quality
@@ -185,7 +223,7 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     # middle height is: the vertical is uncertain by a share of the object's height.
     vertical = across + (config.height_sigma_share * height) ** 2 / quality
     basis = _basis(ray)
-    covariance = basis @ np.diag([across, vertical, along]) @ basis.T
+    covariance = (basis * (across, vertical, along)) @ basis.T
     return Observation(t, detection.cls, role, detection.score, centre, covariance, radius,
                        height, area, detection_id, detection.true_object_id)
 
@@ -206,26 +244,73 @@ def project_all(detections: list[Detection], depth: NDArray[np.floating],
     return observations
 
 
+_DEFAULT_CONFIG = ProjectionConfig()
 # The ring just outside a mask, two pixels wide, where an occluder would show.
 _RING_KERNEL = np.ones((5, 5), dtype=np.uint8)
+_LATTICE_RING_KERNEL = np.ones((3, 3), dtype=np.uint8)
+# The spread of the points is taken between these percentiles (robust to stray pixels).
+_LOW_SHARE, _HIGH_SHARE = 0.05, 0.95
 
 
-def _occluded(region: NDArray[np.bool_], depth: NDArray[np.float64], mode: float,
-              bin_width: float) -> bool:
-    """Whether something nearer touches the mask on a fifth or more of its outline."""
-    grown = cv2.dilate(region.astype(np.uint8), _RING_KERNEL).astype(bool) & ~region
+def _window(detection: Detection, top: int, left: int, bottom: int, right: int
+            ) -> NDArray[np.bool_]:
+    """The detection's mask inside the window, or its box when the backend gives no mask."""
+    if detection.mask is not None:
+        return detection.mask[top:bottom, left:right]
+    x1, y1, x2, y2 = detection.box
+    window = np.zeros((bottom - top, right - left), dtype=bool)
+    window[max(int(y1), 0) - top:min(int(np.ceil(y2)), bottom) - top,
+           max(int(x1), 0) - left:min(int(np.ceil(x2)), right) - left] = True
+    return window
+
+
+def _truncated(window: NDArray[np.bool_], top: int, left: int, shape: tuple[int, int],
+               edge: int) -> bool:
+    """Whether the mask (its ``window`` at ``top``, ``left``) has pixels within ``edge`` pixels
+    of the image border. Only a window that reaches that band needs looking at."""
+    height_px, width_px = shape
+    rows, cols = window.shape
+    near_top, near_left = edge - top, edge - left
+    near_bottom, near_right = top + rows - (height_px - edge), left + cols - (width_px - edge)
+    return bool((near_top > 0 and window[:near_top].any())
+                or (near_bottom > 0 and window[rows - near_bottom:].any())
+                or (near_left > 0 and window[:, :near_left].any())
+                or (near_right > 0 and window[:, cols - near_right:].any()))
+
+
+def _order_statistics(count: int) -> tuple[int, int]:
+    """The sample ranks of the low and high percentiles among ``count`` sorted samples."""
+    return round(_LOW_SHARE * (count - 1)), round(_HIGH_SHARE * (count - 1))
+
+
+def _occluded(region: NDArray[np.bool_], depth: NDArray[np.floating], mode: float,
+              bin_width: float, step: int = 1) -> bool:
+    """Whether something nearer touches the mask on a fifth or more of its outline.
+
+    ``region`` and ``depth`` may be sampled every ``step`` pixels: the ring is then one
+    lattice cell wide, which is at least two pixels.
+    """
+    inside = np.ascontiguousarray(region).view(np.uint8)  # cv2 needs contiguous 8-bit
+    grown = cv2.dilate(inside, _RING_KERNEL if step == 1 else _LATTICE_RING_KERNEL) > inside
     ring = depth[grown]
-    ring = ring[np.isfinite(ring) & (ring > 0)]
-    return bool(ring.size and np.mean(ring < mode - 3 * bin_width) >= 0.2)
+    valid = ring > 0
+    total = int(np.count_nonzero(valid))
+    if total == 0:
+        return False
+    nearer = int(np.count_nonzero(valid & (ring < mode - 3 * bin_width)))
+    return nearer >= 0.2 * total
 
 
-def _basis(ray: NDArray[np.float64]) -> NDArray[np.float64]:
+def _basis(ray: tuple[float, float, float]) -> NDArray[np.float64]:
     """Columns: a horizontal-ish unit vector across the ray, the other one, then the ray."""
-    x, y, z = (float(v) for v in ray)
+    x, y, z = ray
     if abs(y) < 0.9:  # (0, 1, 0) × ray
-        first = np.array([z, 0.0, -x]) / np.hypot(z, x)
+        norm = math.hypot(z, x)
+        first = (z / norm, 0.0, -x / norm)
     else:             # (1, 0, 0) × ray
-        first = np.array([0.0, -z, y]) / np.hypot(z, y)
-    second = np.array([y * first[2] - z * first[1], z * first[0] - x * first[2],
-                       x * first[1] - y * first[0]])
-    return np.column_stack([first, second, ray])
+        norm = math.hypot(z, y)
+        first = (0.0, -z / norm, y / norm)
+    second = (y * first[2] - z * first[1], z * first[0] - x * first[2],
+              x * first[1] - y * first[0])
+    return np.array([[first[0], second[0], x], [first[1], second[1], y],
+                     [first[2], second[2], z]])

@@ -14,15 +14,29 @@ import cv2
 import numpy as np
 
 from experiments.bench.pinning import pin_to_one_core
+from seatcane_common.pinhole import PinholeLike, deproject
 from semantics.detector import Detection
 from semantics.opencv_backend import OpenCvYoloxDetector
 from semantics.projection import project_all
 from sim.camera import SimCamera
 from sim.detector import SimulatedDetector
 from sim.geometry import VenueScene
+from sim.kinematics import CaneMount
 from sim.venues import load_venue
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "detector"
+
+
+def _median_projection(detection: Detection, depth: np.ndarray, intrinsics: PinholeLike
+                       ) -> np.ndarray | None:
+    """The baseline: the median depth of all the mask's valid pixels, at the mask's centroid."""
+    rows, cols = np.nonzero(detection.region(depth.shape[:2]))
+    z = depth[rows, cols]
+    valid = np.isfinite(z) & (z > 0)
+    if not valid.any():
+        return None
+    points = deproject(intrinsics, cols[valid], rows[valid], z[valid])
+    return np.median(points, axis=0)
 
 
 def main() -> None:
@@ -33,8 +47,6 @@ def main() -> None:
     venue = load_venue("cafe:size=8,seed=1")
     camera = SimCamera(VenueScene(venue), rng=np.random.default_rng(0))
     pose = camera.scene.venue.start
-    from sim.kinematics import CaneMount
-
     image = camera.render(CaneMount().camera_pose((pose.x, pose.y + 1.0, pose.yaw)))
     sim = SimulatedDetector(venue, rng=np.random.default_rng(1))
     detections = [Detection(d.cls, d.score, d.box, d.mask, d.true_object_id)
@@ -42,13 +54,20 @@ def main() -> None:
     while len(detections) < 10:
         detections += detections[: 10 - len(detections)]
     detections = detections[:10]
-    times = []
+    # Interleaved with a baseline in the same run (the straightforward projection: every mask
+    # pixel's depth, their median, deprojected), so a noisy machine shows in both.
+    times, baseline = [], []
     for _ in range(args.repeats):
         start = time.perf_counter()
         project_all(detections, image.depth, image.intrinsics)
         times.append((time.perf_counter() - start) * 1e3)
+        start = time.perf_counter()
+        for detection in detections:
+            _median_projection(detection, image.depth, image.intrinsics)
+        baseline.append((time.perf_counter() - start) * 1e3)
     print(f"projection, 10 detections on 848×480: median {np.median(times):.2f} ms, p95 "
-          f"{np.percentile(times, 95):.2f} ms (budget 2 ms)")
+          f"{np.percentile(times, 95):.2f} ms (budget 2 ms); whole-mask median baseline "
+          f"{np.median(baseline):.2f} ms, ratio {np.median(times) / np.median(baseline):.2f}")
     detector = OpenCvYoloxDetector(DATA / "yolox_nano.onnx", DATA / "coco80.names")
     for path in sorted((DATA / "images").iterdir()):
         photo = np.asarray(cv2.imread(str(path)), dtype=np.uint8)

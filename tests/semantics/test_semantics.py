@@ -1,4 +1,4 @@
-"""Semantics (work in progress): the OpenCV backend on real photos, the dominant depth mode,
+"""Semantics: the OpenCV backend on real photos, the dominant depth mode,
 drop reasons and roles."""
 
 from __future__ import annotations
@@ -9,7 +9,13 @@ import pytest
 
 from semantics.detector import Detection, DetectorUnavailableError
 from semantics.opencv_backend import OpenCvYoloxDetector
-from semantics.projection import DropReason, Observation, depth_mode, project
+from semantics.projection import (
+    DropReason,
+    Observation,
+    ProjectionConfig,
+    depth_mode,
+    project,
+)
 from semantics.roles import ClassRole, RoleConfig, role_of
 from sim.camera import Intrinsics
 from tests.conftest import shared_data
@@ -85,6 +91,41 @@ def test_drop_reasons() -> None:
     assert project(Detection("chair", 0.9, box), far, k) is DropReason.TOO_FAR
     ignored = project(Detection("sky", 0.9, box), depth, k, config=None)
     assert isinstance(ignored, Observation) and ignored.role is ClassRole.OBSTACLE
+
+
+def test_infinite_depth_is_invalid_depth() -> None:
+    depth, k = _flat_scene(2.0)
+    depth[depth > 0] = np.inf
+    assert project(Detection("chair", 0.9, (50.0, 30.0, 110.0, 60.0)), depth, k) is \
+        DropReason.TOO_FEW_DEPTH
+
+
+@pytest.mark.parametrize("box", [(0.0, 40.0, 40.0, 70.0), (120.0, 40.0, 160.0, 70.0),
+                                 (60.0, 0.0, 100.0, 30.0), (60.0, 90.0, 100.0, 120.0)],
+                         ids=["left", "right", "top", "bottom"])
+def test_a_mask_cut_by_any_border_is_truncated(box: tuple[float, float, float, float]) -> None:
+    k = Intrinsics.from_fov(160, 120, 87.0)
+    depth = np.full((120, 160), 2.0, dtype=np.float32)
+    assert project(Detection("chair", 0.9, box), depth, k) is DropReason.TRUNCATED
+    inside = (box[0] + 5, box[1] + 5, box[2] - 5, box[3] - 5)
+    assert isinstance(project(Detection("chair", 0.9, inside), depth, k), Observation)
+
+
+def test_sampling_a_large_mask_places_it_like_every_pixel() -> None:
+    # A 300×200-pixel object at 2 m: a lattice of every 6th pixel keeps 1,700 of its 60,000
+    # pixels. Its extents (5 % / 95 % percentiles) are then quantised by a lattice step, about
+    # 3 cm at that range, and the centre, placed one footprint radius behind the surface, moves
+    # with them by up to half a step: 1.5 cm.
+    k = Intrinsics.from_fov(848, 480, 87.0)
+    rng = np.random.default_rng(3)
+    depth = np.zeros((480, 848), dtype=np.float32)
+    depth[100:300, 250:550] = 2.0 + rng.normal(0.0, 0.02, (200, 300)).astype(np.float32)
+    detection = Detection("chair", 0.9, (250.0, 100.0, 550.0, 300.0))
+    sampled = project(detection, depth, k)
+    every = project(detection, depth, k, config=ProjectionConfig(max_sample_pixels=100_000))
+    assert isinstance(sampled, Observation) and isinstance(every, Observation)
+    assert np.linalg.norm(sampled.position - every.position) < 0.015
+    assert sampled.footprint_radius_m == pytest.approx(every.footprint_radius_m, abs=0.015)
 
 
 def test_roles_keep_unknown_classes_as_obstacles() -> None:
