@@ -20,7 +20,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
 sim_app = typer.Typer(no_args_is_help=True, help="The simulator: venues, rendering.")
 app.add_typer(sim_app, name="sim")
 slam_app = typer.Typer(no_args_is_help=True,
-                       help="Mapping: the occupancy grid (the factor graph is to come).")
+                       help="Mapping: the landmark factor graph and the occupancy grid.")
 app.add_typer(slam_app, name="slam")
 nav_app = typer.Typer(no_args_is_help=True, help="Navigation: plan a path to a seat.")
 app.add_typer(nav_app, name="nav")
@@ -140,6 +140,67 @@ def sim_generate(
 def slam_run(
     venue: Annotated[str, typer.Option(help="Built-in venue name or a venue YAML file.")],
     seed: Annotated[int, typer.Option(help="Random seed of the run.")] = 0,
+    json_out: Annotated[Path | None, typer.Option("--json", help="Write the metrics here.")]
+    = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Write trajectory.tum, landmarks.json and graph.g2o here.")] = None,
+) -> None:
+    """Scan (and, for venues with a route, walk) a simulated venue; map its objects with the
+    factor graph and with the paper's EKF on the same observations; print both side by side."""
+    import json
+
+    from seatcane.slam_run import run_slam
+    from sim.venues import load_venue
+
+    try:
+        run = run_slam(load_venue(venue), seed=seed, out_dir=out)
+    except SeatcaneError as exc:
+        raise _fail(exc) from exc
+    typer.echo(f"{run.venue} (seed {run.seed}): {run.frames} frames, "
+               f"{run.ours['keyframes']} keyframes")
+    typer.echo(f"  {'':24}{'ours':>10}{'EKF (paper)':>14}")
+    for key in ("association_precision", "association_recall", "duplicate_landmarks",
+                "missed_landmarks", "seat_rmse_m", "ate_rmse_m", "landmarks"):
+        ours, base = run.ours[key], run.baseline_ekf[key]
+        cell = (lambda v: f"{v:.3f}") if isinstance(ours, float) else str
+        typer.echo(f"  {key:24}{cell(ours):>10}{cell(base):>14}")
+    typer.echo(f"  step: p50 {run.step_ms['p50']:.2f} ms, p99 {run.step_ms['p99']:.2f} ms")
+    for path in run.files:
+        typer.echo(f"  wrote {path}")
+    if json_out is not None:
+        json_out.write_text(json.dumps(run.to_json(), indent=2))
+        typer.echo(f"  wrote {json_out}")
+
+
+@slam_app.command("dataset")
+def slam_dataset(
+    file: Annotated[Path, typer.Argument(help="A GTSAM/g2o 2-D dataset (ODOMETRY/LANDMARK, "
+                                              "BR, or VERTEX_SE2/EDGE_SE2 lines).")],
+    strip_associations: Annotated[bool, typer.Option(
+        help="Ignore the file's landmark ids: our association must find them.")] = False,
+    json_out: Annotated[Path | None, typer.Option("--json", help="Write the figures here.")]
+    = None,
+) -> None:
+    """Run our backend on a dataset file and report against the file's own solution."""
+    import json
+
+    from slam.dataset_run import run_dataset
+
+    try:
+        report = run_dataset(file, strip_associations=strip_associations)
+    except SeatcaneError as exc:
+        raise _fail(exc) from exc
+    for key, value in report.items():
+        typer.echo(f"  {key}: {value:.4f}" if isinstance(value, float) else f"  {key}: {value}")
+    if json_out is not None:
+        json_out.write_text(json.dumps(report, indent=2))
+        typer.echo(f"  wrote {json_out}")
+
+
+@slam_app.command("grid")
+def slam_grid(
+    venue: Annotated[str, typer.Option(help="Built-in venue name or a venue YAML file.")],
+    seed: Annotated[int, typer.Option(help="Random seed of the run.")] = 0,
     poses: Annotated[str, typer.Option(help="Camera poses: truth or odometry.")] = "truth",
     json_out: Annotated[Path | None, typer.Option("--json", help="Write the metrics here.")]
     = None,
@@ -162,8 +223,7 @@ def slam_run(
     except SeatcaneError as exc:
         raise _fail(exc) from exc
     grid = run.grid
-    typer.echo(f"{run.venue}: {run.frames} frames, poses from {run.poses.value}; the factor "
-               "graph backend is not built yet, so only the grid is reported")
+    typer.echo(f"{run.venue}: {run.frames} frames, poses from {run.poses.value}")
     typer.echo(f"  grid: occupied IoU {grid['occupied_iou']:.3f} (strict "
                f"{grid['occupied_iou_strict']:.3f}), free precision "
                f"{grid['free_precision']:.4f}, seen {grid['seen_fraction']:.1%}")

@@ -1,8 +1,8 @@
 """Map a simulated venue's occupancy grid from the scan, with ground-truth (or odometry)
 camera poses, and measure it against the venue's ground truth.
 
-This is what ``seatcane slam run`` does until the factor-graph backend lands: the grid issue
-asks that the grid be reachable with ground-truth poses on its own.
+This is ``seatcane slam grid``: the grid issue asks that the grid be reachable with
+ground-truth poses on its own (``slam run`` runs the landmark backend).
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ class GridRun:
         stats = self.mapper.input_stats
         return {
             "venue": self.venue, "seed": self.seed, "poses": self.poses.value,
-            "backend": "occupancy grid only (the factor graph is not built yet)",
+            "backend": "occupancy grid",
             "world_in_venue": list(self.world_in_venue), "frames": self.frames,
             "grid": self.grid, "step_ms": self.step_ms,
             "floor_height_m": self.mapper.floor.height,

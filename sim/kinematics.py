@@ -152,3 +152,78 @@ class ScanMotion:
 
     def camera_pose(self, t: float) -> NDArray[np.float64]:
         return self.mount.camera_pose(self.pose(t), self.cane(t))
+
+
+class RouteMotion:
+    """Walking a route of waypoints: turn in place toward the next one, then walk to it, the
+    cane sweeping. ``pose(t)`` holds the last pose after :attr:`duration`."""
+
+    def __init__(self, start: Pose2, waypoints: list[tuple[float, float]],
+                 mount: CaneMount | None = None, phase: float = 0.0,
+                 speed_m_s: float = 0.8, turn_rate_deg_s: float = 60.0) -> None:
+        self.mount = mount or CaneMount()
+        self.phase = phase
+        # Segments: (start time, duration, start pose, kind, amount).
+        self._segments: list[tuple[float, float, Pose2, str, float]] = []
+        t, pose = 0.0, start
+        turn_rate = math.radians(turn_rate_deg_s)
+        for wx, wy in waypoints:
+            dx, dy = wx - pose[0], wy - pose[1]
+            distance = math.hypot(dx, dy)
+            if distance < 1e-6:
+                continue
+            turn = math.remainder(math.atan2(dy, dx) - pose[2], 2 * math.pi)
+            if abs(turn) > 1e-6:
+                duration = abs(turn) / turn_rate
+                self._segments.append((t, duration, pose, "turn", turn))
+                t += duration
+                pose = (pose[0], pose[1], math.remainder(pose[2] + turn, 2 * math.pi))
+            duration = distance / speed_m_s
+            self._segments.append((t, duration, pose, "walk", distance))
+            t += duration
+            pose = (wx, wy, pose[2])
+        self._end = pose
+        self.duration = t
+
+    def pose(self, t: float) -> Pose2:
+        for begin, duration, (x, y, yaw), kind, amount in self._segments:
+            if t < begin + duration:
+                share = max(t - begin, 0.0) / duration
+                if kind == "turn":
+                    return (x, y, math.remainder(yaw + share * amount, 2 * math.pi))
+                return (x + share * amount * math.cos(yaw), y + share * amount * math.sin(yaw),
+                        yaw)
+        return self._end
+
+    def cane(self, t: float) -> CaneState:
+        return self.mount.walking_cane(t, self.phase)
+
+    def camera_pose(self, t: float) -> NDArray[np.float64]:
+        return self.mount.camera_pose(self.pose(t), self.cane(t))
+
+
+class SequenceMotion:
+    """Motions one after the other (a scan, then a walk), each on its own clock."""
+
+    def __init__(self, motions: list[ScanMotion | RouteMotion]) -> None:
+        self.motions = motions
+        self.duration = sum(m.duration for m in motions)
+
+    def _at(self, t: float) -> tuple[ScanMotion | RouteMotion, float]:
+        for motion in self.motions[:-1]:
+            if t < motion.duration:
+                return motion, t
+            t -= motion.duration
+        return self.motions[-1], t
+
+    def pose(self, t: float) -> Pose2:
+        motion, local = self._at(t)
+        return motion.pose(local)
+
+    def cane(self, t: float) -> CaneState:
+        motion, local = self._at(t)
+        return motion.cane(local)
+
+    def camera_pose(self, t: float) -> NDArray[np.float64]:
+        motion, local = self._at(t)
+        return motion.camera_pose(local)

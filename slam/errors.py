@@ -9,3 +9,7 @@ class SlamError(SeatcaneError):
 
 class MapFileError(SlamError):
     """A map file (ROS map_server PGM + YAML) is missing, unreadable or malformed."""
+
+
+class DatasetError(SlamError):
+    """A SLAM dataset file (GTSAM/g2o text) is missing, unreadable or malformed."""

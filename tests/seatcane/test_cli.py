@@ -129,16 +129,15 @@ def test_haptics_commands() -> None:
     assert missing.exit_code == 2 and "cannot open haptic device" in missing.output
 
 
-def test_slam_run_writes_the_map_and_metrics(tmp_path: Path) -> None:
+def test_slam_grid_writes_the_map_and_metrics(tmp_path: Path) -> None:
     import json
 
     from slam.map_io import load_ros_map
 
     out = tmp_path / "metrics.json"
-    result = runner.invoke(app, ["slam", "run", "--venue", "room1", "--map-out",
+    result = runner.invoke(app, ["slam", "grid", "--venue", "room1", "--map-out",
                                  str(tmp_path / "map"), "--json", str(out)])
     assert result.exit_code == 0, result.output
-    assert "not built yet" in result.output  # no pretending to run the factor graph
     data = json.loads(out.read_text())
     assert set(data["grid"]) >= {"occupied_iou", "free_precision", "seen_fraction"}
     assert data["grid"]["occupied_iou"] >= 0.8 and data["grid"]["free_precision"] >= 0.99
@@ -146,7 +145,7 @@ def test_slam_run_writes_the_map_and_metrics(tmp_path: Path) -> None:
     grid = load_ros_map(tmp_path / "map" / "map.yaml")
     assert grid.occupied.any() and grid.free.any()
     assert (tmp_path / "map" / "map.png").exists()
-    bad = runner.invoke(app, ["slam", "run", "--venue", "room1", "--poses", "guess"])
+    bad = runner.invoke(app, ["slam", "grid", "--venue", "room1", "--poses", "guess"])
     assert bad.exit_code == 2
 
 

@@ -1,0 +1,102 @@
+"""Typed configuration of the landmark SLAM backend, every default in one place.
+
+Noise constants carry their units in their names. The odometry noise defaults describe a
+T265-like tracking camera (about 1 % drift of the distance, a slowly wandering heading); a
+different odometry source gives its own ``OdometryNoise``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pydantic import BaseModel, ConfigDict, Field
+
+# The world frame is the first keyframe: its prior only pins the gauge.
+PRIOR_XY_SIGMA_M = 1e-3
+PRIOR_YAW_SIGMA_RAD = 1e-3
+# Two landmarks found to be one object are tied by a stiff zero-offset factor.
+MERGE_TIE_SIGMA_M = 1e-3
+# A measurement factor is never trusted more than this, whatever the observation claims.
+MIN_MEASUREMENT_SIGMA_M = 0.01
+
+
+class OdometryNoise(BaseModel):
+    """Noise of one odometry increment between keyframes: σ grows with what was travelled."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    translation_sigma_per_m: float = Field(0.02, gt=0)     # m of error per m travelled
+    translation_floor_sigma_m: float = Field(0.005, gt=0)  # however short the step
+    yaw_sigma_per_rad: float = Field(0.02, gt=0)           # rad of error per rad turned
+    yaw_sigma_rad_per_s: float = Field(math.radians(0.1), ge=0)  # heading wander with time
+    yaw_floor_sigma_rad: float = Field(math.radians(0.2), gt=0)
+
+
+class KeyframePolicy(BaseModel):
+    """A new keyframe when the camera has moved, turned or waited this much."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    distance_m: float = Field(0.4, gt=0)
+    angle_rad: float = Field(math.radians(15.0), gt=0)
+    interval_s: float = Field(2.0, gt=0)
+
+
+class AssociationConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    # χ² gate on the 2-D innovation: 13.8 is the 0.999 quantile (2 dof). Wide, because the
+    # Hungarian assignment then picks the best of the gated pairs jointly.
+    gate_chi2: float = Field(13.8, gt=0)
+    # Landmarks farther than this from the observation are not even gated (saves marginals).
+    candidate_radius_m: float = Field(2.5, gt=0)
+    # Tentative landmarks: seen in this many frames to enter the graph; forgotten when not
+    # seen for this long before that (a false detection does not come back).
+    confirm_hits: int = Field(3, ge=1)
+    tentative_timeout_s: float = Field(3.0, gt=0)
+    # Landmark covariances are refreshed from iSAM2 at most every this many keyframes (a
+    # marginal of an old landmark costs milliseconds in a large graph; between refreshes the
+    # cached one is used — it only shrinks as the landmark is seen again).
+    marginal_refresh_keyframes: int = Field(20, ge=1)
+    # Two landmarks closer than this (χ², 2 dof, 0.95) and never seen in one frame together
+    # are one object: merged.
+    merge_chi2: float = Field(5.99, gt=0)
+    merge_radius_m: float = Field(0.6, gt=0)
+    # A measurement whose residual after optimisation exceeds this χ² (0.9999, 2 dof) was a
+    # wrong association: its factor is removed.
+    reject_chi2: float = Field(18.4, gt=0)
+    # Seats are confused among themselves by detectors (chair ↔ couch): any seat class may
+    # associate with any seat landmark. Other roles need the same class.
+    seat_classes_interchangeable: bool = True
+
+
+class LoopClosureConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    enabled: bool = True
+    # Candidate keyframes: this close by the current estimate, and this much older.
+    search_radius_m: float = Field(3.0, gt=0)
+    min_age_keyframes: int = Field(30, ge=1)
+    voxel_m: float = Field(0.05, gt=0)
+    # Accept a registration when this share of points has a neighbour within 2 voxels and
+    # their RMS distance is small.
+    min_fitness: float = Field(0.5, ge=0, le=1)
+    max_rmse_m: float = Field(0.05, gt=0)
+    # The accepted transform's noise, wrapped in a Cauchy kernel so a false loop cannot
+    # wreck the map.
+    sigma_xy_m: float = Field(0.05, gt=0)
+    sigma_yaw_rad: float = Field(math.radians(1.0), gt=0)
+    cauchy_k: float = Field(1.0, gt=0)
+
+
+class BackendConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    odometry: OdometryNoise = Field(default_factory=OdometryNoise)
+    keyframes: KeyframePolicy = Field(default_factory=KeyframePolicy)
+    association: AssociationConfig = Field(default_factory=AssociationConfig)
+    loop_closure: LoopClosureConfig = Field(default_factory=LoopClosureConfig)
+    # Huber kernel on landmark factors (in σ): a wrong association pulls only linearly.
+    huber_k: float = Field(1.345, gt=0)
+    relinearize_threshold: float = Field(0.01, gt=0)
+    relinearize_skip: int = Field(1, ge=1)

@@ -1,0 +1,294 @@
+"""Our backend on real and benchmark datasets.
+
+- A landmark dataset (Victoria Park): the odometry and the sightings are fed in time order,
+  one frame per pose. With ``strip_associations`` our association must find which sighting
+  is which landmark; agreement with the file's association is reported (adjusted Rand index,
+  pairwise precision / recall), and our map against the map optimised with the file's ids.
+- A pose graph (INTEL, M3500): incremental iSAM2 against batch Levenberg–Marquardt; with
+  wrong loop closures injected, the robust (Cauchy) back end against the clean solution.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import gtsam
+import numpy as np
+from gtsam.symbol_shorthand import L, X
+from numpy.typing import NDArray
+
+from slam.backend_config import (
+    PRIOR_XY_SIGMA_M,
+    PRIOR_YAW_SIGMA_RAD,
+    AssociationConfig,
+    BackendConfig,
+    KeyframePolicy,
+)
+from slam.datasets import LandmarkDataset, is_pose_graph, load_landmark_dataset
+from slam.errors import DatasetError
+from slam.metrics import pairwise_agreement
+from slam.object_slam import ObjectSlam, PlanarFrame
+from slam.planar import PlanarObservation, Pose2, compose
+
+log = logging.getLogger(__name__)
+
+DATASET_CLASS = "landmark"
+
+
+def dataset_backend_config() -> BackendConfig:
+    """Keyframes by motion only (the file has no clock); every sighting of a real dataset is
+    a real object, so one sighting founds a landmark; wider association radius (trees are
+    metres apart and the sightings are σ ≈ 0.6 m)."""
+    return BackendConfig(
+        keyframes=KeyframePolicy(distance_m=1.0, angle_rad=math.radians(10.0),
+                                 interval_s=1e9),
+        association=AssociationConfig(confirm_hits=1, candidate_radius_m=5.0,
+                                      merge_radius_m=1.5, tentative_timeout_s=1e9))
+
+
+def run_dataset(path: Path, *, strip_associations: bool = False) -> dict[str, Any]:
+    if is_pose_graph(path):
+        return run_pose_graph(path)
+    data = load_landmark_dataset(path)
+    if strip_associations:
+        return associate_landmark_dataset(data)
+    estimate = solve_with_file_association(data)
+    return {"dataset": str(path), "poses": data.poses, "sightings": len(data.sightings),
+            "landmarks": len({s.landmark for s in data.sightings}),
+            "final_error": float(_file_graph(data)[0].error(estimate))}
+
+
+def _frames(data: LandmarkDataset) -> list[PlanarFrame]:
+    by_pose: dict[int, list[PlanarObservation]] = {}
+    for index, sighting in enumerate(data.sightings):
+        by_pose.setdefault(sighting.pose, []).append(PlanarObservation(
+            DATASET_CLASS, sighting.xy, sighting.covariance,
+            true_object_id=str(sighting.landmark), observation_id=index))
+    frames, pose = [], (0.0, 0.0, 0.0)
+    for i in range(data.poses):
+        covariance = None if i == 0 else data.increments[i - 1][1]
+        if i > 0:
+            pose = compose(pose, data.increments[i - 1][0])
+        frames.append(PlanarFrame(float(i), pose, by_pose.get(i, []), covariance))
+    return frames
+
+
+def associate_landmark_dataset(data: LandmarkDataset, config: BackendConfig | None = None
+                               ) -> dict[str, Any]:
+    """Our association on the stripped sightings, scored against the file's."""
+    slam = ObjectSlam(config or dataset_backend_config())
+    step_times = []
+    for frame in _frames(data):
+        begin = time.perf_counter()
+        slam.step(frame)
+        step_times.append((time.perf_counter() - begin) * 1e3)
+    slam.finish()
+    labels = np.full(len(data.sightings), -1, dtype=np.int64)
+    for record in slam.graph.measurements:
+        if not record.removed:
+            labels[record.observation_id] = slam.resolve(record.landmark)
+    lost = labels < 0   # expired or rejected: each its own object
+    labels[lost] = -1 - np.arange(int(lost.sum()))
+    reference = [s.landmark for s in data.sightings]
+    ari, precision, recall = pairwise_agreement(labels.tolist(), reference)
+    # Our map against the map optimised with the file's association.
+    reference_map = solve_with_file_association(data)
+    errors = []
+    for landmark in slam.live_landmarks():
+        owner = landmark.true_ids.most_common(1)[0][0]
+        if owner is not None and reference_map.exists(L(int(owner))):
+            errors.append(np.linalg.norm(landmark.mean
+                                         - reference_map.atPoint2(L(int(owner)))))
+    return {"dataset": str(data.path), "poses": data.poses, "sightings": len(data.sightings),
+            "file_landmarks": len(set(reference)), "our_landmarks": len(slam.live_landmarks()),
+            "adjusted_rand_index": ari, "pairwise_precision": precision,
+            "pairwise_recall": recall, "unassociated_sightings": int(lost.sum()),
+            "landmark_rmse_vs_file_m": float(np.sqrt(np.mean(np.square(errors))))
+            if errors else float("nan"),
+            "keyframes": slam.stats.keyframes, "merged": slam.stats.merged,
+            "rejected": slam.stats.rejected,
+            "step_ms_p50": float(np.median(step_times)),
+            "step_ms_p99": float(np.percentile(step_times, 99))}
+
+
+def _file_graph(data: LandmarkDataset) -> tuple[gtsam.NonlinearFactorGraph, gtsam.Values]:
+    graph = gtsam.NonlinearFactorGraph()
+    values = gtsam.Values()
+    prior = gtsam.noiseModel.Diagonal.Sigmas(
+        np.array([PRIOR_XY_SIGMA_M, PRIOR_XY_SIGMA_M, PRIOR_YAW_SIGMA_RAD]))
+    graph.add(gtsam.PriorFactorPose2(X(0), gtsam.Pose2(), prior))
+    pose: Pose2 = (0.0, 0.0, 0.0)
+    poses = [pose]
+    values.insert(X(0), gtsam.Pose2())
+    for i, (delta, cov) in enumerate(data.increments):
+        graph.add(gtsam.BetweenFactorPose2(X(i), X(i + 1), gtsam.Pose2(*delta),
+                                           gtsam.noiseModel.Gaussian.Covariance(cov)))
+        pose = compose(pose, delta)
+        poses.append(pose)
+        values.insert(X(i + 1), gtsam.Pose2(*pose))
+    for sighting in data.sightings:
+        x, y = sighting.xy
+        r2 = x * x + y * y
+        r = math.sqrt(r2)
+        jacobian = np.array([[-y / r2, x / r2], [x / r, y / r]])
+        noise = gtsam.noiseModel.Gaussian.Covariance(jacobian @ sighting.covariance
+                                                     @ jacobian.T)
+        graph.add(gtsam.BearingRangeFactor2D(X(sighting.pose), L(sighting.landmark),
+                                             gtsam.Rot2(math.atan2(y, x)), r, noise))
+        if not values.exists(L(sighting.landmark)):
+            p = poses[sighting.pose]
+            c, s = math.cos(p[2]), math.sin(p[2])
+            values.insert(L(sighting.landmark),
+                          np.array([p[0] + c * x - s * y, p[1] + s * x + c * y]))
+    return graph, values
+
+
+def solve_with_file_association(data: LandmarkDataset) -> gtsam.Values:
+    graph, values = _file_graph(data)
+    params = gtsam.LevenbergMarquardtParams()
+    params.setMaxIterations(100)
+    return gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
+
+
+# --- pose graphs ------------------------------------------------------------------------------
+def _read_g2o(path: Path) -> tuple[gtsam.NonlinearFactorGraph, gtsam.Values]:
+    try:
+        graph, initial = gtsam.readG2o(str(path), False)
+    except RuntimeError as exc:
+        raise DatasetError(f"cannot read g2o file {path}: {exc}") from None
+    if initial.size() == 0:
+        raise DatasetError(f"{path}: no VERTEX_SE2 lines")
+    return graph, initial
+
+
+def _prior(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values) -> None:
+    noise = gtsam.noiseModel.Diagonal.Sigmas(
+        np.array([PRIOR_XY_SIGMA_M, PRIOR_XY_SIGMA_M, PRIOR_YAW_SIGMA_RAD]))
+    graph.add(gtsam.PriorFactorPose2(0, initial.atPose2(0), noise))
+
+
+def batch_solve(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values) -> gtsam.Values:
+    params = gtsam.LevenbergMarquardtParams()
+    params.setMaxIterations(200)
+    params.setLinearSolverType("MULTIFRONTAL_QR")  # see incremental_solve: INTEL needs QR
+    return gtsam.LevenbergMarquardtOptimizer(graph, initial, params).optimize()
+
+
+def incremental_solve(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values
+                      ) -> tuple[gtsam.Values, list[float]]:
+    """iSAM2, one pose per step: each pose with every factor whose newest key it is, its
+    value dead-reckoned from the previous estimate through its odometry edge."""
+    by_newest: dict[int, list[gtsam.NonlinearFactor]] = {}
+    odometry: dict[int, gtsam.Pose2] = {}
+    for i in range(graph.size()):
+        factor = graph.at(i)
+        keys = [int(k) for k in factor.keys()]  # noqa: SIM118 - a gtsam KeyVector
+        by_newest.setdefault(max(keys), []).append(factor)
+        if len(keys) == 2 and keys[1] == keys[0] + 1 and isinstance(
+                factor, gtsam.BetweenFactorPose2):
+            odometry[keys[1]] = factor.measured()
+    params = gtsam.ISAM2Params()
+    params.setRelinearizeThreshold(0.01)
+    # INTEL's information matrices are nearly singular in x-y (determinant ~1e-6 of their
+    # scale): Cholesky declares the system indeterminate, QR solves it.
+    params.setFactorization("QR")
+    isam = gtsam.ISAM2(params)
+    times = []
+    guesses: dict[int, gtsam.Pose2] = {}   # poses not yet constrained by any factor
+    estimated: dict[int, gtsam.Pose2] = {}
+    for key in _pose_keys(initial):
+        source = estimated.get(key - 1)
+        guesses[key] = source.compose(odometry[key]) if source is not None and key in odometry \
+            else initial.atPose2(key)
+        factors = gtsam.NonlinearFactorGraph()
+        for factor in by_newest.get(key, []):
+            factors.push_back(factor)
+        if factors.size() == 0:
+            continue   # held back until a factor reaches it (iSAM2 needs it constrained)
+        values = gtsam.Values()
+        for needed in {int(k) for f in by_newest[key] for k in f.keys()}:  # noqa: SIM118
+            if needed in guesses:
+                values.insert(needed, guesses.pop(needed))
+        begin = time.perf_counter()
+        isam.update(factors, values)
+        times.append((time.perf_counter() - begin) * 1e3)
+        estimated[key] = isam.calculateEstimatePose2(key)
+    return isam.calculateEstimate(), times
+
+
+def max_position_difference(a: gtsam.Values, b: gtsam.Values) -> float:
+    keys = _pose_keys(a)
+    return float(max(np.hypot(a.atPose2(k).x() - b.atPose2(k).x(),
+                              a.atPose2(k).y() - b.atPose2(k).y()) for k in keys))
+
+
+def rms_position_difference(a: gtsam.Values, b: gtsam.Values) -> float:
+    d2 = [(a.atPose2(k).x() - b.atPose2(k).x()) ** 2 + (a.atPose2(k).y() - b.atPose2(k).y()) ** 2
+          for k in _pose_keys(a)]
+    return float(math.sqrt(np.mean(d2)))
+
+
+def with_wrong_loop_closures(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values,
+                             share: float, rng: np.random.Generator, robust: bool = True,
+                             cauchy_k: float = 1.0) -> gtsam.NonlinearFactorGraph:
+    """The graph with ``share`` of its loop closures replaced by wrong ones (random pose
+    pairs, random relative poses, confident noise); with ``robust``, every loop closure, true
+    or wrong, gets a Cauchy kernel (the back end cannot tell them apart)."""
+    keys = _pose_keys(initial)
+    loops = [i for i in range(graph.size()) if _is_loop(graph.at(i))]
+    replaced = set(rng.choice(loops, size=round(share * len(loops)), replace=False).tolist())
+    wrong_noise = gtsam.noiseModel.Diagonal.Sigmas(np.array([0.1, 0.1, 0.05]))
+    out = gtsam.NonlinearFactorGraph()
+    for i in range(graph.size()):
+        factor = graph.at(i)
+        if i in replaced:
+            first, second = (int(k) for k in rng.choice(keys, size=2, replace=False))
+            measured = gtsam.Pose2(rng.uniform(-10, 10), rng.uniform(-10, 10),
+                                   rng.uniform(-math.pi, math.pi))
+            factor = gtsam.BetweenFactorPose2(first, second, measured, wrong_noise)
+        if robust and (i in replaced or _is_loop(factor)):
+            first, second = (int(k) for k in factor.keys())  # noqa: SIM118
+            kernel = gtsam.noiseModel.mEstimator.Cauchy.Create(cauchy_k)
+            between: gtsam.BetweenFactorPose2 = factor  # type: ignore[assignment]
+            factor = gtsam.BetweenFactorPose2(
+                first, second, between.measured(),
+                gtsam.noiseModel.Robust.Create(kernel, between.noiseModel()))
+        out.push_back(factor)
+    return out
+
+
+def _is_loop(factor: gtsam.NonlinearFactor) -> bool:
+    keys = list(factor.keys())
+    return len(keys) == 2 and abs(int(keys[1]) - int(keys[0])) != 1
+
+
+def _pose_keys(values: gtsam.Values) -> list[int]:
+    return sorted(int(k) for k in values.keys())  # noqa: SIM118 - gtsam.Values, not a dict
+
+
+def run_pose_graph(path: Path) -> dict[str, Any]:
+    graph, initial = _read_g2o(path)
+    _prior(graph, initial)
+    begin = time.perf_counter()
+    batch = batch_solve(graph, initial)
+    batch_s = time.perf_counter() - begin
+    incremental, times = incremental_solve(graph, initial)
+    # Batch LM from the file's initial values can stall in a local minimum (INTEL does);
+    # LM started from iSAM2's answer tells whether iSAM2 reached the batch optimum.
+    refined = batch_solve(graph, incremental)
+    return {"dataset": str(path), "poses": int(initial.size()), "factors": int(graph.size()),
+            "batch_from_file_error": float(graph.error(batch)),
+            "incremental_error": float(graph.error(incremental)),
+            "batch_from_incremental_error": float(graph.error(refined)),
+            "incremental_vs_batch_max_m": max_position_difference(incremental, refined),
+            "incremental_vs_batch_rms_m": rms_position_difference(incremental, refined),
+            "batch_s": batch_s, "isam2_step_ms_p50": float(np.median(times)),
+            "isam2_step_ms_p99": float(np.percentile(times, 99))}
+
+
+def positions(values: gtsam.Values) -> NDArray[np.float64]:
+    return np.array([[values.atPose2(k).x(), values.atPose2(k).y()] for k in _pose_keys(values)])

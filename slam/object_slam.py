@@ -1,0 +1,466 @@
+"""The landmark SLAM core: one ``step()`` per frame.
+
+Each frame brings the odometry's pose and the frame's planar observations. The core keeps
+keyframes (by distance, angle, time), anchors each observation to the latest keyframe through
+the odometry increment since (its covariance grows by that increment's noise), associates the
+frame's observations jointly with the mapped landmarks (class-aware Mahalanobis gates from
+iSAM2's marginals, then one Hungarian assignment), grows tentative landmarks from what is
+left, promotes them to the graph once seen often enough and forgets them otherwise, and feeds
+iSAM2 the new factors. At each keyframe it drops measurements that the optimised map proves
+wrong and merges landmarks that turn out to be one object.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+
+import gtsam
+import numpy as np
+from numpy.typing import NDArray
+
+from slam.association import assign, compatible, information_fuse, mahalanobis2
+from slam.backend_config import BackendConfig, OdometryNoise
+from slam.graph import LandmarkGraph, MeasurementRecord
+from slam.planar import (
+    PlanarObservation,
+    Pose2,
+    between,
+    compose,
+    point_jacobian_wrt_pose,
+    rotation,
+    transform_point,
+)
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PlanarFrame:
+    """One frame's input: time, the odometry's floor pose (its own world frame) and what was
+    seen, in this pose's level frame."""
+
+    t: float
+    odometry: Pose2
+    observations: list[PlanarObservation]
+    # The covariance of the odometry increment from the previous frame, when the source gives
+    # one (a dataset); otherwise the backend's odometry noise model stands for it.
+    increment_covariance: NDArray[np.float64] | None = None
+
+
+@dataclass
+class Landmark:
+    id: int
+    role: str
+    classes: Counter[str] = field(default_factory=Counter)
+    frames: set[int] = field(default_factory=set)
+    true_ids: Counter[str | None] = field(default_factory=Counter)
+    mean: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    covariance: NDArray[np.float64] = field(default_factory=lambda: np.eye(2))
+    covariance_keyframe: int = -1
+    merged_into: int | None = None
+
+    @property
+    def cls(self) -> str:
+        return self.classes.most_common(1)[0][0]
+
+    @property
+    def observations(self) -> int:
+        return sum(self.classes.values())
+
+
+@dataclass
+class Tentative:
+    """An object seen too few times to be trusted yet."""
+
+    id: int
+    role: str
+    mean: NDArray[np.float64]
+    covariance: NDArray[np.float64]
+    last_t: float
+    classes: Counter[str] = field(default_factory=Counter)
+    frames: set[int] = field(default_factory=set)
+    buffered: list[MeasurementRecord] = field(default_factory=list)
+
+
+@dataclass
+class SlamStats:
+    frames: int = 0
+    keyframes: int = 0
+    associated: int = 0
+    tentative_hits: int = 0
+    confirmed: int = 0
+    expired: int = 0
+    expired_observations: int = 0
+    rejected: int = 0
+    merged: int = 0
+    dropped: int = 0         # landmarks whose every measurement was proven wrong
+    loop_closures: int = 0
+    expired_true_ids: Counter[str | None] = field(default_factory=Counter)
+
+
+def odometry_sigmas(delta: Pose2, dt: float, noise: OdometryNoise) -> tuple[float, float, float]:
+    """σ of an odometry increment (x, y, yaw) from what it travelled and how long it took."""
+    distance = math.hypot(delta[0], delta[1])
+    sigma_xy = max(noise.translation_floor_sigma_m, noise.translation_sigma_per_m * distance)
+    sigma_yaw = max(noise.yaw_floor_sigma_rad,
+                    noise.yaw_sigma_per_rad * abs(delta[2]) + noise.yaw_sigma_rad_per_s * dt)
+    return sigma_xy, sigma_xy, sigma_yaw
+
+
+def needs_keyframe(last: Pose2, pose: Pose2, elapsed_s: float, distance_m: float,
+                   angle_rad: float, interval_s: float) -> bool:
+    """The keyframe policy: moved, turned or waited enough since the last keyframe."""
+    step = between(last, pose)
+    return (math.hypot(step[0], step[1]) >= distance_m or abs(step[2]) >= angle_rad
+            or elapsed_s >= interval_s)
+
+
+class ObjectSlam:
+    def __init__(self, config: BackendConfig | None = None) -> None:
+        self.config = config or BackendConfig()
+        self.graph = LandmarkGraph(self.config)
+        self.landmarks: dict[int, Landmark] = {}
+        self.tentatives: dict[int, Tentative] = {}
+        self.stats = SlamStats()
+        self.keyframe_times: list[float] = []
+        self._keyframe_odometry: Pose2 = (0.0, 0.0, 0.0)
+        self._keyframe_t = 0.0
+        self._pose_covariance = np.zeros((3, 3))
+        self._previous_odometry: Pose2 = (0.0, 0.0, 0.0)
+        self._given_covariance: NDArray[np.float64] | None = None  # since the keyframe
+        self._next_landmark = 0
+        self._next_tentative = 0
+        self._frame = -1
+        self._since_check: list[MeasurementRecord] = []
+        self._touched: set[int] = set()
+        self._merge_dirty: set[int] = set()
+        self.expired_records: list[MeasurementRecord] = []
+
+    # --- the step ---------------------------------------------------------------------------
+    def step(self, frame: PlanarFrame) -> None:
+        self._frame += 1
+        self.stats.frames += 1
+        self._accumulate(frame)
+        new_keyframe = self._keyframe(frame)
+        keyframe = self.graph.keyframes - 1
+        delta = between(self._keyframe_odometry, frame.odometry)
+        delta_cov = self._delta_covariance(delta, frame.t)
+        anchored = [self._anchor(obs, delta, delta_cov) for obs in frame.observations]
+        keyframe_pose = self.graph.pose(keyframe)
+        world = [self._to_world(keyframe_pose, xy, cov) for xy, cov in anchored]
+        free = self._associate_landmarks(frame, keyframe, anchored, world)
+        self._associate_tentatives(frame, keyframe, anchored, world, free)
+        self._expire(frame.t)
+        self.graph.update()
+        self._refresh_touched()
+        if new_keyframe:
+            self._after_keyframe()
+
+    def _accumulate(self, frame: PlanarFrame) -> None:
+        """Carry a given increment covariance to the keyframe's frame (first order)."""
+        if frame.increment_covariance is None or self.graph.keyframes == 0:
+            self._previous_odometry = frame.odometry
+            return
+        increment = between(self._previous_odometry, frame.odometry)
+        if self._given_covariance is None:
+            self._given_covariance = np.zeros((3, 3))
+        # δ_kf→now = δ_kf→prev ∘ inc: the older part's error is seen through inc⁻¹'s adjoint.
+        adjoint = gtsam.Pose2(*increment).inverse().AdjointMap()
+        self._given_covariance = (adjoint @ self._given_covariance @ adjoint.T
+                                  + frame.increment_covariance)
+        self._previous_odometry = frame.odometry
+
+    def _delta_covariance(self, delta: Pose2, t: float) -> NDArray[np.float64]:
+        if self._given_covariance is not None:
+            return self._given_covariance
+        return np.diag(np.square(odometry_sigmas(delta, t - self._keyframe_t,
+                                                 self.config.odometry)))
+
+    def _keyframe(self, frame: PlanarFrame) -> bool:
+        kf = self.config.keyframes
+        if self.graph.keyframes == 0:
+            self.graph.add_first_pose(frame.odometry)
+        elif needs_keyframe(self._keyframe_odometry, frame.odometry, frame.t - self._keyframe_t,
+                            kf.distance_m, kf.angle_rad, kf.interval_s):
+            delta = between(self._keyframe_odometry, frame.odometry)
+            guess = compose(self.graph.pose(self.graph.keyframes - 1), delta)
+            self.graph.add_pose(delta, self._delta_covariance(delta, frame.t), guess)
+            if self._given_covariance is not None:
+                self._given_covariance = np.zeros((3, 3))
+        else:
+            return False
+        self.graph.update()
+        self._keyframe_odometry = frame.odometry
+        self._keyframe_t = frame.t
+        self.keyframe_times.append(frame.t)
+        self.stats.keyframes = self.graph.keyframes
+        # The newest pose sits at the root of the Bayes tree: its marginal is cheap.
+        self._pose_covariance = self.graph.pose_covariance(self.graph.keyframes - 1)
+        return True
+
+    @staticmethod
+    def _anchor(obs: PlanarObservation, delta: Pose2, delta_cov: NDArray[np.float64]
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The observation in the keyframe's frame, through the odometry since."""
+        r = rotation(delta[2])
+        xy = transform_point(delta, obs.xy)
+        jacobian = point_jacobian_wrt_pose(delta, obs.xy)
+        cov = r @ obs.covariance @ r.T + jacobian @ delta_cov @ jacobian.T
+        return xy, cov
+
+    def _to_world(self, pose: Pose2, xy: NDArray[np.float64], cov: NDArray[np.float64]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        r = rotation(pose[2])
+        jacobian = point_jacobian_wrt_pose(pose, xy)
+        return (transform_point(pose, xy),
+                r @ cov @ r.T + jacobian @ self._pose_covariance @ jacobian.T)
+
+    def _compatible(self, obs: PlanarObservation, cls: str, role: str) -> bool:
+        return compatible(obs.cls, obs.role, cls, role,
+                          self.config.association.seat_classes_interchangeable)
+
+    def _associate_landmarks(self, frame: PlanarFrame, keyframe: int,
+                             anchored: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
+                             world: list[tuple[NDArray[np.float64], NDArray[np.float64]]]
+                             ) -> list[int]:
+        """Joint assignment to mapped landmarks; returns the observations left over."""
+        cfg = self.config.association
+        live = [lm for lm in self.landmarks.values() if lm.merged_into is None]
+        if not frame.observations or not live:
+            return list(range(len(frame.observations)))
+        means = np.array([lm.mean for lm in live])
+        costs = np.full((len(frame.observations), len(live)), np.inf)
+        for row, (obs, (w_xy, w_cov)) in enumerate(zip(frame.observations, world, strict=True)):
+            near = np.flatnonzero(np.hypot(*(means - w_xy).T) <= cfg.candidate_radius_m)
+            for column in near:
+                landmark = live[column]
+                if not self._compatible(obs, landmark.cls, landmark.role):
+                    continue
+                costs[row, column] = mahalanobis2(landmark.mean - w_xy,
+                                               self._landmark_covariance(landmark) + w_cov)
+        pairs = assign(costs, cfg.gate_chi2)
+        taken = set()
+        for row, col in pairs:
+            landmark = live[col]
+            obs = frame.observations[row]
+            xy, cov = anchored[row]
+            record = MeasurementRecord(keyframe, landmark.id, xy, cov,
+                                       true_object_id=obs.true_object_id,
+                                       observation_id=obs.observation_id)
+            self.graph.add_measurement(record)
+            self._since_check.append(record)
+            self._note(landmark, obs)
+            self._touched.add(landmark.id)
+            self.stats.associated += 1
+            taken.add(row)
+        return [row for row in range(len(frame.observations)) if row not in taken]
+
+    def _note(self, landmark: Landmark, obs: PlanarObservation) -> None:
+        landmark.classes[obs.cls] += 1
+        landmark.frames.add(self._frame)
+        landmark.true_ids[obs.true_object_id] += 1
+
+    def _landmark_covariance(self, landmark: Landmark) -> NDArray[np.float64]:
+        every = self.config.association.marginal_refresh_keyframes
+        if self.graph.keyframes - 1 - landmark.covariance_keyframe >= every:
+            landmark.covariance = self.graph.landmark_covariance(landmark.id)
+            landmark.covariance_keyframe = self.graph.keyframes - 1
+        return landmark.covariance
+
+    def _associate_tentatives(self, frame: PlanarFrame, keyframe: int,
+                              anchored: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
+                              world: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
+                              free: list[int]) -> None:
+        cfg = self.config.association
+        tracks = list(self.tentatives.values())
+        costs = np.full((len(free), len(tracks)), np.inf)
+        for i, row in enumerate(free):
+            obs = frame.observations[row]
+            w_xy, w_cov = world[row]
+            for j, track in enumerate(tracks):
+                if self._frame in track.frames or \
+                        not self._compatible(obs, track.classes.most_common(1)[0][0], track.role):
+                    continue
+                if np.hypot(*(track.mean - w_xy)) > cfg.candidate_radius_m:
+                    continue
+                costs[i, j] = mahalanobis2(track.mean - w_xy, track.covariance + w_cov)
+        matched = dict(assign(costs, cfg.gate_chi2))
+        for i, row in enumerate(free):
+            obs = frame.observations[row]
+            xy, cov = anchored[row]
+            w_xy, w_cov = world[row]
+            record = MeasurementRecord(keyframe, -1, xy, cov, true_object_id=obs.true_object_id,
+                                       observation_id=obs.observation_id)
+            if i in matched:
+                track = tracks[matched[i]]
+                track.mean, track.covariance = information_fuse(track.mean, track.covariance,
+                                                                w_xy, w_cov)
+                self.stats.tentative_hits += 1
+            else:
+                track = Tentative(self._next_tentative, obs.role, w_xy, w_cov, frame.t)
+                self._next_tentative += 1
+                self.tentatives[track.id] = track
+            track.classes[obs.cls] += 1
+            track.frames.add(self._frame)
+            track.last_t = frame.t
+            track.buffered.append(record)
+            if len(track.frames) >= cfg.confirm_hits:
+                self._confirm(track, frame.observations[row])
+
+    def _confirm(self, track: Tentative, last: PlanarObservation) -> None:
+        landmark = Landmark(self._next_landmark, track.role, mean=track.mean.copy(),
+                            covariance=track.covariance.copy(),
+                            covariance_keyframe=self.graph.keyframes - 1)
+        self._next_landmark += 1
+        self.graph.add_landmark(landmark.id, track.mean)
+        for record in track.buffered:
+            record.landmark = landmark.id
+            self.graph.add_measurement(record)
+            self._since_check.append(record)
+        landmark.classes = track.classes
+        landmark.frames = track.frames
+        landmark.true_ids = Counter(r.true_object_id for r in track.buffered)
+        self.landmarks[landmark.id] = landmark
+        self._touched.add(landmark.id)
+        del self.tentatives[track.id]
+        self.stats.confirmed += 1
+        log.debug("landmark %d (%s) confirmed after %d frames", landmark.id, last.cls,
+                  len(track.frames))
+
+    def _expire(self, t: float) -> None:
+        timeout = self.config.association.tentative_timeout_s
+        for track in [tr for tr in self.tentatives.values() if t - tr.last_t > timeout]:
+            self.expired_records.extend(track.buffered)
+            self.stats.expired += 1
+            self.stats.expired_observations += len(track.buffered)
+            self.stats.expired_true_ids.update(r.true_object_id for r in track.buffered)
+            del self.tentatives[track.id]
+
+    def _refresh_touched(self) -> None:
+        self._merge_dirty |= self._touched
+        for landmark_id in self._touched:
+            self.landmarks[landmark_id].mean = self.graph.landmark(landmark_id)
+        self._touched = set()
+
+    # --- at each keyframe -------------------------------------------------------------------
+    def _after_keyframe(self) -> None:
+        for landmark_id in self._merge_dirty:
+            self.landmarks[landmark_id].mean = self.graph.landmark(landmark_id)
+        self._reject(self._since_check)
+        self._since_check = []
+        self._merge()
+
+    def _reject(self, records: list[MeasurementRecord]) -> None:
+        """Remove the factors of measurements that the optimised map proves wrong."""
+        limit = self.config.association.reject_chi2
+        poses: dict[int, Pose2] = {}
+        wrong = []
+        for record in records:
+            if record.removed or record.landmark < 0:
+                continue
+            landmark = self.landmarks[record.landmark]
+            if record.keyframe not in poses:
+                poses[record.keyframe] = self.graph.pose(record.keyframe)
+            pose = poses[record.keyframe]
+            predicted = rotation(pose[2]).T @ (landmark.mean - np.array(pose[:2]))
+            if mahalanobis2(predicted - record.xy, record.covariance) > limit:
+                wrong.append(record)
+        for record in wrong:
+            self.graph.remove_measurement(record)
+            landmark = self.landmarks[record.landmark]
+            landmark.true_ids[record.true_object_id] -= 1
+            self.stats.rejected += 1
+        if wrong:
+            log.debug("removed %d measurements proven wrong", len(wrong))
+            self.graph.update()
+            self._drop_orphans({r.landmark for r in wrong})
+
+    def _drop_orphans(self, candidates: set[int]) -> None:
+        """Forget landmarks left with no factor: iSAM2 drops a variable no factor uses."""
+        live = Counter(r.landmark for r in self.graph.measurements
+                       if not r.removed and r.landmark in candidates)
+        for landmark_id in candidates:
+            landmark = self.landmarks[landmark_id]
+            tied = landmark.merged_into is not None or any(
+                lm.merged_into == landmark_id for lm in self.landmarks.values())
+            if live[landmark_id] == 0 and not tied:
+                del self.landmarks[landmark_id]
+                self.graph.landmarks.discard(landmark_id)
+                self._merge_dirty.discard(landmark_id)
+                self.stats.dropped += 1
+
+    def _merge(self, everything: bool = False) -> None:
+        """Tie together two landmarks that are one object (never seen in one frame).
+
+        Only pairs with a landmark that changed since the last check are tested (all pairs
+        when ``everything``), with covariances as cached for gating: this runs every
+        keyframe and must not grow with the square of the map.
+        """
+        cfg = self.config.association
+        live = [lm for lm in self.landmarks.values() if lm.merged_into is None]
+        changed = live if everything else [lm for lm in live if lm.id in self._merge_dirty]
+        self._merge_dirty = set()
+        if len(live) < 2 or not changed:
+            return
+        means = np.array([lm.mean for lm in live])
+        tied = False
+        for first in changed:
+            if first.merged_into is not None:
+                continue
+            near = np.flatnonzero(np.hypot(*(means - first.mean).T) <= cfg.merge_radius_m)
+            for index in near:
+                second = live[index]
+                if second.id == first.id or second.merged_into is not None:
+                    continue
+                if not compatible(second.cls, second.role, first.cls, first.role,
+                                  cfg.seat_classes_interchangeable):
+                    continue
+                if first.frames & second.frames:
+                    continue
+                d2 = mahalanobis2(first.mean - second.mean, first.covariance + second.covariance)
+                if d2 > cfg.merge_chi2:
+                    continue
+                kept, gone = (first, second) if first.id < second.id else (second, first)
+                self.graph.tie_landmarks(kept.id, gone.id)
+                gone.merged_into = kept.id
+                kept.classes.update(gone.classes)
+                kept.frames |= gone.frames
+                kept.true_ids.update(gone.true_ids)
+                self.stats.merged += 1
+                tied = True
+                log.debug("landmarks %d and %d merged", kept.id, gone.id)
+                if gone is first:
+                    break
+        if tied:
+            self.graph.update()
+
+    # --- results ----------------------------------------------------------------------------
+    def finish(self) -> None:
+        """Settle the map: flush, re-check every measurement, merge, refresh covariances."""
+        self.graph.update()
+        for landmark in self.landmarks.values():
+            landmark.mean = self.graph.landmark(landmark.id)
+        self._reject([r for r in self.graph.measurements if not r.removed])
+        for landmark in self.landmarks.values():
+            landmark.mean = self.graph.landmark(landmark.id)
+            landmark.covariance = self.graph.landmark_covariance(landmark.id)
+        self._merge(everything=True)
+        for landmark in self.landmarks.values():
+            landmark.mean = self.graph.landmark(landmark.id)
+            landmark.covariance = self.graph.landmark_covariance(landmark.id)
+            landmark.covariance_keyframe = self.graph.keyframes - 1
+
+    def resolve(self, landmark_id: int) -> int:
+        """The landmark a (possibly merged) landmark id now stands for."""
+        while (merged := self.landmarks[landmark_id].merged_into) is not None:
+            landmark_id = merged
+        return landmark_id
+
+    def live_landmarks(self) -> list[Landmark]:
+        return [lm for lm in self.landmarks.values() if lm.merged_into is None]
+
+    def trajectory(self) -> list[tuple[float, Pose2]]:
+        return [(t, self.graph.pose(i)) for i, t in enumerate(self.keyframe_times)]

@@ -1,0 +1,180 @@
+"""The landmark backend: association rules, tentative landmarks, wrong-association removal,
+merging, outputs, and the acceptance figures on the simulated rooms (with the paper's EKF
+beside ours)."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seatcane.slam_run import run_slam
+from sim.venues import load_venue
+from slam.association import assign, compatible, mahalanobis2
+from slam.map_output import snapshot, write_landmarks_json, write_tum
+from slam.metrics import MappedObject, pairwise_agreement, score_association
+from slam.object_slam import ObjectSlam, PlanarFrame
+from slam.planar import PlanarObservation, between, compose
+
+SIGMA = 0.05  # m: the simulated observations below
+
+
+def _seen(world: dict[str, tuple[float, float]], pose: tuple[float, float, float],
+          rng: np.random.Generator, extra: list[PlanarObservation] | None = None
+          ) -> list[PlanarObservation]:
+    """What a pose sees of point objects, in its level frame, with σ = 5 cm."""
+    out = []
+    for name, (x, y) in world.items():
+        local = between(pose, (x, y, 0.0))
+        xy = np.array(local[:2]) + rng.normal(0.0, SIGMA, 2)
+        out.append(PlanarObservation("chair", xy, np.eye(2) * SIGMA**2, "seat",
+                                     true_object_id=name))
+    return out + (extra or [])
+
+
+def test_assignment_is_joint_and_gated() -> None:
+    # Two observations both nearest to landmark 0: the joint assignment gives one to each.
+    costs = np.array([[1.0, 4.0], [2.0, 8.0]])
+    assert sorted(assign(costs, gate=9.0)) == [(0, 1), (1, 0)]
+    # Outside the gate nothing is assigned; incompatible (inf) pairs never are.
+    assert assign(np.array([[20.0, np.inf]]), gate=9.0) == []
+    assert mahalanobis2(np.array([0.1, 0.0]), np.eye(2) * 0.01) == pytest.approx(1.0)
+    assert compatible("couch", "seat", "chair", "seat")
+    assert not compatible("couch", "seat", "chair", "seat", seats_interchangeable=False)
+    assert not compatible("person", "human", "chair", "seat")
+
+
+def test_false_detections_expire_and_chairs_are_kept_apart() -> None:
+    rng = np.random.default_rng(4)
+    # Two chairs 0.6 m apart (a table's pair) and one false detection seen only once.
+    world = {"a": (2.0, 0.3), "b": (2.0, -0.3)}
+    slam = ObjectSlam()
+    for k in range(40):
+        pose = (0.0, 0.0, math.radians(2.0 * k) - 0.4)
+        fake = [PlanarObservation("chair", np.array([1.0, 1.0]), np.eye(2) * SIGMA**2, "seat")] \
+            if k == 3 else []
+        slam.step(PlanarFrame(0.1 * k, pose, _seen(world, pose, rng, fake)))
+    slam.finish()
+    live = slam.live_landmarks()
+    assert len(live) == 2 and slam.stats.expired == 1
+    owners = sorted(lm.true_ids.most_common(1)[0][0] or "" for lm in live)
+    assert owners == ["a", "b"]
+    for lm in live:
+        assert len(lm.true_ids) == 1   # not one observation of the other chair
+
+
+def test_a_wrong_association_is_removed() -> None:
+    rng = np.random.default_rng(5)
+    world = {"a": (2.0, 0.0)}
+    slam = ObjectSlam()
+    for k in range(20):
+        pose = (0.0, 0.0, 0.0)
+        slam.step(PlanarFrame(0.1 * k, pose, _seen(world, pose, rng)))
+    landmark = slam.live_landmarks()[0]
+    # Force a measurement 1.5 m off into the graph, as a mistaken association would.
+    from slam.graph import MeasurementRecord
+
+    wrong = MeasurementRecord(0, landmark.id, np.array([2.0, 1.5]), np.eye(2) * SIGMA**2,
+                              true_object_id="elsewhere")
+    slam.graph.add_measurement(wrong)
+    slam.graph.update()
+    slam.finish()
+    assert wrong.removed and slam.stats.rejected >= 1
+    assert np.linalg.norm(slam.live_landmarks()[0].mean - np.array([2.0, 0.0])) < 0.05
+
+
+def test_two_landmarks_of_one_object_are_merged() -> None:
+    rng = np.random.default_rng(6)
+    slam = ObjectSlam()
+    # The chair is seen, then lost long enough that the odometry's error would split it;
+    # here a second landmark is started by hand to stand for that split.
+    world = {"a": (2.0, 0.0)}
+    for k in range(10):
+        slam.step(PlanarFrame(0.1 * k, (0.0, 0.0, 0.0), _seen(world, (0.0, 0.0, 0.0), rng)))
+    first = slam.live_landmarks()[0]
+    second_track_mean = first.mean + np.array([0.05, 0.0])
+    slam.graph.add_landmark(99, second_track_mean)
+    from slam.graph import MeasurementRecord
+    from slam.object_slam import Landmark
+
+    for _ in range(3):
+        slam.graph.add_measurement(MeasurementRecord(0, 99, np.array([2.03, 0.01]),
+                                                     np.eye(2) * SIGMA**2, true_object_id="a"))
+    slam.landmarks[99] = Landmark(99, "seat", Counter({"chair": 3}), {1000}, Counter({"a": 3}),
+                                  second_track_mean, np.eye(2) * 0.01, -10)
+    slam.graph.update()
+    slam.finish()
+    assert slam.stats.merged == 1 and len(slam.live_landmarks()) == 1
+    assert slam.resolve(99) == first.id
+
+
+def test_outputs_are_written(tmp_path: Path) -> None:
+    rng = np.random.default_rng(7)
+    slam = ObjectSlam()
+    world = {"a": (2.0, 0.5), "b": (1.0, -1.0)}
+    pose = (0.0, 0.0, 0.0)
+    for k in range(30):
+        pose = compose(pose, (0.05, 0.0, 0.01))
+        slam.step(PlanarFrame(0.1 * k, pose, _seen(world, pose, rng)))
+    slam.finish()
+    tum = write_tum(slam.trajectory(), tmp_path / "t.tum").read_text().splitlines()
+    assert len(tum) == slam.stats.keyframes and len(tum[0].split()) == 8
+    data = json.loads(write_landmarks_json(slam, tmp_path / "l.json").read_text())
+    assert {lm["class"] for lm in data["landmarks"]} == {"chair"}
+    assert all(np.linalg.eigvalsh(np.array(lm["covariance"])).min() > 0
+               for lm in data["landmarks"])
+    g2o = slam.graph.write_g2o(tmp_path / "g.g2o").read_text()
+    assert "VERTEX_SE2" in g2o and "EDGE_SE2" in g2o
+    assert len(snapshot(slam).landmarks) == 2
+
+
+def test_pairwise_agreement() -> None:
+    assert pairwise_agreement([0, 0, 1, 1], [5, 5, 7, 7]) == pytest.approx((1.0, 1.0, 1.0))
+    ari, precision, recall = pairwise_agreement([0, 0, 0, 0], [1, 1, 2, 2])
+    assert precision == pytest.approx(1 / 3) and recall == 1.0 and ari == pytest.approx(0.0)
+
+
+def test_score_counts_duplicates_and_misses() -> None:
+    truth = {"a": np.zeros(2), "b": np.ones(2), "c": np.full(2, 5.0)}
+    mapped = [MappedObject(np.zeros(2), Counter({"a": 5})),
+              MappedObject(np.array([0.1, 0.0]), Counter({"a": 2, "b": 1})),
+              MappedObject(np.ones(2), Counter({"b": 4, None: 1}))]
+    score = score_association(mapped, Counter({"c": 3}), truth, seats=["a"])
+    assert score.duplicates == 1 and score.duplicate_seats == 1 and score.missed == 1
+    assert score.precision == pytest.approx(11 / 13)
+    assert score.recall == pytest.approx((5 + 4) / (7 + 5 + 3))
+
+
+@pytest.mark.parametrize("room", ["room1", "room2", "room3"])
+def test_rooms_meet_the_acceptance_with_the_ekf_beside(room: str,
+                                                       capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    """Ten seeds per room with the default detector noise. Precision and recall are the
+    means of the ten runs; the seat RMSE is taken over the seats of all ten; no run may have
+    a duplicate seat landmark."""
+    venue = load_venue(room)
+    ours: Counter[str] = Counter()
+    ekf: Counter[str] = Counter()
+    seat_sq: dict[str, list[float]] = {"ours": [], "ekf": []}
+    for seed in range(10):
+        run = run_slam(venue, seed=seed)
+        assert run.ours["duplicate_seats"] == 0, f"seed {seed}"
+        for name, figures, tally in (("ours", run.ours, ours), ("ekf", run.baseline_ekf, ekf)):
+            tally["precision"] += float(figures["association_precision"])
+            tally["recall"] += float(figures["association_recall"])
+            tally["duplicates"] += int(figures["duplicate_landmarks"])
+            seat_sq[name].append(float(figures["seat_rmse_m"]) ** 2)
+    ours_rmse = math.sqrt(float(np.mean(seat_sq["ours"])))
+    ekf_rmse = math.sqrt(float(np.mean(seat_sq["ekf"])))
+    with capsys.disabled():
+        print(f"\n{room}: ours P {ours['precision'] / 10:.3f} R {ours['recall'] / 10:.3f} "
+              f"dup {ours['duplicates']} seat RMSE {ours_rmse:.3f} m | EKF P "
+              f"{ekf['precision'] / 10:.3f} R {ekf['recall'] / 10:.3f} dup "
+              f"{ekf['duplicates']} seat RMSE {ekf_rmse:.3f} m")
+    assert ours["precision"] / 10 >= 0.99
+    assert ours["recall"] / 10 >= 0.95
+    assert ours_rmse <= 0.10
