@@ -51,3 +51,82 @@ def information_fuse(mean_a: NDArray[np.float64], cov_a: NDArray[np.float64],
     mean = mean_a + gain @ (mean_b - mean_a)
     cov = (np.eye(2) - gain) @ cov_a
     return mean, 0.5 * (cov + cov.T)
+
+
+def rigid_from_two(local_a: NDArray[np.float64], local_b: NDArray[np.float64],
+                   world_a: NDArray[np.float64], world_b: NDArray[np.float64]
+                   ) -> tuple[float, float, float]:
+    """The planar pose that maps two points seen locally onto two world points."""
+    local = local_b - local_a
+    world = world_b - world_a
+    yaw = float(np.arctan2(world[1], world[0]) - np.arctan2(local[1], local[0]))
+    c, s = np.cos(yaw), np.sin(yaw)
+    t = world_a - np.array([c * local_a[0] - s * local_a[1], s * local_a[0] + c * local_a[1]])
+    return float(t[0]), float(t[1]), float(np.arctan2(s, c))
+
+
+def best_pose_hypothesis(local: NDArray[np.float64], local_var: NDArray[np.float64],
+                         candidates: list[NDArray[np.intp]], means: NDArray[np.float64],
+                         mean_var: NDArray[np.float64], prior: tuple[float, float, float],
+                         prior_cov: NDArray[np.float64], gate: float, pose_gate: float,
+                         max_hypotheses: int = 400) -> tuple[tuple[float, float, float], int]:
+    """Relocalisation for association under a large pose uncertainty (joint compatibility
+    by hypothesis and test, in the spirit of JCBB but linear in the hypotheses tried).
+
+    Each hypothesis is the pose that maps two observations onto two candidate landmarks of
+    consistent spacing (or, with one observation, one landmark at the prior's heading); it is
+    kept when the prior allows it (χ² ``pose_gate``, 3 dof) and scored by how many
+    observations then fall within the tight gate of one of their candidates, the variances
+    taken isotropic (``local_var`` per observation, ``mean_var`` per landmark). Returns the
+    best pose and its inlier count (0 when no hypothesis passes).
+    """
+    n = len(local)
+    hypotheses: list[tuple[float, float, float]] = []
+    spread = 3.0 * np.sqrt(local_var[:, None] + local_var[None, :])
+    for i in range(n):
+        for j in range(i + 1, n):
+            separation = float(np.hypot(*(local[j] - local[i])))
+            if separation < 0.3 or not len(candidates[i]) or not len(candidates[j]):
+                continue
+            ci, cj = candidates[i], candidates[j]
+            gaps = np.hypot(*(means[ci][:, None, :] - means[cj][None, :, :]).transpose(2, 0, 1))
+            for a, b in zip(*np.nonzero(np.abs(gaps - separation) <= spread[i, j]),
+                            strict=True):
+                if ci[a] != cj[b]:
+                    hypotheses.append(rigid_from_two(local[i], local[j], means[ci[a]],
+                                                     means[cj[b]]))
+                if len(hypotheses) >= max_hypotheses:
+                    break
+    if not hypotheses:   # one observation, or no consistent pair: keep the prior's heading
+        c, s = np.cos(prior[2]), np.sin(prior[2])
+        rot = np.array([[c, -s], [s, c]])
+        for i in range(n):
+            for index in candidates[i][:max_hypotheses]:
+                t = means[index] - rot @ local[i]
+                hypotheses.append((float(t[0]), float(t[1]), prior[2]))
+    if not hypotheses:
+        return prior, 0
+    poses = np.array(hypotheses)
+    # The prior's gate, in the world frame (the heading error wrapped).
+    error = poses - np.array(prior)
+    error[:, 2] = np.remainder(error[:, 2] + np.pi, 2 * np.pi) - np.pi
+    information = np.linalg.inv(prior_cov + np.diag([1e-6, 1e-6, 1e-8]))
+    allowed = np.einsum("hi,ij,hj->h", error, information, error) <= pose_gate
+    if not allowed.any():
+        return prior, 0
+    poses = poses[allowed]
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    world = np.stack([poses[:, None, 0] + c[:, None] * local[None, :, 0]
+                      - s[:, None] * local[None, :, 1],
+                      poses[:, None, 1] + s[:, None] * local[None, :, 0]
+                      + c[:, None] * local[None, :, 1]], axis=-1)    # H × n × 2
+    inliers = np.zeros(len(poses), dtype=np.int64)
+    for i in range(n):
+        if not len(candidates[i]):
+            continue
+        d2 = np.sum((world[:, i, None, :] - means[candidates[i]][None, :, :]) ** 2, axis=-1)
+        d2 /= local_var[i] + mean_var[candidates[i]][None, :]
+        inliers += (d2.min(axis=1) <= gate).astype(np.int64)
+    best = int(inliers.argmax())
+    return (float(poses[best, 0]), float(poses[best, 1]), float(poses[best, 2])), \
+        int(inliers[best])

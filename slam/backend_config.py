@@ -14,8 +14,10 @@ from pydantic import BaseModel, ConfigDict, Field
 # The world frame is the first keyframe: its prior only pins the gauge.
 PRIOR_XY_SIGMA_M = 1e-3
 PRIOR_YAW_SIGMA_RAD = 1e-3
-# Two landmarks found to be one object are tied by a stiff zero-offset factor.
-MERGE_TIE_SIGMA_M = 1e-3
+# Two landmarks found to be one object are tied by a stiff zero-offset factor (1 cm:
+MERGE_TIE_SIGMA_M = 0.01  # stiffer makes the system ill-conditioned for Cholesky
+# A landmark whose every measurement was proven wrong is held by a prior this loose.
+ORPHAN_PRIOR_SIGMA_M = 100.0
 # A measurement factor is never trusted more than this, whatever the observation claims.
 MIN_MEASUREMENT_SIGMA_M = 0.01
 
@@ -48,8 +50,11 @@ class AssociationConfig(BaseModel):
     # χ² gate on the 2-D innovation: 13.8 is the 0.999 quantile (2 dof). Wide, because the
     # Hungarian assignment then picks the best of the gated pairs jointly.
     gate_chi2: float = Field(13.8, gt=0)
-    # Landmarks farther than this from the observation are not even gated (saves marginals).
+    # Landmarks farther than this (plus 3σ of the pose) from the observation are not gated.
     candidate_radius_m: float = Field(2.5, gt=0)
+    # A landmark seen within this many keyframes is associated frame by frame (gated through
+    # the odometry chain since); an older one only through loop closure's map matching.
+    recent_keyframes: int = Field(30, ge=0)
     # Tentative landmarks: seen in this many frames to enter the graph; forgotten when not
     # seen for this long before that (a false detection does not come back).
     confirm_hits: int = Field(3, ge=1)
@@ -71,22 +76,24 @@ class AssociationConfig(BaseModel):
 
 
 class LoopClosureConfig(BaseModel):
+    """Loop closure: matching the landmarks seen lately to those not seen for long, and
+    merging landmarks that turn out to be one object. Disabled, neither happens (for
+    measuring what loop closure brings)."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     enabled: bool = True
-    # Candidate keyframes: this close by the current estimate, and this much older.
-    search_radius_m: float = Field(3.0, gt=0)
-    min_age_keyframes: int = Field(30, ge=1)
-    voxel_m: float = Field(0.05, gt=0)
-    # Accept a registration when this share of points has a neighbour within 2 voxels and
-    # their RMS distance is small.
-    min_fitness: float = Field(0.5, ge=0, le=1)
-    max_rmse_m: float = Field(0.05, gt=0)
-    # The accepted transform's noise, wrapped in a Cauchy kernel so a false loop cannot
-    # wreck the map.
-    sigma_xy_m: float = Field(0.05, gt=0)
-    sigma_yaw_rad: float = Field(math.radians(1.0), gt=0)
-    cauchy_k: float = Field(1.0, gt=0)
+    every_keyframes: int = Field(5, ge=1)
+    # Old landmarks within this (plus 3σ of the pose) of the current pose are matched.
+    search_radius_m: float = Field(6.0, gt=0)
+    # A match needs this many landmark pairs brought together by one rigid transform.
+    min_matches: int = Field(4, ge=2)
+    # How well two maps of one place agree, per landmark (σ), the χ² a pair must pass
+    # (0.95, 2 dof: tight, a false loop is worse than a missed one), and the rotation
+    # between the maps beyond 3σ of the pose's heading the drift may explain.
+    match_sigma_m: float = Field(0.1, gt=0)
+    match_chi2: float = Field(5.99, gt=0)
+    max_rotation_rad: float = Field(math.radians(5.0), gt=0)
 
 
 class BackendConfig(BaseModel):

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from slam.backend_config import (
     MERGE_TIE_SIGMA_M,
     MIN_MEASUREMENT_SIGMA_M,
+    ORPHAN_PRIOR_SIGMA_M,
     PRIOR_XY_SIGMA_M,
     PRIOR_YAW_SIGMA_RAD,
     BackendConfig,
@@ -115,6 +116,12 @@ class LandmarkGraph:
         """Two landmarks are one object: a stiff zero-offset factor joins them."""
         noise = gtsam.noiseModel.Isotropic.Sigma(2, MERGE_TIE_SIGMA_M)
         self._add(gtsam.BetweenFactorPoint2(L(kept), L(merged), np.zeros(2), noise), None)
+
+    def pin_landmark(self, landmark: int, where: NDArray[np.float64]) -> None:
+        """A loose prior on a landmark about to lose its last measurement."""
+        noise = gtsam.noiseModel.Isotropic.Sigma(2, ORPHAN_PRIOR_SIGMA_M)
+        self._add(gtsam.PriorFactorPoint2(L(landmark), np.asarray(where, dtype=float), noise),
+                  None)
 
     def remove_measurement(self, record: MeasurementRecord) -> None:
         if record.removed:

@@ -21,7 +21,13 @@ import gtsam
 import numpy as np
 from numpy.typing import NDArray
 
-from slam.association import assign, compatible, information_fuse, mahalanobis2
+from slam.association import (
+    assign,
+    best_pose_hypothesis,
+    compatible,
+    information_fuse,
+    mahalanobis2,
+)
 from slam.backend_config import BackendConfig, OdometryNoise
 from slam.graph import LandmarkGraph, MeasurementRecord
 from slam.planar import (
@@ -35,6 +41,9 @@ from slam.planar import (
 )
 
 log = logging.getLogger(__name__)
+
+# A relocalised pose must be one the prior allows: χ² 0.999 quantile, 3 dof.
+POSE_GATE_CHI2 = 16.27
 
 
 @dataclass(frozen=True)
@@ -61,6 +70,10 @@ class Landmark:
     covariance: NDArray[np.float64] = field(default_factory=lambda: np.eye(2))
     covariance_keyframe: int = -1
     merged_into: int | None = None
+    last_keyframe: int = 0       # the latest keyframe that saw it
+    # Its uncertainty relative to the poses that saw it (their measurements fused), for
+    # gating while the chain of odometry since then is short.
+    local_covariance: NDArray[np.float64] = field(default_factory=lambda: np.eye(2))
 
     @property
     def cls(self) -> str:
@@ -83,6 +96,7 @@ class Tentative:
     classes: Counter[str] = field(default_factory=Counter)
     frames: set[int] = field(default_factory=set)
     buffered: list[MeasurementRecord] = field(default_factory=list)
+    last_keyframe: int = 0
 
 
 @dataclass
@@ -129,6 +143,10 @@ class ObjectSlam:
         self._keyframe_odometry: Pose2 = (0.0, 0.0, 0.0)
         self._keyframe_t = 0.0
         self._pose_covariance = np.zeros((3, 3))
+        # Cumulative odometry variance along the keyframe chain (x-y per axis, yaw), so the
+        # uncertainty between two keyframes is a difference.
+        self._chain_xy: list[float] = [0.0]
+        self._chain_yaw: list[float] = [0.0]
         self._previous_odometry: Pose2 = (0.0, 0.0, 0.0)
         self._given_covariance: NDArray[np.float64] | None = None  # since the keyframe
         self._next_landmark = 0
@@ -151,7 +169,7 @@ class ObjectSlam:
         anchored = [self._anchor(obs, delta, delta_cov) for obs in frame.observations]
         keyframe_pose = self.graph.pose(keyframe)
         world = [self._to_world(keyframe_pose, xy, cov) for xy, cov in anchored]
-        free = self._associate_landmarks(frame, keyframe, anchored, world)
+        free = self._associate_landmarks(frame, keyframe, keyframe_pose, anchored, world)
         self._associate_tentatives(frame, keyframe, anchored, world, free)
         self._expire(frame.t)
         self.graph.update()
@@ -187,7 +205,10 @@ class ObjectSlam:
                             kf.distance_m, kf.angle_rad, kf.interval_s):
             delta = between(self._keyframe_odometry, frame.odometry)
             guess = compose(self.graph.pose(self.graph.keyframes - 1), delta)
-            self.graph.add_pose(delta, self._delta_covariance(delta, frame.t), guess)
+            step_cov = self._delta_covariance(delta, frame.t)
+            self.graph.add_pose(delta, step_cov, guess)
+            self._chain_xy.append(self._chain_xy[-1] + 0.5 * float(step_cov[0, 0] + step_cov[1, 1]))
+            self._chain_yaw.append(self._chain_yaw[-1] + float(step_cov[2, 2]))
             if self._given_covariance is not None:
                 self._given_covariance = np.zeros((3, 3))
         else:
@@ -211,36 +232,62 @@ class ObjectSlam:
         cov = r @ obs.covariance @ r.T + jacobian @ delta_cov @ jacobian.T
         return xy, cov
 
-    def _to_world(self, pose: Pose2, xy: NDArray[np.float64], cov: NDArray[np.float64]
+    @staticmethod
+    def _to_world(pose: Pose2, xy: NDArray[np.float64], cov: NDArray[np.float64]
                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World position at the pose estimate, with the measurement's own covariance only
+        (the pose's uncertainty enters the gates, relative to each landmark)."""
         r = rotation(pose[2])
+        return transform_point(pose, xy), r @ cov @ r.T
+
+    def _innovation_covariance(self, landmark: Landmark, keyframe: int, pose: Pose2,
+                               xy: NDArray[np.float64], measured: NDArray[np.float64]
+                               ) -> NDArray[np.float64]:
+        """S of the innovation landmark − pose ⊕ xy, for a landmark seen lately.
+
+        The landmark and the pose are correlated through the short odometry chain since it
+        was last seen: S is the landmark's own uncertainty, the chain's, and the
+        measurement's. (The pose's absolute marginal would count the drift before the
+        landmark was first seen, which the two share, and open the gate to its neighbours.)
+        """
         jacobian = point_jacobian_wrt_pose(pose, xy)
-        return (transform_point(pose, xy),
-                r @ cov @ r.T + jacobian @ self._pose_covariance @ jacobian.T)
+        since = landmark.last_keyframe
+        rel = np.diag([self._chain_xy[keyframe] - self._chain_xy[since]] * 2
+                      + [self._chain_yaw[keyframe] - self._chain_yaw[since]])
+        return landmark.local_covariance + measured + jacobian @ rel @ jacobian.T
 
     def _compatible(self, obs: PlanarObservation, cls: str, role: str) -> bool:
         return compatible(obs.cls, obs.role, cls, role,
                           self.config.association.seat_classes_interchangeable)
 
-    def _associate_landmarks(self, frame: PlanarFrame, keyframe: int,
+    def _associate_landmarks(self, frame: PlanarFrame, keyframe: int, keyframe_pose: Pose2,
                              anchored: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
                              world: list[tuple[NDArray[np.float64], NDArray[np.float64]]]
                              ) -> list[int]:
-        """Joint assignment to mapped landmarks; returns the observations left over."""
+        """Joint assignment to the landmarks seen lately; returns the observations left.
+
+        Landmarks not seen for long are not candidates here: after a long excursion the
+        drift puts several of them inside any honest gate, and independent choices would be
+        inconsistent. They are found again by matching the local map to the old one
+        (``_close_loops``), which ties the pairs and closes the loop.
+        """
         cfg = self.config.association
         live = [lm for lm in self.landmarks.values() if lm.merged_into is None]
         if not frame.observations or not live:
             return list(range(len(frame.observations)))
         means = np.array([lm.mean for lm in live])
         costs = np.full((len(frame.observations), len(live)), np.inf)
+        recent = np.array([keyframe - lm.last_keyframe <= cfg.recent_keyframes for lm in live])
         for row, (obs, (w_xy, w_cov)) in enumerate(zip(frame.observations, world, strict=True)):
-            near = np.flatnonzero(np.hypot(*(means - w_xy).T) <= cfg.candidate_radius_m)
+            xy = anchored[row][0]
+            near = np.flatnonzero(recent & (np.hypot(*(means - w_xy).T)
+                                            <= cfg.candidate_radius_m))
             for column in near:
                 landmark = live[column]
-                if not self._compatible(obs, landmark.cls, landmark.role):
-                    continue
-                costs[row, column] = mahalanobis2(landmark.mean - w_xy,
-                                               self._landmark_covariance(landmark) + w_cov)
+                if self._compatible(obs, landmark.cls, landmark.role):
+                    costs[row, column] = mahalanobis2(
+                        landmark.mean - w_xy,
+                        self._innovation_covariance(landmark, keyframe, keyframe_pose, xy, w_cov))
         pairs = assign(costs, cfg.gate_chi2)
         taken = set()
         for row, col in pairs:
@@ -253,6 +300,9 @@ class ObjectSlam:
             self.graph.add_measurement(record)
             self._since_check.append(record)
             self._note(landmark, obs)
+            landmark.last_keyframe = keyframe
+            landmark.local_covariance = information_fuse(
+                landmark.mean, landmark.local_covariance, world[row][0], world[row][1])[1]
             self._touched.add(landmark.id)
             self.stats.associated += 1
             taken.add(row)
@@ -306,6 +356,7 @@ class ObjectSlam:
             track.classes[obs.cls] += 1
             track.frames.add(self._frame)
             track.last_t = frame.t
+            track.last_keyframe = keyframe
             track.buffered.append(record)
             if len(track.frames) >= cfg.confirm_hits:
                 self._confirm(track, frame.observations[row])
@@ -313,7 +364,9 @@ class ObjectSlam:
     def _confirm(self, track: Tentative, last: PlanarObservation) -> None:
         landmark = Landmark(self._next_landmark, track.role, mean=track.mean.copy(),
                             covariance=track.covariance.copy(),
-                            covariance_keyframe=self.graph.keyframes - 1)
+                            covariance_keyframe=self.graph.keyframes - 1,
+                            last_keyframe=track.last_keyframe,
+                            local_covariance=track.covariance.copy())
         self._next_landmark += 1
         self.graph.add_landmark(landmark.id, track.mean)
         for record in track.buffered:
@@ -351,7 +404,10 @@ class ObjectSlam:
             self.landmarks[landmark_id].mean = self.graph.landmark(landmark_id)
         self._reject(self._since_check)
         self._since_check = []
-        self._merge()
+        if self.config.loop_closure.enabled:
+            if self.graph.keyframes % self.config.loop_closure.every_keyframes == 0:
+                self._close_loops()
+            self._merge()
 
     def _reject(self, records: list[MeasurementRecord]) -> None:
         """Remove the factors of measurements that the optimised map proves wrong."""
@@ -375,20 +431,91 @@ class ObjectSlam:
             self.stats.rejected += 1
         if wrong:
             log.debug("removed %d measurements proven wrong", len(wrong))
-            self.graph.update()
             self._drop_orphans({r.landmark for r in wrong})
+            self.graph.update()
+
+    def _close_loops(self) -> None:
+        """Match the landmarks seen lately to those not seen for long, as rigid maps.
+
+        A rigid transform from two pairs of landmarks of consistent spacing (hypothesis and
+        test, as in ``best_pose_hypothesis``) must bring at least ``min_matches`` of the
+        recent landmarks onto old ones of a compatible class; the pairs are then tied, and
+        iSAM2 distributes the correction over the loop.
+        """
+        cfg = self.config.association
+        loop = self.config.loop_closure
+        keyframe = self.graph.keyframes - 1
+        live = [lm for lm in self.landmarks.values() if lm.merged_into is None]
+        recent = [lm for lm in live if keyframe - lm.last_keyframe <= cfg.recent_keyframes]
+        # Old: not seen for twice the recent window, so the two maps do not overlap in time.
+        old = [lm for lm in live if keyframe - lm.last_keyframe > 2 * cfg.recent_keyframes]
+        if len(recent) < loop.min_matches or len(old) < loop.min_matches:
+            return
+        pose_cov = self._pose_covariance
+        reach = loop.search_radius_m + 3.0 * math.sqrt(float(np.trace(pose_cov[:2, :2])))
+        centre = np.array(self.graph.pose(keyframe)[:2])
+        old = [lm for lm in old if np.hypot(*(lm.mean - centre)) <= reach]
+        if len(old) < loop.min_matches:
+            return
+        local = np.array([lm.mean for lm in recent])
+        means = np.array([lm.mean for lm in old])
+        match_var = loop.match_sigma_m ** 2
+        candidates = [np.array([j for j, o in enumerate(old)
+                                if compatible(r.cls, r.role, o.cls, o.role,
+                                              cfg.seat_classes_interchangeable)
+                                and np.hypot(*(o.mean - r.mean)) <= reach], dtype=np.intp)
+                      for r in recent]
+        # The shift between the maps is the drift: the pose's own uncertainty bounds it.
+        shift_var = 9.0 * float(np.trace(pose_cov[:2, :2])) + loop.match_sigma_m**2
+        turn_var = 9.0 * float(pose_cov[2, 2]) + loop.max_rotation_rad**2
+        transform, inliers = best_pose_hypothesis(
+            local, np.full(len(recent), match_var), candidates, means,
+            np.full(len(old), match_var), (0.0, 0.0, 0.0),
+            np.diag([shift_var, shift_var, turn_var]), loop.match_chi2, POSE_GATE_CHI2)
+        if inliers < loop.min_matches:
+            return
+        costs = np.full((len(recent), len(old)), np.inf)
+        for row, landmark in enumerate(recent):
+            moved = transform_point(transform, landmark.mean)
+            for column in candidates[row]:
+                costs[row, column] = float(np.sum((means[column] - moved) ** 2)) \
+                    / (2 * match_var)
+        pairs = [(r, c) for r, c in assign(costs, loop.match_chi2)
+                 if not recent[r].frames & old[c].frames]
+        if len(pairs) < loop.min_matches:
+            return
+        for row, column in pairs:
+            kept, gone = old[column], recent[row]
+            self.graph.tie_landmarks(kept.id, gone.id)
+            gone.merged_into = kept.id
+            kept.classes.update(gone.classes)
+            kept.frames |= gone.frames
+            kept.true_ids.update(gone.true_ids)
+            kept.last_keyframe = keyframe
+            kept.local_covariance = gone.local_covariance.copy()
+            self.stats.merged += 1
+        self.stats.loop_closures += 1
+        log.info("loop closed: %d recent landmarks matched to old ones (shift %.2f m, %.1f°)",
+                 len(pairs), math.hypot(transform[0], transform[1]),
+                 math.degrees(transform[2]))
+        self.graph.update()
+        for landmark in self.live_landmarks():
+            landmark.mean = self.graph.landmark(landmark.id)
 
     def _drop_orphans(self, candidates: set[int]) -> None:
-        """Forget landmarks left with no factor: iSAM2 drops a variable no factor uses."""
+        """Forget landmarks left with no measurement. iSAM2 cannot delete a variable, and one
+        without factors makes the system indeterminate: a loose prior keeps it defined."""
         live = Counter(r.landmark for r in self.graph.measurements
                        if not r.removed and r.landmark in candidates)
         for landmark_id in candidates:
             landmark = self.landmarks[landmark_id]
             tied = landmark.merged_into is not None or any(
                 lm.merged_into == landmark_id for lm in self.landmarks.values())
+            if live[landmark_id] == 0:
+                # Tied or not: two tied landmarks without a measurement are indeterminate too.
+                self.graph.pin_landmark(landmark_id, landmark.mean)
             if live[landmark_id] == 0 and not tied:
                 del self.landmarks[landmark_id]
-                self.graph.landmarks.discard(landmark_id)
                 self._merge_dirty.discard(landmark_id)
                 self.stats.dropped += 1
 
@@ -420,7 +547,8 @@ class ObjectSlam:
                     continue
                 if first.frames & second.frames:
                     continue
-                d2 = mahalanobis2(first.mean - second.mean, first.covariance + second.covariance)
+                d2 = mahalanobis2(first.mean - second.mean, self._landmark_covariance(first)
+                                  + self._landmark_covariance(second))
                 if d2 > cfg.merge_chi2:
                     continue
                 kept, gone = (first, second) if first.id < second.id else (second, first)
@@ -447,7 +575,8 @@ class ObjectSlam:
         for landmark in self.landmarks.values():
             landmark.mean = self.graph.landmark(landmark.id)
             landmark.covariance = self.graph.landmark_covariance(landmark.id)
-        self._merge(everything=True)
+        if self.config.loop_closure.enabled:
+            self._merge(everything=True)
         for landmark in self.landmarks.values():
             landmark.mean = self.graph.landmark(landmark.id)
             landmark.covariance = self.graph.landmark_covariance(landmark.id)

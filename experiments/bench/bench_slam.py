@@ -70,7 +70,8 @@ def main() -> None:
               f"{np.median(isam):.2f} ms (ratio {np.median(window) / np.median(isam):.2f})")
     print(f"landmarks {len(slam.live_landmarks())}, keyframes {slam.stats.keyframes}, "
           f"associated {slam.stats.associated}, merged {slam.stats.merged}, rejected "
-          f"{slam.stats.rejected} (budget: median ≤ 5 ms at 1,000 keyframes, 200 landmarks)")
+          f"{slam.stats.rejected}, loop closures {slam.stats.loop_closures} (budget: median ≤ 5 ms "
+          "at 1,000 keyframes, 200 landmarks)")
 
 
 if __name__ == "__main__":

@@ -178,3 +178,65 @@ def test_rooms_meet_the_acceptance_with_the_ekf_beside(room: str,
     assert ours["precision"] / 10 >= 0.99
     assert ours["recall"] / 10 >= 0.95
     assert ours_rmse <= 0.10
+
+
+def _loop_walk(loop_closure: bool, seed: int = 3) -> tuple[float, int, ObjectSlam]:
+    """A 12 × 8 m rectangle walked twice at 0.4 m per keyframe past 40 irregularly placed
+    chairs, with an odometry heading bias of 0.5° per metre (the loop does not close by
+    itself). Returns the keyframe ATE, the duplicate landmarks and the backend."""
+    from slam.backend_config import BackendConfig, LoopClosureConfig
+
+    rng = np.random.default_rng(seed)
+    corners = [(0.0, 0.0), (12.0, 0.0), (12.0, 8.0), (0.0, 8.0)]
+    path = []
+    for lap in range(2):
+        for k in range(4):
+            (x0, y0), (x1, y1) = corners[k], corners[(k + 1) % 4]
+            steps = int(math.hypot(x1 - x0, y1 - y0) / 0.4)
+            heading = math.atan2(y1 - y0, x1 - x0)
+            path += [(x0 + (x1 - x0) * i / steps, y0 + (y1 - y0) * i / steps, heading)
+                     for i in range(steps)]
+        del lap
+    side = rng.uniform(-1.5, 1.5, 40)
+    along = rng.uniform(0, 40, 40)
+    chairs = []
+    for s, a in zip(side, along, strict=True):   # beside the rectangle's edges
+        edge = int(a // 10) % 4
+        (x0, y0), (x1, y1) = corners[edge], corners[(edge + 1) % 4]
+        u = (a % 10) / 10
+        nx, ny = -(y1 - y0) / math.hypot(x1 - x0, y1 - y0), (x1 - x0) / math.hypot(x1 - x0,
+                                                                                     y1 - y0)
+        chairs.append((x0 + u * (x1 - x0) + s * nx, y0 + u * (y1 - y0) + s * ny))
+    config = BackendConfig(loop_closure=LoopClosureConfig(enabled=loop_closure))
+    slam = ObjectSlam(config)
+    odometry, truth = path[0], path[0]
+    truths = []
+    for k, pose in enumerate(path):
+        step = between(truth, pose)
+        distance = math.hypot(step[0], step[1])
+        odometry = compose(odometry, (step[0] * 1.01, step[1] + rng.normal(0, 0.005),
+                                      step[2] + math.radians(0.5) * distance
+                                      + rng.normal(0, 0.002)))
+        truth = pose
+        world = {str(i): c for i, c in enumerate(chairs)
+                 if math.hypot(c[0] - pose[0], c[1] - pose[1]) < 3.5}
+        slam.step(PlanarFrame(3.0 * k, odometry, _seen(world, pose, rng)))
+        truths.append(pose)
+    slam.finish()
+    estimate = slam.trajectory()
+    from slam.metrics import ate_rmse
+
+    truth_at = [(t, truths[round(t / 3.0)]) for t, _ in estimate]
+    owners = Counter(lm.true_ids.most_common(1)[0][0] for lm in slam.live_landmarks())
+    return ate_rmse(estimate, truth_at), sum(n - 1 for n in owners.values()), slam
+
+
+def test_loop_closure_by_map_matching_cuts_the_drift() -> None:
+    with_ate, with_duplicates, slam = _loop_walk(loop_closure=True)
+    without_ate, without_duplicates, _ = _loop_walk(loop_closure=False)
+    print(f"\nloop: ATE {with_ate:.3f} m with loop closure ({slam.stats.loop_closures} "
+          f"closures, {with_duplicates} duplicates), {without_ate:.3f} m without "
+          f"({without_duplicates} duplicates)")
+    assert slam.stats.loop_closures >= 1
+    assert with_ate <= 0.3 * without_ate
+    assert with_duplicates < without_duplicates
