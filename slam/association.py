@@ -69,7 +69,8 @@ def best_pose_hypothesis(local: NDArray[np.float64], local_var: NDArray[np.float
                          candidates: list[NDArray[np.intp]], means: NDArray[np.float64],
                          mean_var: NDArray[np.float64], prior: tuple[float, float, float],
                          prior_cov: NDArray[np.float64], gate: float, pose_gate: float,
-                         max_hypotheses: int = 400) -> tuple[tuple[float, float, float], int]:
+                         max_hypotheses: int = 400, distinct_m: float = 1.0
+                         ) -> tuple[tuple[float, float, float], int, int]:
     """Relocalisation for association under a large pose uncertainty (joint compatibility
     by hypothesis and test, in the spirit of JCBB but linear in the hypotheses tried).
 
@@ -78,7 +79,9 @@ def best_pose_hypothesis(local: NDArray[np.float64], local_var: NDArray[np.float
     kept when the prior allows it (χ² ``pose_gate``, 3 dof) and scored by how many
     observations then fall within the tight gate of one of their candidates, the variances
     taken isotropic (``local_var`` per observation, ``mean_var`` per landmark). Returns the
-    best pose and its inlier count (0 when no hypothesis passes).
+    best pose, its inlier count (0 when no hypothesis passes) and the inlier count of the
+    best hypothesis more than ``distinct_m`` away from it (a rival: a row of chairs matches
+    itself shifted by one chair).
     """
     n = len(local)
     hypotheses: list[tuple[float, float, float]] = []
@@ -105,7 +108,7 @@ def best_pose_hypothesis(local: NDArray[np.float64], local_var: NDArray[np.float
                 t = means[index] - rot @ local[i]
                 hypotheses.append((float(t[0]), float(t[1]), prior[2]))
     if not hypotheses:
-        return prior, 0
+        return prior, 0, 0
     poses = np.array(hypotheses)
     # The prior's gate, in the world frame (the heading error wrapped).
     error = poses - np.array(prior)
@@ -113,7 +116,7 @@ def best_pose_hypothesis(local: NDArray[np.float64], local_var: NDArray[np.float
     information = np.linalg.inv(prior_cov + np.diag([1e-6, 1e-6, 1e-8]))
     allowed = np.einsum("hi,ij,hj->h", error, information, error) <= pose_gate
     if not allowed.any():
-        return prior, 0
+        return prior, 0, 0
     poses = poses[allowed]
     c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
     world = np.stack([poses[:, None, 0] + c[:, None] * local[None, :, 0]
@@ -128,5 +131,7 @@ def best_pose_hypothesis(local: NDArray[np.float64], local_var: NDArray[np.float
         d2 /= local_var[i] + mean_var[candidates[i]][None, :]
         inliers += (d2.min(axis=1) <= gate).astype(np.int64)
     best = int(inliers.argmax())
+    apart = np.hypot(poses[:, 0] - poses[best, 0], poses[:, 1] - poses[best, 1]) > distinct_m
+    rival = int(inliers[apart].max()) if apart.any() else 0
     return (float(poses[best, 0]), float(poses[best, 1]), float(poses[best, 2])), \
-        int(inliers[best])
+        int(inliers[best]), rival

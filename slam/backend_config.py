@@ -14,8 +14,11 @@ from pydantic import BaseModel, ConfigDict, Field
 # The world frame is the first keyframe: its prior only pins the gauge.
 PRIOR_XY_SIGMA_M = 1e-3
 PRIOR_YAW_SIGMA_RAD = 1e-3
-# Two landmarks found to be one object are tied by a stiff zero-offset factor (1 cm:
-MERGE_TIE_SIGMA_M = 0.01  # stiffer makes the system ill-conditioned for Cholesky
+# Two landmarks found to be one object are tied by a zero-offset factor, Cauchy-robust, so
+# a false tie gives way to the odometry instead of tearing the map (much stiffer makes the
+# system ill-conditioned for Cholesky).
+MERGE_TIE_SIGMA_M = 0.05
+MERGE_TIE_CAUCHY_K = 3.0   # in σ: a tie off by more than ~15 cm starts to give way
 # A landmark whose every measurement was proven wrong is held by a prior this loose.
 ORPHAN_PRIOR_SIGMA_M = 100.0
 # A measurement factor is never trusted more than this, whatever the observation claims.
@@ -87,13 +90,15 @@ class LoopClosureConfig(BaseModel):
     # Old landmarks within this (plus 3σ of the pose) of the current pose are matched.
     search_radius_m: float = Field(6.0, gt=0)
     # A match needs this many landmark pairs brought together by one rigid transform.
-    min_matches: int = Field(4, ge=2)
+    min_matches: int = Field(5, ge=2)
+    # ... and this many more than any rival transform more than a metre away.
+    min_margin: int = Field(2, ge=1)
     # How well two maps of one place agree, per landmark (σ), the χ² a pair must pass
-    # (0.95, 2 dof: tight, a false loop is worse than a missed one), and the rotation
-    # between the maps beyond 3σ of the pose's heading the drift may explain.
+    # (0.95, 2 dof: tight, a false loop is worse than a missed one), and a rotation between
+    # the maps allowed beyond the heading drift of the odometry chain.
     match_sigma_m: float = Field(0.1, gt=0)
     match_chi2: float = Field(5.99, gt=0)
-    max_rotation_rad: float = Field(math.radians(5.0), gt=0)
+    max_rotation_rad: float = Field(math.radians(2.0), gt=0)
 
 
 class BackendConfig(BaseModel):
@@ -106,4 +111,6 @@ class BackendConfig(BaseModel):
     # Huber kernel on landmark factors (in σ): a wrong association pulls only linearly.
     huber_k: float = Field(1.345, gt=0)
     relinearize_threshold: float = Field(0.01, gt=0)
-    relinearize_skip: int = Field(1, ge=1)
+    # Relinearise every 10th update (GTSAM's default): after a loop closure, relinearising
+    # every step re-eliminates most of the graph each frame.
+    relinearize_skip: int = Field(10, ge=1)

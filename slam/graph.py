@@ -18,6 +18,7 @@ from gtsam.symbol_shorthand import L, X
 from numpy.typing import NDArray
 
 from slam.backend_config import (
+    MERGE_TIE_CAUCHY_K,
     MERGE_TIE_SIGMA_M,
     MIN_MEASUREMENT_SIGMA_M,
     ORPHAN_PRIOR_SIGMA_M,
@@ -114,7 +115,9 @@ class LandmarkGraph:
 
     def tie_landmarks(self, kept: int, merged: int) -> None:
         """Two landmarks are one object: a stiff zero-offset factor joins them."""
-        noise = gtsam.noiseModel.Isotropic.Sigma(2, MERGE_TIE_SIGMA_M)
+        noise = gtsam.noiseModel.Robust.Create(
+            gtsam.noiseModel.mEstimator.Cauchy.Create(MERGE_TIE_CAUCHY_K),
+            gtsam.noiseModel.Isotropic.Sigma(2, MERGE_TIE_SIGMA_M))
         self._add(gtsam.BetweenFactorPoint2(L(kept), L(merged), np.zeros(2), noise), None)
 
     def pin_landmark(self, landmark: int, where: NDArray[np.float64]) -> None:
@@ -156,6 +159,12 @@ class LandmarkGraph:
         self._estimate = None
         if late:
             self.isam.update(gtsam.NonlinearFactorGraph(), gtsam.Values(), late)
+
+    def settle(self, iterations: int = 5) -> None:
+        """Extra iSAM2 iterations with nothing new: each relinearises what moved."""
+        for _ in range(iterations):
+            self.isam.update()
+        self._estimate = None
 
     def pose(self, index: int) -> Pose2:
         if self._new_values.exists(X(index)):

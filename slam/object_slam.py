@@ -142,7 +142,6 @@ class ObjectSlam:
         self.keyframe_times: list[float] = []
         self._keyframe_odometry: Pose2 = (0.0, 0.0, 0.0)
         self._keyframe_t = 0.0
-        self._pose_covariance = np.zeros((3, 3))
         # Cumulative odometry variance along the keyframe chain (x-y per axis, yaw), so the
         # uncertainty between two keyframes is a difference.
         self._chain_xy: list[float] = [0.0]
@@ -213,13 +212,12 @@ class ObjectSlam:
                 self._given_covariance = np.zeros((3, 3))
         else:
             return False
-        self.graph.update()
+        # No iSAM2 update here: the pose waits for this frame's measurements (one update
+        # per frame), and its estimate meanwhile is the guess.
         self._keyframe_odometry = frame.odometry
         self._keyframe_t = frame.t
         self.keyframe_times.append(frame.t)
         self.stats.keyframes = self.graph.keyframes
-        # The newest pose sits at the root of the Bayes tree: its marginal is cheap.
-        self._pose_covariance = self.graph.pose_covariance(self.graph.keyframes - 1)
         return True
 
     @staticmethod
@@ -451,32 +449,43 @@ class ObjectSlam:
         old = [lm for lm in live if keyframe - lm.last_keyframe > 2 * cfg.recent_keyframes]
         if len(recent) < loop.min_matches or len(old) < loop.min_matches:
             return
-        pose_cov = self._pose_covariance
+        # The newest pose sits at the root of the Bayes tree: its marginal is cheap.
+        pose_cov = self.graph.pose_covariance(keyframe)
         reach = loop.search_radius_m + 3.0 * math.sqrt(float(np.trace(pose_cov[:2, :2])))
         centre = np.array(self.graph.pose(keyframe)[:2])
         old = [lm for lm in old if np.hypot(*(lm.mean - centre)) <= reach]
         if len(old) < loop.min_matches:
             return
-        local = np.array([lm.mean for lm in recent])
-        means = np.array([lm.mean for lm in old])
+        # Both maps about the current position: the transform's translation is then the
+        # shift there (about the world origin a small turn would read as a large shift).
+        local = np.array([lm.mean for lm in recent]) - centre
+        means = np.array([lm.mean for lm in old]) - centre
         match_var = loop.match_sigma_m ** 2
         candidates = [np.array([j for j, o in enumerate(old)
                                 if compatible(r.cls, r.role, o.cls, o.role,
                                               cfg.seat_classes_interchangeable)
                                 and np.hypot(*(o.mean - r.mean)) <= reach], dtype=np.intp)
                       for r in recent]
-        # The shift between the maps is the drift: the pose's own uncertainty bounds it.
-        shift_var = 9.0 * float(np.trace(pose_cov[:2, :2])) + loop.match_sigma_m**2
-        turn_var = 9.0 * float(pose_cov[2, 2]) + loop.max_rotation_rad**2
-        transform, inliers = best_pose_hypothesis(
+        # The shift between the two maps is the drift of the odometry chain since the old
+        # landmarks were last seen: its variance bounds the transform (the heading's share
+        # acts through the loop's size). The absolute pose marginal would be far looser,
+        # and a corridor lined with chairs offers a shifted match at every chair.
+        since = min(lm.last_keyframe for lm in old)
+        drift_xy = self._chain_xy[keyframe] - self._chain_xy[since]
+        drift_yaw = self._chain_yaw[keyframe] - self._chain_yaw[since]
+        lever = max(float(np.hypot(*(np.array(self.graph.pose(i)[:2]) - centre)))
+                    for i in range(since, keyframe + 1, 5))
+        shift_var = drift_xy + lever**2 * drift_yaw + loop.match_sigma_m**2
+        turn_var = drift_yaw + loop.max_rotation_rad**2
+        transform, inliers, rival = best_pose_hypothesis(
             local, np.full(len(recent), match_var), candidates, means,
             np.full(len(old), match_var), (0.0, 0.0, 0.0),
             np.diag([shift_var, shift_var, turn_var]), loop.match_chi2, POSE_GATE_CHI2)
-        if inliers < loop.min_matches:
-            return
+        if inliers < loop.min_matches or rival > inliers - loop.min_margin:
+            return   # too few, or as good a match elsewhere: no loop is safer than a false one
         costs = np.full((len(recent), len(old)), np.inf)
         for row, landmark in enumerate(recent):
-            moved = transform_point(transform, landmark.mean)
+            moved = transform_point(transform, landmark.mean - centre)
             for column in candidates[row]:
                 costs[row, column] = float(np.sum((means[column] - moved) ** 2)) \
                     / (2 * match_var)
@@ -567,8 +576,10 @@ class ObjectSlam:
 
     # --- results ----------------------------------------------------------------------------
     def finish(self) -> None:
-        """Settle the map: flush, re-check every measurement, merge, refresh covariances."""
+        """Settle the map: flush, let iSAM2 relinearise to convergence, re-check every
+        measurement, merge, refresh covariances."""
         self.graph.update()
+        self.graph.settle()
         for landmark in self.landmarks.values():
             landmark.mean = self.graph.landmark(landmark.id)
         self._reject([r for r in self.graph.measurements if not r.removed])

@@ -188,6 +188,7 @@ def floor(size: int = 3, seed: int = 0) -> VenueData:
     add_wall(x_left, core_high, x_right, core_high)
     add_wall(x_left, core_low + t, x_left, core_high - t)
     add_wall(x_right, core_low + t, x_right, core_high - t)
+    _corridor_seats(objects, x_left, x_right, core_low, core_high, rng)
     mid_low = ROOM_DEPTH_M + CORRIDOR_M / 2
     mid_high = height - ROOM_DEPTH_M - CORRIDOR_M / 2
     route = [[CORRIDOR_M / 2, mid_low], [width - CORRIDOR_M / 2, mid_low],
@@ -202,6 +203,28 @@ def floor(size: int = 3, seed: int = 0) -> VenueData:
         "start": {"pose": [_r(CORRIDOR_M / 2 + 0.5), _r(mid_low), 0.0], "yaw_jitter": 0.0},
         "route": [[_r(x), _r(y)] for x, y in route],
     }
+
+
+def _corridor_seats(objects: list[dict[str, Any]], x_left: float, x_right: float,
+                    core_low: float, core_high: float, rng: np.random.Generator) -> None:
+    """Waiting chairs against the core's walls, every 2.5–3.5 m, facing the corridor: what a
+    walker sees all along the loop (and what lets a map recognise where the loop closes)."""
+    offset = WALL_THICKNESS_M / 2 + 0.25 + 0.02   # the chair's back 2 cm off the wall
+    faces = [  # (start, end, fixed coordinate, along x?, yaw)
+        (x_left + 0.6, x_right - 0.6, core_low - offset, True, -math.pi / 2),
+        (x_left + 0.6, x_right - 0.6, core_high + offset, True, math.pi / 2),
+        (core_low + 0.6, core_high - 0.6, x_left - offset, False, math.pi),
+        (core_low + 0.6, core_high - 0.6, x_right + offset, False, 0.0),
+    ]
+    count = 0
+    for start, end, fixed, along_x, yaw in faces:
+        position = start + rng.uniform(0.0, 1.0)
+        while position <= end:
+            x, y = (position, fixed) if along_x else (fixed, position)
+            objects.append({"id": f"corridor_c{count}", "class": "chair",
+                            "pose": [_r(x), _r(y), _r(yaw)]})
+            count += 1
+            position += rng.uniform(2.5, 3.5)
 
 
 def _furnish_room(objects: list[dict[str, Any]], room: str, x0: float, y_low: float,

@@ -264,7 +264,9 @@ def test_floor_route_runs_in_free_corridor() -> None:
     for (x0, y0), (x1, y1) in zip(venue.route[:-1], venue.route[1:], strict=True):
         for s in np.linspace(0, 1, 50):
             p = Point(x0 + s * (x1 - x0), y0 + s * (y1 - y0))
-            assert min(solid.distance(p) for solid in solids) > 0.5
+            # Waiting chairs line the core: the route passes them at 0.4 m or more (a
+            # walker's shoulder half-width is about 0.25 m).
+            assert min(solid.distance(p) for solid in solids) > 0.4
     assert data["name"] == venue.name
 
 
