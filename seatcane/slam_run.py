@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
+from seatcane_common.pinhole import PinholeLike
 from seatcane_common.transforms import invert_transform, pose2_to_transform
 from semantics.detector import Detection
 from semantics.projection import ProjectionStats, project_all
@@ -29,9 +32,11 @@ from sim.odometry import OdometrySimulator, OdometryStream
 from sim.venues import Venue
 from slam.backend_config import BackendConfig
 from slam.baseline_ekf import EkfObjectMap
+from slam.depth_cloud import camera_frame_points
 from slam.map_output import write_landmarks_json, write_tum
 from slam.metrics import MappedObject, ate_rmse, score_association
 from slam.object_slam import ObjectSlam, PlanarFrame
+from slam.place_recognition import level_cloud
 from slam.planar import PlanarObservation, Pose2, level, planar_pose
 
 
@@ -98,7 +103,10 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
             xy, cov = level(T_world_camera, obs.position, obs.covariance)
             planar.append(PlanarObservation(obs.cls, xy, cov, obs.role.value, obs.score,
                                             obs.true_object_id))
-        frame = PlanarFrame(float(t), planar_pose(T_world_camera), planar)
+        odometry_pose = planar_pose(T_world_camera)
+        frame = PlanarFrame(float(t), odometry_pose, planar,
+                            cloud=_cloud_maker(image.depth, image.intrinsics, T_world_camera,
+                                               odometry_pose[2], slam.config))
         begin = time.perf_counter()
         slam.step(frame)
         step_times.append((time.perf_counter() - begin) * 1e3)
@@ -128,7 +136,9 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
         step_ms={"p50": float(np.median(step_times)),
                  "p99": float(np.percentile(step_times, 99))},
         slam=slam)
-    run.ours.update({"rejected_measurements": slam.stats.rejected,
+    run.ours.update({"loop_closures": slam.stats.loop_closures,
+                     "place_matches": slam.stats.place_matches,
+                     "rejected_measurements": slam.stats.rejected,
                      "merged_landmarks": slam.stats.merged,
                      "expired_tentatives": slam.stats.expired,
                      "keyframes": slam.stats.keyframes})
@@ -137,6 +147,16 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
         run.files.append(write_landmarks_json(slam, out_dir / "landmarks.json"))
         run.files.append(slam.graph.write_g2o(out_dir / "graph.g2o"))
     return run
+
+
+def _cloud_maker(depth: NDArray[np.float32], intrinsics: PinholeLike,
+                 T_world_camera: NDArray[np.float64], yaw: float,  # noqa: N803
+                 config: BackendConfig) -> Callable[[], NDArray[np.float32]]:
+    def make() -> NDArray[np.float32]:
+        points = camera_frame_points(depth, intrinsics, stride=4)
+        return level_cloud(points, T_world_camera, yaw, config.loop_closure.voxel_m)
+
+    return make
 
 
 def _at_times(poses: list[tuple[float, Pose2]], times: list[float]) -> list[tuple[float, Pose2]]:

@@ -99,6 +99,20 @@ class LoopClosureConfig(BaseModel):
     match_sigma_m: float = Field(0.1, gt=0)
     match_chi2: float = Field(5.99, gt=0)
     max_rotation_rad: float = Field(math.radians(2.0), gt=0)
+    # Keyframe place recognition by registering point clouds: old keyframes (this much older)
+    # this close by the estimate are tried, the clouds filtered to this voxel; a match must
+    # overlap this much with this small an RMS; it enters as a between-factor of these σ
+    # inside a Cauchy kernel, so a false loop cannot wreck the map.
+    registration: bool = True
+    min_age_keyframes: int = Field(40, ge=1)
+    cloud_search_radius_m: float = Field(3.0, gt=0)
+    registration_spacing_keyframes: int = Field(5, ge=1)  # after a match, wait this long
+    voxel_m: float = Field(0.05, gt=0)
+    min_fitness: float = Field(0.5, ge=0, le=1)
+    max_rmse_m: float = Field(0.04, gt=0)
+    sigma_xy_m: float = Field(0.05, gt=0)
+    sigma_yaw_rad: float = Field(math.radians(1.0), gt=0)
+    cauchy_k: float = Field(10.0, gt=0)   # in σ: the match is verified against the drift first
 
 
 class BackendConfig(BaseModel):

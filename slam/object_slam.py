@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import gtsam
@@ -30,6 +31,7 @@ from slam.association import (
 )
 from slam.backend_config import BackendConfig, OdometryNoise
 from slam.graph import LandmarkGraph, MeasurementRecord
+from slam.place_recognition import register
 from slam.planar import (
     PlanarObservation,
     Pose2,
@@ -57,6 +59,9 @@ class PlanarFrame:
     # The covariance of the odometry increment from the previous frame, when the source gives
     # one (a dataset); otherwise the backend's odometry noise model stands for it.
     increment_covariance: NDArray[np.float64] | None = None
+    # The frame's levelled point cloud (``place_recognition.level_cloud``), made only if the
+    # frame becomes a keyframe: for place recognition.
+    cloud: Callable[[], NDArray[np.float32]] | None = None
 
 
 @dataclass
@@ -112,6 +117,7 @@ class SlamStats:
     merged: int = 0
     dropped: int = 0         # landmarks whose every measurement was proven wrong
     loop_closures: int = 0
+    place_matches: int = 0   # loop closures from point-cloud registration
     expired_true_ids: Counter[str | None] = field(default_factory=Counter)
 
 
@@ -154,6 +160,8 @@ class ObjectSlam:
         self._since_check: list[MeasurementRecord] = []
         self._touched: set[int] = set()
         self._merge_dirty: set[int] = set()
+        self._clouds: dict[int, NDArray[np.float32]] = {}
+        self._last_registration = -(10**9)
         self.expired_records: list[MeasurementRecord] = []
 
     # --- the step ---------------------------------------------------------------------------
@@ -218,6 +226,9 @@ class ObjectSlam:
         self._keyframe_t = frame.t
         self.keyframe_times.append(frame.t)
         self.stats.keyframes = self.graph.keyframes
+        loop = self.config.loop_closure
+        if frame.cloud is not None and loop.enabled and loop.registration:
+            self._clouds[self.graph.keyframes - 1] = frame.cloud()
         return True
 
     @staticmethod
@@ -405,6 +416,8 @@ class ObjectSlam:
         if self.config.loop_closure.enabled:
             if self.graph.keyframes % self.config.loop_closure.every_keyframes == 0:
                 self._close_loops()
+            # Every keyframe: a revisit may last only a few (it costs nothing elsewhere).
+            self._recognise_place()
             self._merge()
 
     def _reject(self, records: list[MeasurementRecord]) -> None:
@@ -508,6 +521,58 @@ class ObjectSlam:
                  len(pairs), math.hypot(transform[0], transform[1]),
                  math.degrees(transform[2]))
         self.graph.update()
+        for landmark in self.live_landmarks():
+            landmark.mean = self.graph.landmark(landmark.id)
+
+    def _recognise_place(self) -> None:
+        """Register the newest keyframe's cloud to an old keyframe's nearby; add the verified
+        relative pose as a Cauchy-robust between-factor."""
+        loop = self.config.loop_closure
+        keyframe = self.graph.keyframes - 1
+        if keyframe not in self._clouds or \
+                keyframe - self._last_registration < loop.registration_spacing_keyframes:
+            return
+        here = self.graph.pose(keyframe)
+        best: tuple[float, int] | None = None
+        for index in self._clouds:
+            if keyframe - index < loop.min_age_keyframes:
+                continue
+            there = self.graph.pose(index)
+            step = between(there, here)
+            # Near, and facing about the same way: the two views must overlap.
+            distance = math.hypot(step[0], step[1])
+            if distance <= loop.cloud_search_radius_m and abs(step[2]) < math.radians(45) and \
+                    (best is None or distance < best[0]):
+                best = (distance, index)
+        if best is None:
+            return
+        old = best[1]
+        guess = between(self.graph.pose(old), here)
+        match = register(self._clouds[old], self._clouds[keyframe], guess, loop, seed=keyframe)
+        if match is None:
+            log.debug("no place match %d → %d", old, keyframe)
+            return
+        self._last_registration = keyframe
+        # The match must be a correction the odometry's drift since then can explain.
+        drift_xy = self._chain_xy[keyframe] - self._chain_xy[old]
+        drift_yaw = self._chain_yaw[keyframe] - self._chain_yaw[old]
+        error = between(guess, match.delta)
+        lever = max(float(np.hypot(*(np.array(self.graph.pose(i)[:2]) - np.array(here[:2]))))
+                    for i in range(old, keyframe + 1, 5))
+        shift_sigma = math.sqrt(drift_xy + lever**2 * drift_yaw) + loop.sigma_xy_m
+        if math.hypot(error[0], error[1]) > 3 * shift_sigma or \
+                abs(error[2]) > 3 * math.sqrt(drift_yaw) + loop.sigma_yaw_rad:
+            log.info("place match %d → %d rejected: %.2f m, %.1f° off the estimate", old,
+                     keyframe, math.hypot(error[0], error[1]), math.degrees(error[2]))
+            return
+        self.graph.add_pose_constraint(old, keyframe, match.delta,
+                                       (loop.sigma_xy_m, loop.sigma_xy_m, loop.sigma_yaw_rad),
+                                       loop.cauchy_k)
+        self.graph.update()
+        self.stats.loop_closures += 1
+        self.stats.place_matches += 1
+        log.info("place recognised: keyframe %d ↔ %d (fitness %.2f, RMS %.3f m)", old,
+                 keyframe, match.fitness, match.rmse_m)
         for landmark in self.live_landmarks():
             landmark.mean = self.graph.landmark(landmark.id)
 

@@ -1,0 +1,89 @@
+"""Keyframe place recognition: registering keyframe point clouds with Open3D.
+
+Each keyframe keeps a levelled, voxel-filtered cloud of what its camera saw (in its own floor
+frame: x forward, y left, z up; the floor itself cut away, so walls and furniture register).
+When the estimate brings the camera back near an old keyframe, the two clouds are registered:
+global registration (FPFH features, RANSAC) from the estimate's guess, refined by point-to-plane
+ICP, then verified (overlap and RMS) and checked against the guess; an accepted match is a
+planar relative pose for a robust between-factor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seatcane_common.open3d_loader import o3d
+from slam.backend_config import LoopClosureConfig
+from slam.planar import Pose2
+
+# Points this close to the floor, or above a person's head, say little about the place.
+FLOOR_CUT_M = 0.15
+CEILING_CUT_M = 2.0
+
+
+@dataclass(frozen=True)
+class Registration:
+    delta: Pose2          # the old keyframe → the new one
+    fitness: float
+    rmse_m: float
+
+
+def level_cloud(points_camera: NDArray[np.floating], T_world_camera: NDArray[np.float64],  # noqa: N803
+                camera_yaw: float, voxel_m: float) -> NDArray[np.float32]:
+    """Camera-frame points → the keyframe's level floor frame, cut and voxel-filtered."""
+    rotation = np.asarray(T_world_camera[:3, :3], dtype=float)
+    c, s = math.cos(camera_yaw), math.sin(camera_yaw)
+    unyaw = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    level = np.asarray(points_camera, dtype=float) @ (unyaw @ rotation).T
+    height = level[:, 2] + float(T_world_camera[2, 3])
+    keep = (height > FLOOR_CUT_M) & (height < CEILING_CUT_M)
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(level[keep]))
+    return np.asarray(cloud.voxel_down_sample(voxel_m).points, dtype=np.float32)
+
+
+def _prepared(points: NDArray[np.float32], voxel_m: float) -> tuple[object, object]:
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points.astype(np.float64)))
+    cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=4 * voxel_m, max_nn=30))
+    features = o3d.pipelines.registration.compute_fpfh_feature(
+        cloud, o3d.geometry.KDTreeSearchParamHybrid(radius=10 * voxel_m, max_nn=100))
+    return cloud, features
+
+
+def register(old: NDArray[np.float32], new: NDArray[np.float32], guess: Pose2,
+             config: LoopClosureConfig, seed: int = 0) -> Registration | None:
+    """The new keyframe's pose in the old one's frame, or None when no verified match."""
+    if len(old) < 50 or len(new) < 50:
+        return None
+    voxel = config.voxel_m
+    target, target_features = _prepared(old, voxel)
+    source, source_features = _prepared(new, voxel)
+    o3d.utility.random.seed(seed)
+    reg = o3d.pipelines.registration
+    coarse = reg.registration_ransac_based_on_feature_matching(
+        source, target, source_features, target_features, True, 3 * voxel,
+        reg.TransformationEstimationPointToPoint(False), 3,
+        [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9),
+         reg.CorrespondenceCheckerBasedOnDistance(3 * voxel)],
+        reg.RANSACConvergenceCriteria(20000, 0.999))
+    start = coarse.transformation if coarse.fitness > 0 else _matrix(guess)
+    fine = reg.registration_icp(source, target, 2 * voxel, start,
+                                reg.TransformationEstimationPointToPlane())
+    if fine.fitness < config.min_fitness or fine.inlier_rmse > config.max_rmse_m:
+        return None
+    transform = np.asarray(fine.transformation)
+    # Planar: the clouds are level, so a real match has no roll or pitch to speak of.
+    if abs(transform[2, 0]) > 0.05 or abs(transform[2, 1]) > 0.05 or abs(transform[2, 3]) > 0.1:
+        return None
+    delta = (float(transform[0, 3]), float(transform[1, 3]),
+             math.atan2(float(transform[1, 0]), float(transform[0, 0])))
+    return Registration(delta, float(fine.fitness), float(fine.inlier_rmse))
+
+
+def _matrix(pose: Pose2) -> NDArray[np.float64]:
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return np.array([[c, -s, 0.0, pose[0]], [s, c, 0.0, pose[1]], [0.0, 0.0, 1.0, 0.0],
+                     [0.0, 0.0, 0.0, 1.0]])
