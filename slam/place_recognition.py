@@ -63,12 +63,15 @@ def register(old: NDArray[np.float32], new: NDArray[np.float32], guess: Pose2,
     source, source_features = _prepared(new, voxel)
     o3d.utility.random.seed(seed)
     reg = o3d.pipelines.registration
-    coarse = reg.registration_ransac_based_on_feature_matching(
-        source, target, source_features, target_features, True, 3 * voxel,
-        reg.TransformationEstimationPointToPoint(False), 3,
-        [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9),
-         reg.CorrespondenceCheckerBasedOnDistance(3 * voxel)],
-        reg.RANSACConvergenceCriteria(20000, 0.999))
+    # Few mutual correspondences is a normal outcome here (a poor match), not news: Open3D
+    # would print a warning for each.
+    with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
+        coarse = reg.registration_ransac_based_on_feature_matching(
+            source, target, source_features, target_features, True, 3 * voxel,
+            reg.TransformationEstimationPointToPoint(False), 3,
+            [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9),
+             reg.CorrespondenceCheckerBasedOnDistance(3 * voxel)],
+            reg.RANSACConvergenceCriteria(20000, 0.999))
     start = coarse.transformation if coarse.fitness > 0 else _matrix(guess)
     fine = reg.registration_icp(source, target, 2 * voxel, start,
                                 reg.TransformationEstimationPointToPlane())
