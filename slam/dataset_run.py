@@ -37,6 +37,11 @@ from slam.planar import PlanarObservation, Pose2, compose
 log = logging.getLogger(__name__)
 
 DATASET_CLASS = "landmark"
+# Victoria Park's file gives every odometry step σ 1 cm / 0.11° (3–30 cm steps): nominal
+# values its own data contradict (the dead-reckoned path drifts by tens of metres). Scaling
+# the covariance by 100 (σ × 10) lets the gates follow the real drift: our association's
+# agreement with the file went from ARI 0.33 to 0.90 (tests/slam/test_datasets.py).
+ODOMETRY_COVARIANCE_SCALE = 100.0
 
 
 def dataset_backend_config() -> BackendConfig:
@@ -56,13 +61,14 @@ def run_dataset(path: Path, *, strip_associations: bool = False) -> dict[str, An
     data = load_landmark_dataset(path)
     if strip_associations:
         return associate_landmark_dataset(data)
-    estimate = solve_with_file_association(data)
+    estimate = solve_with_file_association(data, ODOMETRY_COVARIANCE_SCALE)
     return {"dataset": str(path), "poses": data.poses, "sightings": len(data.sightings),
             "landmarks": len({s.landmark for s in data.sightings}),
-            "final_error": float(_file_graph(data)[0].error(estimate))}
+            "final_error": float(_file_graph(data, ODOMETRY_COVARIANCE_SCALE)[0]
+                                 .error(estimate))}
 
 
-def _frames(data: LandmarkDataset) -> list[PlanarFrame]:
+def _frames(data: LandmarkDataset, covariance_scale: float = 1.0) -> list[PlanarFrame]:
     by_pose: dict[int, list[PlanarObservation]] = {}
     for index, sighting in enumerate(data.sightings):
         by_pose.setdefault(sighting.pose, []).append(PlanarObservation(
@@ -70,23 +76,28 @@ def _frames(data: LandmarkDataset) -> list[PlanarFrame]:
             true_object_id=str(sighting.landmark), observation_id=index))
     frames, pose = [], (0.0, 0.0, 0.0)
     for i in range(data.poses):
-        covariance = None if i == 0 else data.increments[i - 1][1]
+        covariance = None if i == 0 else data.increments[i - 1][1] * covariance_scale
         if i > 0:
             pose = compose(pose, data.increments[i - 1][0])
         frames.append(PlanarFrame(float(i), pose, by_pose.get(i, []), covariance))
     return frames
 
 
-def associate_landmark_dataset(data: LandmarkDataset, config: BackendConfig | None = None
+def associate_landmark_dataset(data: LandmarkDataset, config: BackendConfig | None = None,
+                               covariance_scale: float = ODOMETRY_COVARIANCE_SCALE
                                ) -> dict[str, Any]:
     """Our association on the stripped sightings, scored against the file's."""
     slam = ObjectSlam(config or dataset_backend_config())
     step_times = []
-    for frame in _frames(data):
+    anchors = []
+    for frame in _frames(data, covariance_scale):
         begin = time.perf_counter()
         slam.step(frame)
         step_times.append((time.perf_counter() - begin) * 1e3)
+        anchors.append(slam.last_anchor)
     slam.finish()
+    # Every pose of the file from our keyframes (X(k) ∘ the odometry since).
+    ours = [compose(slam.graph.pose(k), delta) for k, delta in anchors]
     labels = np.full(len(data.sightings), -1, dtype=np.int64)
     for record in slam.graph.measurements:
         if not record.removed:
@@ -95,8 +106,9 @@ def associate_landmark_dataset(data: LandmarkDataset, config: BackendConfig | No
     labels[lost] = -1 - np.arange(int(lost.sum()))
     reference = [s.landmark for s in data.sightings]
     ari, precision, recall = pairwise_agreement(labels.tolist(), reference)
-    # Our map against the map optimised with the file's association.
-    reference_map = solve_with_file_association(data)
+    # Our map against the map optimised with the file's association (LM from the
+    # dead-reckoned path stalls far from the optimum on this dataset: it starts from ours).
+    reference_map = solve_with_file_association(data, covariance_scale, ours)
     errors = []
     for landmark in slam.live_landmarks():
         owner = landmark.true_ids.most_common(1)[0][0]
@@ -115,7 +127,9 @@ def associate_landmark_dataset(data: LandmarkDataset, config: BackendConfig | No
             "step_ms_p99": float(np.percentile(step_times, 99))}
 
 
-def _file_graph(data: LandmarkDataset) -> tuple[gtsam.NonlinearFactorGraph, gtsam.Values]:
+def _file_graph(data: LandmarkDataset, covariance_scale: float = 1.0,
+                start: list[Pose2] | None = None
+                ) -> tuple[gtsam.NonlinearFactorGraph, gtsam.Values]:
     graph = gtsam.NonlinearFactorGraph()
     values = gtsam.Values()
     prior = gtsam.noiseModel.Diagonal.Sigmas(
@@ -125,9 +139,10 @@ def _file_graph(data: LandmarkDataset) -> tuple[gtsam.NonlinearFactorGraph, gtsa
     poses = [pose]
     values.insert(X(0), gtsam.Pose2())
     for i, (delta, cov) in enumerate(data.increments):
-        graph.add(gtsam.BetweenFactorPose2(X(i), X(i + 1), gtsam.Pose2(*delta),
-                                           gtsam.noiseModel.Gaussian.Covariance(cov)))
-        pose = compose(pose, delta)
+        graph.add(gtsam.BetweenFactorPose2(
+            X(i), X(i + 1), gtsam.Pose2(*delta),
+            gtsam.noiseModel.Gaussian.Covariance(cov * covariance_scale)))
+        pose = compose(pose, delta) if start is None else start[i + 1]
         poses.append(pose)
         values.insert(X(i + 1), gtsam.Pose2(*pose))
     for sighting in data.sightings:
@@ -147,8 +162,10 @@ def _file_graph(data: LandmarkDataset) -> tuple[gtsam.NonlinearFactorGraph, gtsa
     return graph, values
 
 
-def solve_with_file_association(data: LandmarkDataset) -> gtsam.Values:
-    graph, values = _file_graph(data)
+def solve_with_file_association(data: LandmarkDataset, covariance_scale: float = 1.0,
+                                start: list[Pose2] | None = None) -> gtsam.Values:
+    """The map with the file's association, by LM from ``start`` (else dead reckoning)."""
+    graph, values = _file_graph(data, covariance_scale, start)
     params = gtsam.LevenbergMarquardtParams()
     params.setMaxIterations(100)
     return gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()

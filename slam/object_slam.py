@@ -161,6 +161,7 @@ class ObjectSlam:
         self._touched: set[int] = set()
         self._merge_dirty: set[int] = set()
         self._clouds: dict[int, NDArray[np.float32]] = {}
+        self.last_anchor: tuple[int, Pose2] = (0, (0.0, 0.0, 0.0))
         self._last_registration = -(10**9)
         self.expired_records: list[MeasurementRecord] = []
 
@@ -172,6 +173,7 @@ class ObjectSlam:
         new_keyframe = self._keyframe(frame)
         keyframe = self.graph.keyframes - 1
         delta = between(self._keyframe_odometry, frame.odometry)
+        self.last_anchor = (keyframe, delta)   # this frame's pose = X(keyframe) ∘ delta
         delta_cov = self._delta_covariance(delta, frame.t)
         anchored = [self._anchor(obs, delta, delta_cov) for obs in frame.observations]
         keyframe_pose = self.graph.pose(keyframe)

@@ -88,13 +88,16 @@ def test_dataset_cli(tmp_path: Path) -> None:
 
 def test_victoria_park_association_against_the_files() -> None:
     """Real outdoor data: 6969 poses, 3640 tree sightings with the file's landmark ids
-    stripped. What we join is nearly always joined in the file too (pairwise precision
-    0.96), but we split trees the file keeps as one (pairwise recall 0.20, 563 landmarks for
-    151): the thresholds keep today's figures as a floor, not a goal (see the issue's note)."""
+    stripped; our association must recover the file's. (The file's odometry covariance is
+    scaled by 100: see ODOMETRY_COVARIANCE_SCALE.) Today: ARI 0.90, pairwise precision 0.95,
+    recall 0.86, 187 landmarks for 151; the thresholds leave a little room below that."""
     from slam.dataset_run import associate_landmark_dataset
 
     report = associate_landmark_dataset(
         load_landmark_dataset(shared_data("gtsam/victoria_park.txt")))
     print(f"\nVictoria Park: {report}")
-    assert report["pairwise_precision"] >= 0.9
-    assert report["adjusted_rand_index"] >= 0.3
+    assert report["adjusted_rand_index"] >= 0.85
+    assert report["pairwise_precision"] >= 0.9 and report["pairwise_recall"] >= 0.8
+    # Against the map optimised with the file's ids (started from ours): metres, over a
+    # park some 250 m across, mostly from the trees we split.
+    assert report["landmark_rmse_vs_file_m"] <= 6.0
