@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +23,7 @@ from numpy.typing import NDArray
 from seatcane_common.pinhole import PinholeLike
 from seatcane_common.transforms import invert_transform, pose2_to_transform
 from semantics.detector import Detection
-from semantics.projection import ProjectionStats, project_all
+from semantics.projection import project_all
 from sim.camera import SimCamera
 from sim.config import CameraConfig, DetectorConfig, OdometryConfig, ScanConfig
 from sim.detector import SimulatedDetector
@@ -83,7 +84,6 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
     T_world_venue = invert_transform(pose2_to_transform(*start))  # noqa: N806
     slam = ObjectSlam(backend)
     ekf = EkfObjectMap(seats_interchangeable=slam.config.association.seat_classes_interchangeable)
-    stats = ProjectionStats()
     truth_poses: list[tuple[float, Pose2]] = []
     odometry_poses: list[tuple[float, Pose2]] = []
     step_times = []
@@ -96,8 +96,7 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
         T_world_camera = stream.latest.T_world_camera  # noqa: N806
         detections = [Detection(d.cls, d.score, d.box, d.mask, d.true_object_id)
                       for d in sim_detector.detect(image)]
-        observations = project_all(detections, image.depth, image.intrinsics, float(t),
-                                   stats=stats)
+        observations = project_all(detections, image.depth, image.intrinsics, float(t))
         planar = []
         for obs in observations:
             xy, cov = level(T_world_camera, obs.position, obs.covariance)
@@ -117,14 +116,14 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
     truth_xy = {obj.id: (T_world_venue @ np.array([obj.x, obj.y, 0.0, 1.0]))[:2]
                 for obj in venue.objects}
     seats = [obj.id for obj in venue.objects if obj.is_seat]
-    lost = slam.stats.expired_true_ids.copy()
+    lost = Counter(r.true_object_id for r in slam.expired_records)
     ours_map = [MappedObject(lm.mean, lm.true_ids) for lm in slam.live_landmarks()]
     for record in slam.graph.measurements:
         if record.removed:
             lost[record.true_object_id] += 1
     ours = score_association(ours_map, lost, truth_xy, seats, slam.config.association.confirm_hits)
     ekf_map = [MappedObject(o.mean, o.true_ids) for o in ekf.objects]
-    baseline = score_association(ekf_map, type(lost)(), truth_xy, seats,
+    baseline = score_association(ekf_map, Counter(), truth_xy, seats,
                                  slam.config.association.confirm_hits)
     keyframe_truth = _at_times(truth_poses, slam.keyframe_times)
     keyframe_odometry = _at_times(odometry_poses, slam.keyframe_times)

@@ -19,8 +19,8 @@ from typing import Any
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import L, X
-from numpy.typing import NDArray
 
+from seatcane_common.transforms import compose_pose2
 from slam.backend_config import (
     PRIOR_XY_SIGMA_M,
     PRIOR_YAW_SIGMA_RAD,
@@ -32,7 +32,7 @@ from slam.datasets import LandmarkDataset, is_pose_graph, load_landmark_dataset
 from slam.errors import DatasetError
 from slam.metrics import pairwise_agreement
 from slam.object_slam import ObjectSlam, PlanarFrame
-from slam.planar import PlanarObservation, Pose2, compose
+from slam.planar import PlanarObservation, Pose2, bearing_range
 
 log = logging.getLogger(__name__)
 
@@ -78,7 +78,7 @@ def _frames(data: LandmarkDataset, covariance_scale: float = 1.0) -> list[Planar
     for i in range(data.poses):
         covariance = None if i == 0 else data.increments[i - 1][1] * covariance_scale
         if i > 0:
-            pose = compose(pose, data.increments[i - 1][0])
+            pose = compose_pose2(pose, data.increments[i - 1][0])
         frames.append(PlanarFrame(float(i), pose, by_pose.get(i, []), covariance))
     return frames
 
@@ -97,7 +97,7 @@ def associate_landmark_dataset(data: LandmarkDataset, config: BackendConfig | No
         anchors.append(slam.last_anchor)
     slam.finish()
     # Every pose of the file from our keyframes (X(k) ∘ the odometry since).
-    ours = [compose(slam.graph.pose(k), delta) for k, delta in anchors]
+    ours = [compose_pose2(slam.graph.pose(k), delta) for k, delta in anchors]
     labels = np.full(len(data.sightings), -1, dtype=np.int64)
     for record in slam.graph.measurements:
         if not record.removed:
@@ -142,18 +142,15 @@ def _file_graph(data: LandmarkDataset, covariance_scale: float = 1.0,
         graph.add(gtsam.BetweenFactorPose2(
             X(i), X(i + 1), gtsam.Pose2(*delta),
             gtsam.noiseModel.Gaussian.Covariance(cov * covariance_scale)))
-        pose = compose(pose, delta) if start is None else start[i + 1]
+        pose = compose_pose2(pose, delta) if start is None else start[i + 1]
         poses.append(pose)
         values.insert(X(i + 1), gtsam.Pose2(*pose))
     for sighting in data.sightings:
         x, y = sighting.xy
-        r2 = x * x + y * y
-        r = math.sqrt(r2)
-        jacobian = np.array([[-y / r2, x / r2], [x / r, y / r]])
-        noise = gtsam.noiseModel.Gaussian.Covariance(jacobian @ sighting.covariance
-                                                     @ jacobian.T)
+        bearing, reach, covariance = bearing_range(sighting.xy, sighting.covariance)
         graph.add(gtsam.BearingRangeFactor2D(X(sighting.pose), L(sighting.landmark),
-                                             gtsam.Rot2(math.atan2(y, x)), r, noise))
+                                             gtsam.Rot2(bearing), reach,
+                                             gtsam.noiseModel.Gaussian.Covariance(covariance)))
         if not values.exists(L(sighting.landmark)):
             p = poses[sighting.pose]
             c, s = math.cos(p[2]), math.sin(p[2])
@@ -305,7 +302,3 @@ def run_pose_graph(path: Path) -> dict[str, Any]:
             "incremental_vs_batch_rms_m": rms_position_difference(incremental, refined),
             "batch_s": batch_s, "isam2_step_ms_p50": float(np.median(times)),
             "isam2_step_ms_p99": float(np.percentile(times, 99))}
-
-
-def positions(values: gtsam.Values) -> NDArray[np.float64]:
-    return np.array([[values.atPose2(k).x(), values.atPose2(k).y()] for k in _pose_keys(values)])

@@ -1,8 +1,8 @@
 """The factor graph: planar keyframe poses X(i), floor-point landmarks L(j), in iSAM2.
 
-iSAM2 is fed only the factors and values that are new since the last update; every factor
-ever added is also kept (with its slot index in iSAM2) so a wrong one can be removed and the
-whole graph re-optimised in batch on demand. Noise constants live in ``backend_config``.
+iSAM2 is fed only the factors and values that are new since the last update; each landmark
+measurement keeps its slot index in iSAM2 so a wrong one can be removed, and the live graph
+can be re-optimised in batch on demand. Noise constants live in ``backend_config``.
 """
 
 from __future__ import annotations
@@ -53,8 +53,6 @@ class LandmarkGraph:
         params.setRelinearizeThreshold(self.config.relinearize_threshold)
         params.relinearizeSkip = self.config.relinearize_skip
         self.isam = gtsam.ISAM2(params)
-        self.all_factors = gtsam.NonlinearFactorGraph()
-        self.initial = gtsam.Values()
         self._new_factors = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._pending_records: list[MeasurementRecord | None] = []
@@ -71,7 +69,6 @@ class LandmarkGraph:
             np.array([PRIOR_XY_SIGMA_M, PRIOR_XY_SIGMA_M, PRIOR_YAW_SIGMA_RAD]))
         self._add(gtsam.PriorFactorPose2(X(0), gtsam.Pose2(*pose), noise), None)
         self._new_values.insert(X(0), gtsam.Pose2(*pose))
-        self.initial.insert(X(0), gtsam.Pose2(*pose))
         self.keyframes = 1
 
     def add_pose(self, delta: Pose2, covariance: NDArray[np.float64], guess: Pose2) -> int:
@@ -81,7 +78,6 @@ class LandmarkGraph:
         self._add(gtsam.BetweenFactorPose2(X(index - 1), X(index), gtsam.Pose2(*delta), noise),
                   None)
         self._new_values.insert(X(index), gtsam.Pose2(*guess))
-        self.initial.insert(X(index), gtsam.Pose2(*guess))
         self.keyframes += 1
         return index
 
@@ -90,7 +86,6 @@ class LandmarkGraph:
             raise SlamError(f"landmark {landmark} is in the graph already")
         self.landmarks.add(landmark)
         self._new_values.insert(L(landmark), np.asarray(guess, dtype=float))
-        self.initial.insert(L(landmark), np.asarray(guess, dtype=float))
 
     def add_measurement(self, record: MeasurementRecord) -> None:
         """A bearing-range factor from keyframe to landmark, Huber-robust."""
@@ -136,7 +131,6 @@ class LandmarkGraph:
 
     def _add(self, factor: gtsam.NonlinearFactor, record: MeasurementRecord | None) -> None:
         self._new_factors.push_back(factor)
-        self.all_factors.push_back(factor)
         self._pending_records.append(record)
 
     # --- solving ----------------------------------------------------------------------------

@@ -22,6 +22,7 @@ import gtsam
 import numpy as np
 from numpy.typing import NDArray
 
+from seatcane_common.transforms import between_pose2, compose_pose2
 from slam.association import (
     assign,
     best_pose_hypothesis,
@@ -35,8 +36,6 @@ from slam.place_recognition import register
 from slam.planar import (
     PlanarObservation,
     Pose2,
-    between,
-    compose,
     point_jacobian_wrt_pose,
     rotation,
     transform_point,
@@ -118,7 +117,6 @@ class SlamStats:
     dropped: int = 0         # landmarks whose every measurement was proven wrong
     loop_closures: int = 0
     place_matches: int = 0   # loop closures from point-cloud registration
-    expired_true_ids: Counter[str | None] = field(default_factory=Counter)
 
 
 def odometry_sigmas(delta: Pose2, dt: float, noise: OdometryNoise) -> tuple[float, float, float]:
@@ -133,7 +131,7 @@ def odometry_sigmas(delta: Pose2, dt: float, noise: OdometryNoise) -> tuple[floa
 def needs_keyframe(last: Pose2, pose: Pose2, elapsed_s: float, distance_m: float,
                    angle_rad: float, interval_s: float) -> bool:
     """The keyframe policy: moved, turned or waited enough since the last keyframe."""
-    step = between(last, pose)
+    step = between_pose2(last, pose)
     return (math.hypot(step[0], step[1]) >= distance_m or abs(step[2]) >= angle_rad
             or elapsed_s >= interval_s)
 
@@ -172,7 +170,7 @@ class ObjectSlam:
         self._accumulate(frame)
         new_keyframe = self._keyframe(frame)
         keyframe = self.graph.keyframes - 1
-        delta = between(self._keyframe_odometry, frame.odometry)
+        delta = between_pose2(self._keyframe_odometry, frame.odometry)
         self.last_anchor = (keyframe, delta)   # this frame's pose = X(keyframe) ∘ delta
         delta_cov = self._delta_covariance(delta, frame.t)
         anchored = [self._anchor(obs, delta, delta_cov) for obs in frame.observations]
@@ -191,7 +189,7 @@ class ObjectSlam:
         if frame.increment_covariance is None or self.graph.keyframes == 0:
             self._previous_odometry = frame.odometry
             return
-        increment = between(self._previous_odometry, frame.odometry)
+        increment = between_pose2(self._previous_odometry, frame.odometry)
         if self._given_covariance is None:
             self._given_covariance = np.zeros((3, 3))
         # δ_kf→now = δ_kf→prev ∘ inc: the older part's error is seen through inc⁻¹'s adjoint.
@@ -212,8 +210,8 @@ class ObjectSlam:
             self.graph.add_first_pose(frame.odometry)
         elif needs_keyframe(self._keyframe_odometry, frame.odometry, frame.t - self._keyframe_t,
                             kf.distance_m, kf.angle_rad, kf.interval_s):
-            delta = between(self._keyframe_odometry, frame.odometry)
-            guess = compose(self.graph.pose(self.graph.keyframes - 1), delta)
+            delta = between_pose2(self._keyframe_odometry, frame.odometry)
+            guess = compose_pose2(self.graph.pose(self.graph.keyframes - 1), delta)
             step_cov = self._delta_covariance(delta, frame.t)
             self.graph.add_pose(delta, step_cov, guess)
             self._chain_xy.append(self._chain_xy[-1] + 0.5 * float(step_cov[0, 0] + step_cov[1, 1]))
@@ -400,7 +398,6 @@ class ObjectSlam:
             self.expired_records.extend(track.buffered)
             self.stats.expired += 1
             self.stats.expired_observations += len(track.buffered)
-            self.stats.expired_true_ids.update(r.true_object_id for r in track.buffered)
             del self.tentatives[track.id]
 
     def _refresh_touched(self) -> None:
@@ -485,12 +482,8 @@ class ObjectSlam:
         # landmarks were last seen: its variance bounds the transform (the heading's share
         # acts through the loop's size). The absolute pose marginal would be far looser,
         # and a corridor lined with chairs offers a shifted match at every chair.
-        since = min(lm.last_keyframe for lm in old)
-        drift_xy = self._chain_xy[keyframe] - self._chain_xy[since]
-        drift_yaw = self._chain_yaw[keyframe] - self._chain_yaw[since]
-        lever = max(float(np.hypot(*(np.array(self.graph.pose(i)[:2]) - centre)))
-                    for i in range(since, keyframe + 1, 5))
-        shift_var = drift_xy + lever**2 * drift_yaw + loop.match_sigma_m**2
+        shift_var, drift_yaw = self._drift(min(lm.last_keyframe for lm in old), keyframe)
+        shift_var += loop.match_sigma_m**2
         turn_var = drift_yaw + loop.max_rotation_rad**2
         transform, inliers, rival = best_pose_hypothesis(
             local, np.full(len(recent), match_var), candidates, means,
@@ -510,14 +503,10 @@ class ObjectSlam:
             return
         for row, column in pairs:
             kept, gone = old[column], recent[row]
-            self.graph.tie_landmarks(kept.id, gone.id)
-            gone.merged_into = kept.id
-            kept.classes.update(gone.classes)
-            kept.frames |= gone.frames
-            kept.true_ids.update(gone.true_ids)
+            self._tie(kept, gone)
+            # The old landmark carries on as the recent one: gated as seen just now.
             kept.last_keyframe = keyframe
             kept.local_covariance = gone.local_covariance.copy()
-            self.stats.merged += 1
         self.stats.loop_closures += 1
         log.info("loop closed: %d recent landmarks matched to old ones (shift %.2f m, %.1f°)",
                  len(pairs), math.hypot(transform[0], transform[1]),
@@ -540,7 +529,7 @@ class ObjectSlam:
             if keyframe - index < loop.min_age_keyframes:
                 continue
             there = self.graph.pose(index)
-            step = between(there, here)
+            step = between_pose2(there, here)
             # Near, and facing about the same way: the two views must overlap.
             distance = math.hypot(step[0], step[1])
             if distance <= loop.cloud_search_radius_m and abs(step[2]) < math.radians(45) and \
@@ -549,19 +538,16 @@ class ObjectSlam:
         if best is None:
             return
         old = best[1]
-        guess = between(self.graph.pose(old), here)
+        guess = between_pose2(self.graph.pose(old), here)
         match = register(self._clouds[old], self._clouds[keyframe], guess, loop, seed=keyframe)
         if match is None:
             log.debug("no place match %d → %d", old, keyframe)
             return
         self._last_registration = keyframe
         # The match must be a correction the odometry's drift since then can explain.
-        drift_xy = self._chain_xy[keyframe] - self._chain_xy[old]
-        drift_yaw = self._chain_yaw[keyframe] - self._chain_yaw[old]
-        error = between(guess, match.delta)
-        lever = max(float(np.hypot(*(np.array(self.graph.pose(i)[:2]) - np.array(here[:2]))))
-                    for i in range(old, keyframe + 1, 5))
-        shift_sigma = math.sqrt(drift_xy + lever**2 * drift_yaw) + loop.sigma_xy_m
+        shift_var, drift_yaw = self._drift(old, keyframe)
+        error = between_pose2(guess, match.delta)
+        shift_sigma = math.sqrt(shift_var) + loop.sigma_xy_m
         if math.hypot(error[0], error[1]) > 3 * shift_sigma or \
                 abs(error[2]) > 3 * math.sqrt(drift_yaw) + loop.sigma_yaw_rad:
             log.info("place match %d → %d rejected: %.2f m, %.1f° off the estimate", old,
@@ -577,6 +563,26 @@ class ObjectSlam:
                  keyframe, match.fitness, match.rmse_m)
         for landmark in self.live_landmarks():
             landmark.mean = self.graph.landmark(landmark.id)
+
+    def _drift(self, since: int, keyframe: int) -> tuple[float, float]:
+        """Variance of the position shift (m²) and heading (rad²) the odometry chain may
+        have drifted between two keyframes; the heading acts through the path's reach."""
+        drift_yaw = self._chain_yaw[keyframe] - self._chain_yaw[since]
+        here = np.array(self.graph.pose(keyframe)[:2])
+        lever = max(float(np.hypot(*(np.array(self.graph.pose(i)[:2]) - here)))
+                    for i in range(since, keyframe + 1, 5))
+        return self._chain_xy[keyframe] - self._chain_xy[since] + lever**2 * drift_yaw, \
+            drift_yaw
+
+    def _tie(self, kept: Landmark, gone: Landmark) -> None:
+        """``gone`` is ``kept``: a tie in the graph, their tallies joined."""
+        self.graph.tie_landmarks(kept.id, gone.id)
+        gone.merged_into = kept.id
+        kept.classes.update(gone.classes)
+        kept.frames |= gone.frames
+        kept.true_ids.update(gone.true_ids)
+        self.stats.merged += 1
+        log.debug("landmarks %d and %d merged", kept.id, gone.id)
 
     def _drop_orphans(self, candidates: set[int]) -> None:
         """Forget landmarks left with no measurement. iSAM2 cannot delete a variable, and one
@@ -628,14 +634,8 @@ class ObjectSlam:
                 if d2 > cfg.merge_chi2:
                     continue
                 kept, gone = (first, second) if first.id < second.id else (second, first)
-                self.graph.tie_landmarks(kept.id, gone.id)
-                gone.merged_into = kept.id
-                kept.classes.update(gone.classes)
-                kept.frames |= gone.frames
-                kept.true_ids.update(gone.true_ids)
-                self.stats.merged += 1
+                self._tie(kept, gone)
                 tied = True
-                log.debug("landmarks %d and %d merged", kept.id, gone.id)
                 if gone is first:
                     break
         if tied:

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from seatcane_common.open3d_loader import o3d
 from slam.backend_config import LoopClosureConfig
-from slam.planar import Pose2
+from slam.planar import Pose2, levelling_rotation
 
 # Points this close to the floor, or above a person's head, say little about the place.
 FLOOR_CUT_M = 0.15
@@ -35,10 +35,8 @@ class Registration:
 def level_cloud(points_camera: NDArray[np.floating], T_world_camera: NDArray[np.float64],  # noqa: N803
                 camera_yaw: float, voxel_m: float) -> NDArray[np.float32]:
     """Camera-frame points → the keyframe's level floor frame, cut and voxel-filtered."""
-    rotation = np.asarray(T_world_camera[:3, :3], dtype=float)
-    c, s = math.cos(camera_yaw), math.sin(camera_yaw)
-    unyaw = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-    level = np.asarray(points_camera, dtype=float) @ (unyaw @ rotation).T
+    rotation = levelling_rotation(T_world_camera, camera_yaw)
+    level = np.asarray(points_camera, dtype=float) @ rotation.T
     height = level[:, 2] + float(T_world_camera[2, 3])
     keep = (height > FLOOR_CUT_M) & (height < CEILING_CUT_M)
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(level[keep]))

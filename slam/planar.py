@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from seatcane_common.transforms import rot_z
+
 Pose2 = tuple[float, float, float]
 
 
@@ -42,26 +44,16 @@ def planar_pose(T_world_camera: NDArray[np.float64]) -> Pose2:  # noqa: N803
 def level(T_world_camera: NDArray[np.float64], position: NDArray[np.float64],  # noqa: N803
           covariance: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """A camera-frame point and covariance in the level frame of ``planar_pose`` (2-D)."""
-    yaw = planar_pose(T_world_camera)[2]
-    c, s = math.cos(yaw), math.sin(yaw)
-    unyaw = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-    rotation = unyaw @ T_world_camera[:3, :3]
+    rotation = levelling_rotation(T_world_camera, planar_pose(T_world_camera)[2])
     xy = (rotation @ position)[:2]
     cov = (rotation @ covariance @ rotation.T)[:2, :2]
     return xy, 0.5 * (cov + cov.T)
 
 
-def compose(a: Pose2, b: Pose2) -> Pose2:
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1],
-            math.remainder(a[2] + b[2], math.tau))
-
-
-def between(a: Pose2, b: Pose2) -> Pose2:
-    """a⁻¹ ∘ b: b seen from a."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    return (c * dx + s * dy, -s * dx + c * dy, math.remainder(b[2] - a[2], math.tau))
+def levelling_rotation(T_world_camera: NDArray[np.float64], yaw: float  # noqa: N803
+                       ) -> NDArray[np.float64]:
+    """Camera frame → the level frame of a floor pose with heading ``yaw`` (z up)."""
+    return rot_z(-yaw) @ np.asarray(T_world_camera[:3, :3], dtype=float)
 
 
 def transform_point(pose: Pose2, xy: NDArray[np.float64]) -> NDArray[np.float64]:

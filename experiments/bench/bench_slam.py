@@ -18,8 +18,9 @@ import time
 import numpy as np
 
 from experiments.bench.pinning import pin_to_one_core
+from seatcane_common.transforms import between_pose2, compose_pose2
 from slam.object_slam import ObjectSlam, PlanarFrame
-from slam.planar import PlanarObservation, between, compose
+from slam.planar import PlanarObservation
 
 SIGMA_M = 0.05
 A_M, B_M = 40.0, 25.0   # the walkway's half axes
@@ -46,13 +47,13 @@ def main() -> None:
         cur = (A_M * math.cos(theta), B_M * math.sin(theta))
         heading = math.atan2(nxt[1] - cur[1], nxt[0] - cur[0])
         new_truth = (cur[0], cur[1], heading)
-        step = between(truth, new_truth)
+        step = between_pose2(truth, new_truth)
         noisy = (step[0] * (1 + rng.normal(0, 0.01)), step[1] + rng.normal(0, 0.005),
                  step[2] + rng.normal(0, 0.003))
-        odometry, truth = compose(odometry, noisy), new_truth
+        odometry, truth = compose_pose2(odometry, noisy), new_truth
         observations = []
         for index in np.flatnonzero(np.hypot(*(chairs - np.array(truth[:2])).T) < 4.0):
-            local = between(truth, (float(chairs[index, 0]), float(chairs[index, 1]), 0.0))
+            local = between_pose2(truth, (float(chairs[index, 0]), float(chairs[index, 1]), 0.0))
             xy = np.array(local[:2]) + rng.normal(0, SIGMA_M, 2)
             observations.append(PlanarObservation("chair", xy, np.eye(2) * SIGMA_M**2, "seat",
                                                   true_object_id=str(index)))

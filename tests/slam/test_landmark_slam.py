@@ -13,12 +13,13 @@ import numpy as np
 import pytest
 
 from seatcane.slam_run import run_slam
+from seatcane_common.transforms import between_pose2, compose_pose2
 from sim.venues import load_venue
 from slam.association import assign, compatible, mahalanobis2
 from slam.map_output import snapshot, write_landmarks_json, write_tum
 from slam.metrics import MappedObject, pairwise_agreement, score_association
 from slam.object_slam import ObjectSlam, PlanarFrame
-from slam.planar import PlanarObservation, between, compose
+from slam.planar import PlanarObservation
 
 SIGMA = 0.05  # m: the simulated observations below
 
@@ -29,7 +30,7 @@ def _seen(world: dict[str, tuple[float, float]], pose: tuple[float, float, float
     """What a pose sees of point objects, in its level frame, with σ = 5 cm."""
     out = []
     for name, (x, y) in world.items():
-        local = between(pose, (x, y, 0.0))
+        local = between_pose2(pose, (x, y, 0.0))
         xy = np.array(local[:2]) + rng.normal(0.0, SIGMA, 2)
         out.append(PlanarObservation("chair", xy, np.eye(2) * SIGMA**2, "seat",
                                      true_object_id=name))
@@ -118,7 +119,7 @@ def test_outputs_are_written(tmp_path: Path) -> None:
     world = {"a": (2.0, 0.5), "b": (1.0, -1.0)}
     pose = (0.0, 0.0, 0.0)
     for k in range(30):
-        pose = compose(pose, (0.05, 0.0, 0.01))
+        pose = compose_pose2(pose, (0.05, 0.0, 0.01))
         slam.step(PlanarFrame(0.1 * k, pose, _seen(world, pose, rng)))
     slam.finish()
     tum = write_tum(slam.trajectory(), tmp_path / "t.tum").read_text().splitlines()
@@ -212,9 +213,9 @@ def _loop_walk(loop_closure: bool, seed: int = 3) -> tuple[float, int, ObjectSla
     odometry, truth = path[0], path[0]
     truths = []
     for k, pose in enumerate(path):
-        step = between(truth, pose)
+        step = between_pose2(truth, pose)
         distance = math.hypot(step[0], step[1])
-        odometry = compose(odometry, (step[0] * 1.01, step[1] + rng.normal(0, 0.005),
+        odometry = compose_pose2(odometry, (step[0] * 1.01, step[1] + rng.normal(0, 0.005),
                                       step[2] + math.radians(0.5) * distance
                                       + rng.normal(0, 0.002)))
         truth = pose

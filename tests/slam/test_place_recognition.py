@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from seatcane_common.transforms import between_pose2
 from sim.camera import SimCamera
 from sim.config import CameraConfig
 from sim.geometry import VenueScene
@@ -14,7 +15,7 @@ from sim.venues import load_venue
 from slam.backend_config import LoopClosureConfig
 from slam.depth_cloud import camera_frame_points
 from slam.place_recognition import level_cloud, register
-from slam.planar import between, planar_pose
+from slam.planar import planar_pose
 
 
 def _cloud(venue_name: str, user: tuple[float, float, float], seed: int
@@ -32,7 +33,7 @@ def _cloud(venue_name: str, user: tuple[float, float, float], seed: int
 def test_two_views_of_one_place_register_to_their_true_motion() -> None:
     old, old_pose = _cloud("room2", (1.8, 1.0, math.pi / 2), seed=1)
     new, new_pose = _cloud("room2", (2.05, 1.3, math.pi / 2 + 0.15), seed=2)
-    truth = between(old_pose, new_pose)
+    truth = between_pose2(old_pose, new_pose)
     # The estimate's guess is off by what a drifting odometry would have: 0.3 m and 5°.
     guess = (truth[0] + 0.3, truth[1] - 0.2, truth[2] + math.radians(5))
     match = register(old, new, guess, LoopClosureConfig())
