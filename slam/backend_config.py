@@ -35,6 +35,10 @@ class OdometryNoise(BaseModel):
     yaw_sigma_per_rad: float = Field(0.02, gt=0)           # rad of error per rad turned
     yaw_sigma_rad_per_s: float = Field(math.radians(0.1), ge=0)  # heading wander with time
     yaw_floor_sigma_rad: float = Field(math.radians(0.2), gt=0)
+    # A bias of the heading rate the source may carry (σ, rad/s). Its heading error grows
+    # linearly with time, which a chain of independent increments underestimates over a
+    # long excursion: the loop-closure gates add it (the factors stay independent).
+    yaw_bias_sigma_rad_per_s: float = Field(math.radians(0.02), ge=0)
 
 
 class KeyframePolicy(BaseModel):
@@ -99,17 +103,26 @@ class LoopClosureConfig(BaseModel):
     match_sigma_m: float = Field(0.1, gt=0)
     match_chi2: float = Field(5.99, gt=0)
     max_rotation_rad: float = Field(math.radians(2.0), gt=0)
-    # Keyframe place recognition by registering point clouds: old keyframes (this much older)
-    # this close by the estimate are tried, the clouds filtered to this voxel; a match must
-    # overlap this much with this small an RMS; it enters as a between-factor of these σ
-    # inside a Cauchy kernel, so a false loop cannot wreck the map.
+    # Keyframe place recognition by registering point clouds: the nearest few old keyframes
+    # (this much older) this close by the estimate are tried, the clouds filtered to this
+    # voxel; a match must overlap this much with this small an RMS (depth noise at 2–4 m
+    # alone gives about 4 cm at 2 voxels' correspondence distance). Matches are verified
+    # against each other (``loop_verification``): one that moves the estimate by more than
+    # the consistency tolerance needs ``min_consistent_matches`` mutually consistent ones
+    # among those of the last ``consistency_window_keyframes``. It enters as a
+    # between-factor of these σ inside a Cauchy kernel, so a false loop cannot wreck the map.
     registration: bool = True
     min_age_keyframes: int = Field(40, ge=1)
     cloud_search_radius_m: float = Field(3.0, gt=0)
+    place_candidates: int = Field(2, ge=1)
     registration_spacing_keyframes: int = Field(5, ge=1)  # after a match, wait this long
     voxel_m: float = Field(0.05, gt=0)
     min_fitness: float = Field(0.5, ge=0, le=1)
-    max_rmse_m: float = Field(0.04, gt=0)
+    max_rmse_m: float = Field(0.05, gt=0)
+    consistency_xy_m: float = Field(0.25, gt=0)
+    consistency_yaw_rad: float = Field(math.radians(3.0), gt=0)
+    consistency_window_keyframes: int = Field(15, ge=1)
+    min_consistent_matches: int = Field(2, ge=1)
     sigma_xy_m: float = Field(0.05, gt=0)
     sigma_yaw_rad: float = Field(math.radians(1.0), gt=0)
     cauchy_k: float = Field(10.0, gt=0)   # in σ: the match is verified against the drift first

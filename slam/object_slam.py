@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections import Counter
+from collections import Counter, OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -32,7 +32,8 @@ from slam.association import (
 )
 from slam.backend_config import BackendConfig, OdometryNoise
 from slam.graph import LandmarkGraph, MeasurementRecord
-from slam.place_recognition import register
+from slam.loop_verification import PlaceMatch, Tolerance, verified
+from slam.place_recognition import PreparedCloud, prepare, register
 from slam.planar import (
     PlanarObservation,
     Pose2,
@@ -45,6 +46,11 @@ log = logging.getLogger(__name__)
 
 # A relocalised pose must be one the prior allows: χ² 0.999 quantile, 3 dof.
 POSE_GATE_CHI2 = 16.27
+# Keyframe clouds kept with their features (a few MB each at 5 cm voxels).
+PREPARED_CLOUD_CACHE = 16
+# Ranking old views for registration: a turn of one radian separates two views about as
+# much as a walk of this many metres (what a 87° field of view shares at 2–4 m).
+VIEW_TURN_M = 3.0
 
 
 @dataclass(frozen=True)
@@ -161,6 +167,8 @@ class ObjectSlam:
         self._clouds: dict[int, NDArray[np.float32]] = {}
         self.last_anchor: tuple[int, Pose2] = (0, (0.0, 0.0, 0.0))
         self._last_registration = -(10**9)
+        self._prepared: OrderedDict[int, PreparedCloud] = OrderedDict()
+        self._place_pending: list[PlaceMatch] = []
         self.expired_records: list[MeasurementRecord] = []
 
     # --- the step ---------------------------------------------------------------------------
@@ -516,58 +524,90 @@ class ObjectSlam:
             landmark.mean = self.graph.landmark(landmark.id)
 
     def _recognise_place(self) -> None:
-        """Register the newest keyframe's cloud to an old keyframe's nearby; add the verified
-        relative pose as a Cauchy-robust between-factor."""
+        """Register the newest keyframe's cloud to the nearest old keyframes' clouds; add the
+        matches that the drift allows and that agree with each other (or with the estimate)
+        as Cauchy-robust between-factors."""
         loop = self.config.loop_closure
         keyframe = self.graph.keyframes - 1
         if keyframe not in self._clouds or \
                 keyframe - self._last_registration < loop.registration_spacing_keyframes:
             return
         here = self.graph.pose(keyframe)
-        best: tuple[float, int] | None = None
+        nearby = []
         for index in self._clouds:
             if keyframe - index < loop.min_age_keyframes:
                 continue
-            there = self.graph.pose(index)
-            step = between_pose2(there, here)
-            # Near, and facing about the same way: the two views must overlap.
+            step = between_pose2(self.graph.pose(index), here)
+            # Near, and facing about the same way: the two views must overlap. The closest
+            # views first, a turn counting as a walk of VIEW_TURN_M per radian (views from
+            # one spot in a scan differ only by their heading).
             distance = math.hypot(step[0], step[1])
-            if distance <= loop.cloud_search_radius_m and abs(step[2]) < math.radians(45) and \
-                    (best is None or distance < best[0]):
-                best = (distance, index)
-        if best is None:
+            if distance <= loop.cloud_search_radius_m and abs(step[2]) < math.radians(45):
+                nearby.append((distance + VIEW_TURN_M * abs(step[2]), index))
+        self._place_pending = [m for m in self._place_pending
+                               if keyframe - m.new <= loop.consistency_window_keyframes]
+        for _, old in sorted(nearby)[:loop.place_candidates]:
+            match = self._register(old, keyframe)
+            if match is not None:
+                self._place_pending.append(match)
+        if not nearby:
             return
-        old = best[1]
-        guess = between_pose2(self.graph.pose(old), here)
-        match = register(self._clouds[old], self._clouds[keyframe], guess, loop, seed=keyframe)
-        if match is None:
-            log.debug("no place match %d → %d", old, keyframe)
+        tolerance = Tolerance(loop.consistency_xy_m, loop.consistency_yaw_rad)
+        accepted = verified(self._place_pending, self.graph.pose, tolerance,
+                            loop.min_consistent_matches)
+        if not accepted:
             return
+        for match in accepted:
+            self.graph.add_pose_constraint(match.old, match.new, match.delta,
+                                           (loop.sigma_xy_m, loop.sigma_xy_m,
+                                            loop.sigma_yaw_rad), loop.cauchy_k)
+            log.info("place recognised: keyframe %d ↔ %d (fitness %.2f, RMS %.3f m)",
+                     match.old, match.new, match.fitness, match.rmse_m)
+        self._place_pending = [m for m in self._place_pending if m not in accepted]
         self._last_registration = keyframe
-        # The match must be a correction the odometry's drift since then can explain.
-        shift_var, drift_yaw = self._drift(old, keyframe)
+        self.graph.update()
+        self.stats.loop_closures += 1
+        self.stats.place_matches += len(accepted)
+        for landmark in self.live_landmarks():
+            landmark.mean = self.graph.landmark(landmark.id)
+
+    def _register(self, old: int, new: int) -> PlaceMatch | None:
+        """One registration, gated by what the odometry's drift since can explain."""
+        loop = self.config.loop_closure
+        guess = between_pose2(self.graph.pose(old), self.graph.pose(new))
+        match = register(self._prepared_cloud(old), self._prepared_cloud(new), guess, loop,
+                         seed=new)
+        if match is None:
+            log.debug("no place match %d → %d", old, new)
+            return None
+        shift_var, drift_yaw = self._drift(old, new)
         error = between_pose2(guess, match.delta)
         shift_sigma = math.sqrt(shift_var) + loop.sigma_xy_m
         if math.hypot(error[0], error[1]) > 3 * shift_sigma or \
                 abs(error[2]) > 3 * math.sqrt(drift_yaw) + loop.sigma_yaw_rad:
-            log.info("place match %d → %d rejected: %.2f m, %.1f° off the estimate", old,
-                     keyframe, math.hypot(error[0], error[1]), math.degrees(error[2]))
-            return
-        self.graph.add_pose_constraint(old, keyframe, match.delta,
-                                       (loop.sigma_xy_m, loop.sigma_xy_m, loop.sigma_yaw_rad),
-                                       loop.cauchy_k)
-        self.graph.update()
-        self.stats.loop_closures += 1
-        self.stats.place_matches += 1
-        log.info("place recognised: keyframe %d ↔ %d (fitness %.2f, RMS %.3f m)", old,
-                 keyframe, match.fitness, match.rmse_m)
-        for landmark in self.live_landmarks():
-            landmark.mean = self.graph.landmark(landmark.id)
+            log.info("place match %d → %d rejected: %.2f m, %.1f° off the estimate", old, new,
+                     math.hypot(error[0], error[1]), math.degrees(error[2]))
+            return None
+        return PlaceMatch(old, new, match.delta, match.fitness, match.rmse_m)
+
+    def _prepared_cloud(self, keyframe: int) -> PreparedCloud:
+        """The keyframe's cloud with its features, from a small cache (a revisit registers
+        the same few keyframes again and again)."""
+        if keyframe in self._prepared:
+            self._prepared.move_to_end(keyframe)
+            return self._prepared[keyframe]
+        prepared = prepare(self._clouds[keyframe], self.config.loop_closure.voxel_m)
+        self._prepared[keyframe] = prepared
+        if len(self._prepared) > PREPARED_CLOUD_CACHE:
+            self._prepared.popitem(last=False)
+        return prepared
 
     def _drift(self, since: int, keyframe: int) -> tuple[float, float]:
         """Variance of the position shift (m²) and heading (rad²) the odometry chain may
         have drifted between two keyframes; the heading acts through the path's reach."""
-        drift_yaw = self._chain_yaw[keyframe] - self._chain_yaw[since]
+        elapsed = self.keyframe_times[keyframe] - self.keyframe_times[since]
+        drift_yaw = self._chain_yaw[keyframe] - self._chain_yaw[since] \
+            + (self.config.odometry.yaw_bias_sigma_rad_per_s * elapsed) ** 2
         here = np.array(self.graph.pose(keyframe)[:2])
         lever = max(float(np.hypot(*(np.array(self.graph.pose(i)[:2]) - here)))
                     for i in range(since, keyframe + 1, 5))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +24,8 @@ from slam.planar import Pose2, levelling_rotation
 # Points this close to the floor, or above a person's head, say little about the place.
 FLOOR_CUT_M = 0.15
 CEILING_CUT_M = 2.0
+# A view with fewer points than this (a wall at arm's length) is not registered.
+MIN_POINTS = 50
 
 
 @dataclass(frozen=True)
@@ -43,22 +46,36 @@ def level_cloud(points_camera: NDArray[np.floating], T_world_camera: NDArray[np.
     return np.asarray(cloud.voxel_down_sample(voxel_m).points, dtype=np.float32)
 
 
-def _prepared(points: NDArray[np.float32], voxel_m: float) -> tuple[object, object]:
+@dataclass(frozen=True)
+class PreparedCloud:
+    """A keyframe cloud with its normals and FPFH features: computed once, however many
+    registrations the keyframe takes part in (the features cost as much as RANSAC)."""
+
+    points: int
+    cloud: Any
+    features: Any
+
+
+def prepare(points: NDArray[np.float32], voxel_m: float) -> PreparedCloud:
+    if len(points) < MIN_POINTS:
+        return PreparedCloud(len(points), None, None)   # too little to register
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points.astype(np.float64)))
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=4 * voxel_m, max_nn=30))
     features = o3d.pipelines.registration.compute_fpfh_feature(
         cloud, o3d.geometry.KDTreeSearchParamHybrid(radius=10 * voxel_m, max_nn=100))
-    return cloud, features
+    return PreparedCloud(len(points), cloud, features)
 
 
-def register(old: NDArray[np.float32], new: NDArray[np.float32], guess: Pose2,
-             config: LoopClosureConfig, seed: int = 0) -> Registration | None:
+def register(old: NDArray[np.float32] | PreparedCloud, new: NDArray[np.float32] | PreparedCloud,
+             guess: Pose2, config: LoopClosureConfig, seed: int = 0) -> Registration | None:
     """The new keyframe's pose in the old one's frame, or None when no verified match."""
-    if len(old) < 50 or len(new) < 50:
-        return None
     voxel = config.voxel_m
-    target, target_features = _prepared(old, voxel)
-    source, source_features = _prepared(new, voxel)
+    old = old if isinstance(old, PreparedCloud) else prepare(old, voxel)
+    new = new if isinstance(new, PreparedCloud) else prepare(new, voxel)
+    if old.points < MIN_POINTS or new.points < MIN_POINTS:
+        return None
+    target, target_features = old.cloud, old.features
+    source, source_features = new.cloud, new.features
     o3d.utility.random.seed(seed)
     reg = o3d.pipelines.registration
     # Few mutual correspondences is a normal outcome here (a poor match), not news: Open3D
