@@ -45,7 +45,7 @@ def test_a_match_that_agrees_with_the_estimate_stands_alone() -> None:
     rng = np.random.default_rng(0)
     truth, estimate = _scene((0.05, -0.03, 0.01))
     match = _true_match(truth, 3, 103, rng)
-    assert verified([match], estimate.get, TOLERANCE, 2) == [match]
+    assert verified([match], estimate.__getitem__, TOLERANCE, 2) == [match]
 
 
 def test_a_large_correction_needs_a_second_keyframe_that_agrees() -> None:
@@ -53,14 +53,14 @@ def test_a_large_correction_needs_a_second_keyframe_that_agrees() -> None:
     drift = (1.2, -0.8, math.radians(9))   # what a heading bias leaves after a long loop
     truth, estimate = _scene(drift)
     first = _true_match(truth, 3, 103, rng)
-    assert max(abs(c) for c in correction(first, estimate.get)[:2]) > 0.5
-    assert verified([first], estimate.get, TOLERANCE, 2) == []
+    assert max(abs(c) for c in correction(first, estimate.__getitem__)[:2]) > 0.5
+    assert verified([first], estimate.__getitem__, TOLERANCE, 2) == []
     # Two views of one new keyframe share its cloud (and its aliasing): not yet enough.
     same_keyframe = _true_match(truth, 4, 103, rng)
-    assert verified([first, same_keyframe], estimate.get, TOLERANCE, 2) == []
+    assert verified([first, same_keyframe], estimate.__getitem__, TOLERANCE, 2) == []
     second = _true_match(truth, 5, 105, rng)
-    assert consistent(first, second, estimate.get, TOLERANCE)
-    accepted = verified([first, same_keyframe, second], estimate.get, TOLERANCE, 2)
+    assert consistent(first, second, estimate.__getitem__, TOLERANCE)
+    accepted = verified([first, same_keyframe, second], estimate.__getitem__, TOLERANCE, 2)
     assert accepted == [first, same_keyframe, second]
 
 
@@ -72,7 +72,7 @@ def test_wrong_matches_that_disagree_are_left_out() -> None:
     # and each wrong in its own way.
     wrong = [_wrong_match(truth, 3, 103, (0.2, 0.1, math.radians(40))),
              _wrong_match(truth, 5, 107, (2.6, 0.0, 0.0))]
-    accepted = verified(true_matches + wrong, estimate.get, TOLERANCE, 2)
+    accepted = verified(true_matches + wrong, estimate.__getitem__, TOLERANCE, 2)
     assert accepted == true_matches
 
 
@@ -82,7 +82,7 @@ def test_two_rival_sets_of_equal_support_wait_for_more_evidence() -> None:
     true_matches = [_true_match(truth, k, 100 + k, rng) for k in (2, 4)]
     # A systematic alias (one chair spacing along the corridor) seen from two keyframes.
     aliases = [_wrong_match(truth, k, 100 + k, (2.6, 0.0, 0.0)) for k in (3, 5)]
-    assert verified(true_matches + aliases, estimate.get, TOLERANCE, 2) == []
+    assert verified(true_matches + aliases, estimate.__getitem__, TOLERANCE, 2) == []
     third = _true_match(truth, 6, 106, rng)
-    assert verified([*true_matches, *aliases, third], estimate.get, TOLERANCE,
+    assert verified([*true_matches, *aliases, third], estimate.__getitem__, TOLERANCE,
                     2) == [*true_matches, third]
