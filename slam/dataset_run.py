@@ -5,7 +5,9 @@
   is which landmark; agreement with the file's association is reported (adjusted Rand index,
   pairwise precision / recall), and our map against the map optimised with the file's ids.
 - A pose graph (INTEL, M3500): incremental iSAM2 against batch Levenberg–Marquardt; with
-  wrong loop closures injected, the robust (Cauchy) back end against the clean solution.
+  wrong loop closures injected, the robust back end (``robust_solve``: each loop closure
+  gated against the iSAM2 estimate and its marginals before it enters, Cauchy kernels, and
+  the closures the finished map cannot honour removed) against the clean solution.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +45,10 @@ DATASET_CLASS = "landmark"
 # the covariance by 100 (σ × 10) lets the gates follow the real drift: our association's
 # agreement with the file went from ARI 0.33 to 0.90 (tests/slam/test_datasets.py).
 ODOMETRY_COVARIANCE_SCALE = 100.0
+# A pose graph's loop closure enters iSAM2 only if the current estimate can explain it: χ² of
+# its error under its own noise plus both poses' marginals (3 dof, 0.999 quantile). The
+# finished map is then checked with the closure's own noise alone, the same quantile.
+LOOP_GATE_CHI2 = 16.27
 
 
 def dataset_backend_config() -> BackendConfig:
@@ -232,6 +239,127 @@ def incremental_solve(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values
         times.append((time.perf_counter() - begin) * 1e3)
         estimated[key] = isam.calculateEstimatePose2(key)
     return isam.calculateEstimate(), times
+
+
+@dataclass
+class RobustSolution:
+    values: gtsam.Values
+    loops: int        # loop closures in the graph
+    gated_out: int    # refused on arrival
+    pruned: int       # accepted, then found impossible in the finished map
+    kept: set[int]    # indices (in the graph) of the loop closures in the solution
+
+
+def robust_solve(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values) -> RobustSolution:
+    """The robust back end for pose graphs whose loop closures may be wrong.
+
+    Poses arrive in order, as in a live run. Each pose enters iSAM2 with its odometry; its
+    loop closures then face a χ² gate: the error of the closure at the current estimate,
+    under the closure's noise and both poses' marginals (carried to one frame). A wrong
+    closure between two random poses is metres and radians off what the map already knows;
+    a true one is within its uncertainty. Robust kernels on the closures let a wrong one
+    that slips through pull only weakly, and once every pose is in, each accepted closure is
+    checked against the finished map with its own noise alone: those it cannot honour are
+    removed and the map re-solved (batch LM from the incremental answer).
+    """
+    by_newest: dict[int, list[tuple[int, gtsam.NonlinearFactor]]] = {}
+    odometry: dict[int, gtsam.Pose2] = {}
+    loops = 0
+    for i in range(graph.size()):
+        factor = graph.at(i)
+        keys = [int(k) for k in factor.keys()]  # noqa: SIM118 - a gtsam KeyVector
+        by_newest.setdefault(max(keys), []).append((i, factor))
+        loops += _is_loop(factor)
+        if len(keys) == 2 and keys[1] == keys[0] + 1 and isinstance(
+                factor, gtsam.BetweenFactorPose2):
+            odometry[keys[1]] = factor.measured()
+    params = gtsam.ISAM2Params()
+    params.setRelinearizeThreshold(0.01)
+    params.setFactorization("QR")   # see incremental_solve
+    isam = gtsam.ISAM2(params)
+    kept: set[int] = set()
+    gated_out = 0
+    previous: gtsam.Pose2 | None = None
+    for key in _pose_keys(initial):
+        arriving = by_newest.get(key, [])
+        chain = gtsam.NonlinearFactorGraph()
+        for _, factor in arriving:
+            if not _is_loop(factor):
+                chain.push_back(factor)
+        values = gtsam.Values()
+        values.insert(key, previous.compose(odometry[key])
+                      if previous is not None and key in odometry else initial.atPose2(key))
+        isam.update(chain, values)
+        closures = gtsam.NonlinearFactorGraph()
+        here = isam.calculateEstimatePose2(key)
+        here_cov: np.ndarray | None = None
+        for index, factor in arriving:
+            if not _is_loop(factor):
+                continue
+            if here_cov is None:
+                here_cov = isam.marginalCovariance(key)
+            first, second = (int(k) for k in factor.keys())  # noqa: SIM118
+            other = first if second == key else second
+            poses = {key: here, other: isam.calculateEstimatePose2(other)}
+            covariances = {key: here_cov, other: isam.marginalCovariance(other)}
+            between: gtsam.BetweenFactorPose2 = factor  # type: ignore[assignment]
+            if _closure_chi2(between, poses[first], poses[second], covariances[first],
+                             covariances[second]) <= LOOP_GATE_CHI2:
+                closures.push_back(factor)
+                kept.add(index)
+            else:
+                gated_out += 1
+        if closures.size():
+            isam.update(closures, gtsam.Values())
+        previous = isam.calculateEstimatePose2(key)
+    values = isam.calculateEstimate()
+    pruned = 0
+    for _ in range(3):
+        impossible = {i for i in kept if _own_chi2(graph.at(i), values) > LOOP_GATE_CHI2}
+        if not impossible:
+            break
+        kept -= impossible
+        pruned += len(impossible)
+        remaining = gtsam.NonlinearFactorGraph()
+        for i in range(graph.size()):
+            if not _is_loop(graph.at(i)) or i in kept:
+                remaining.push_back(graph.at(i))
+        values = batch_solve(remaining, values)
+    log.info("robust solve: %d of %d loop closures refused on arrival, %d removed after",
+             gated_out, loops, pruned)
+    return RobustSolution(values, loops, gated_out, pruned, kept)
+
+
+def _base_noise(factor: gtsam.BetweenFactorPose2) -> gtsam.noiseModel.Gaussian:
+    noise = factor.noiseModel()
+    base = noise.noise() if isinstance(noise, gtsam.noiseModel.Robust) else noise
+    if not isinstance(base, gtsam.noiseModel.Gaussian):
+        raise DatasetError(f"a loop closure with a {type(base).__name__} noise model")
+    return base
+
+
+def _closure_chi2(factor: gtsam.BetweenFactorPose2, first_pose: gtsam.Pose2,
+                  second_pose: gtsam.Pose2, first_cov: np.ndarray, second_cov: np.ndarray
+                  ) -> float:
+    """χ² of a closure at the estimate: its noise plus both poses' marginals (each in its
+    own frame; the first carried into the second's through the relative pose's adjoint;
+    their correlation ignored, which widens the gate)."""
+    relative = first_pose.between(second_pose)
+    error = gtsam.Pose2.Logmap(factor.measured().between(relative))
+    inverse_r = np.linalg.inv(_base_noise(factor).R())
+    adjoint = relative.inverse().AdjointMap()
+    covariance = inverse_r @ inverse_r.T + adjoint @ first_cov @ adjoint.T + second_cov
+    return float(error @ np.linalg.solve(covariance, error))
+
+
+def _own_chi2(factor: gtsam.NonlinearFactor, values: gtsam.Values) -> float:
+    """χ² of a closure's error in a solved map under its own noise (no kernel)."""
+    between: gtsam.BetweenFactorPose2 = factor  # type: ignore[assignment]
+    first, second = (int(k) for k in factor.keys())  # noqa: SIM118
+    relative = values.atPose2(first).between(values.atPose2(second))
+    whitened = _base_noise(between).whiten(
+        gtsam.Pose2.Logmap(between.measured().between(relative)))
+    return float(whitened @ whitened)
 
 
 def max_position_difference(a: gtsam.Values, b: gtsam.Values) -> float:

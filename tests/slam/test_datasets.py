@@ -1,9 +1,11 @@
-"""Our backend on the real datasets (Victoria Park, INTEL) and on broken dataset files."""
+"""Our backend on the real datasets (Victoria Park, INTEL, M3500) and on broken dataset
+files."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import gtsam
 import numpy as np
 import pytest
 from typer.testing import CliRunner
@@ -13,8 +15,10 @@ from slam.dataset_run import (
     _prior,
     _read_g2o,
     batch_solve,
+    incremental_solve,
     max_position_difference,
     rms_position_difference,
+    robust_solve,
     run_pose_graph,
     with_wrong_loop_closures,
 )
@@ -33,22 +37,57 @@ def test_intel_incremental_isam2_reaches_the_batch_optimum() -> None:
     assert report["incremental_error"] < report["batch_from_file_error"]
 
 
-def test_intel_with_five_percent_wrong_loop_closures_stays_near_the_clean_map() -> None:
-    graph, initial = _read_g2o(shared_data("posegraphs/INTEL.g2o"))
+def _replaced(original: gtsam.NonlinearFactorGraph, corrupted: gtsam.NonlinearFactorGraph
+              ) -> set[int]:
+    """Indices of the loop closures that ``with_wrong_loop_closures`` replaced."""
+    out = set()
+    for i in range(original.size()):
+        a, b = original.at(i), corrupted.at(i)
+        if list(a.keys()) != list(b.keys()) or (
+                isinstance(a, gtsam.BetweenFactorPose2)
+                and not a.measured().equals(b.measured(), 1e-9)):  # type: ignore[attr-defined]
+            out.add(i)
+    return out
+
+
+@pytest.mark.parametrize(("name", "rms_m", "worst_m"), [
+    # INTEL, a 1228-pose lab: 10 cm RMS, 50 cm worst keeps the map usable to walk.
+    ("INTEL", 0.10, 0.5),
+    # M3500, 3500 poses over a 60 × 60 m grid: the kernels alone end metres off here
+    # (Cauchy 16.9 m RMS, GNC-TLS 28 m: the initial guess is too far for them); gated and
+    # pruned, it must stay as close as INTEL.
+    ("M3500", 0.10, 0.5),
+])
+def test_five_percent_wrong_loop_closures_stay_near_the_clean_map(name: str, rms_m: float,
+                                                                   worst_m: float) -> None:
+    graph, initial = _read_g2o(shared_data(f"posegraphs/{name}.g2o"))
     _prior(graph, initial)
-    clean = batch_solve(with_wrong_loop_closures(graph, initial, 0.0,
-                                                 np.random.default_rng(0)), initial)
+    # The clean solution: the same cost (Cauchy kernels on the closures) without the wrong
+    # ones, so the difference is what the wrong closures do.
+    clean, _ = incremental_solve(graph, initial)
+    clean = batch_solve(with_wrong_loop_closures(graph, initial, 0.0, np.random.default_rng(0)),
+                        clean)
     wrong = with_wrong_loop_closures(graph, initial, 0.05, np.random.default_rng(1))
-    robust = batch_solve(wrong, initial)
-    plain = batch_solve(with_wrong_loop_closures(graph, initial, 0.05,
-                                                 np.random.default_rng(1), robust=False),
-                        initial)
-    rms, worst = rms_position_difference(robust, clean), max_position_difference(robust, clean)
-    print(f"\nINTEL, 5 % wrong loop closures: robust RMS {rms:.3f} m, max {worst:.3f} m; "
-          f"without the kernel RMS {rms_position_difference(plain, clean):.2f} m")
-    # 0.1 m RMS / 0.5 m worst: a lab map stays usable; without the kernel it is metres off.
-    assert rms <= 0.1 and worst <= 0.5
-    assert rms_position_difference(plain, clean) > 10 * rms
+    replaced = _replaced(graph, wrong)
+    solution = robust_solve(wrong, initial)
+    rms = rms_position_difference(solution.values, clean)
+    worst = max_position_difference(solution.values, clean)
+    plain, _ = incremental_solve(with_wrong_loop_closures(graph, initial, 0.05,
+                                                          np.random.default_rng(1),
+                                                          robust=False), initial)
+    plain_rms = rms_position_difference(plain, clean)
+    wrong_kept = len(solution.kept & replaced)
+    true_lost = solution.loops - len(replaced) - len(solution.kept - replaced)
+    print(f"\n{name}, {len(replaced)} of {solution.loops} loop closures wrong: robust RMS "
+          f"{rms:.3f} m, max {worst:.3f} m ({solution.gated_out} refused, {solution.pruned} "
+          f"removed after; {wrong_kept} wrong kept, {true_lost} true lost); without the "
+          f"kernel and the gates RMS {plain_rms:.2f} m")
+    assert rms <= rms_m and worst <= worst_m
+    assert wrong_kept == 0
+    # A true closure may be refused when the estimate is poor at its arrival (INTEL's
+    # nearly singular noise models make a few look impossible): at most 2 %.
+    assert true_lost <= 0.02 * solution.loops
+    assert plain_rms > 10 * rms
 
 
 @pytest.mark.parametrize(("text", "message"), [
