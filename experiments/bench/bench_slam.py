@@ -2,9 +2,10 @@
 number of keyframes and landmarks (budget: median ≤ 5 ms at 1,000 keyframes and 200
 landmarks; p99 reported too), with the iSAM2 update alone as the baseline in the same run.
 
-A walker circles an 80 × 50 m hall lined with 200 chairs, one keyframe per step (0.4 m), and
-sees the chairs within 4 m (σ 5 cm), so the map grows to 200 landmarks and later laps
-re-observe them (loop closures through the landmarks).
+A walker circles a 160 × 100 m hall lined with 200 chairs once (about 1,030 steps), one
+keyframe per step (0.4 m), and sees the chairs within 4 m (σ 5 cm), so the map grows to 200
+landmarks at 1,000 keyframes; `--keyframes 1100` walks on past the start, where the lap
+closes on the first chairs (map matching).
 
     .venv/bin/python experiments/bench/bench_slam.py [--keyframes N]
 """
@@ -19,11 +20,12 @@ import numpy as np
 
 from experiments.bench.pinning import pin_to_one_core
 from seatcane_common.transforms import between_pose2, compose_pose2
+from slam.backend_config import BackendConfig, OdometryNoise
 from slam.object_slam import ObjectSlam, PlanarFrame
 from slam.planar import PlanarObservation
 
 SIGMA_M = 0.05
-A_M, B_M = 40.0, 25.0   # the walkway's half axes
+A_M, B_M = 80.0, 50.0   # the walkway's half axes: one lap ≈ 414 m
 
 
 def main() -> None:
@@ -32,12 +34,14 @@ def main() -> None:
     args = parser.parse_args()
     pin_to_one_core()
     rng = np.random.default_rng(0)
-    # 200 chairs about a metre apart beside the walkway of an ellipse 40 × 25 m.
+    # 200 chairs beside the walkway, about 2 m apart.
     angles = np.linspace(0, 2 * math.pi, 200, endpoint=False)
     radius = 1.5 + rng.uniform(-0.3, 0.3, 200)
     chairs = np.column_stack([(A_M + radius) * np.cos(angles),
                               (B_M + radius) * np.sin(angles)])
-    slam = ObjectSlam()
+    # The odometry here has no heading-rate bias (and the time stamps, 3 s apart, would make
+    # a modelled one look enormous).
+    slam = ObjectSlam(BackendConfig(odometry=OdometryNoise(yaw_bias_sigma_rad_per_s=0.0)))
     truth = (A_M, 0.0, math.pi / 2)
     odometry = truth
     times, isam_times = [], []

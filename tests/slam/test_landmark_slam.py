@@ -245,17 +245,19 @@ def test_loop_closure_by_map_matching_cuts_the_drift() -> None:
 
 def test_a_generated_floor_loop_with_a_drifting_odometry() -> None:
     """floor:size=3,seed=1 walked round its corridor loop after the scan, with an odometry
-    whose heading drifts like RGB-D odometry without an IMU (yaw bias σ 0.3°/s, scale σ 2 %),
-    the backend told so. Loop closure (map matching, merging, place recognition) against
-    none. The SLAM issue asks for ≤ 0.3 × without: this seed gives 0.20, seed 1 only 0.78
-    (see the issue's note), so the test holds what every seed tried meets: better than
-    without loop closure, and at most half the odometry's error."""
+    whose heading drifts like RGB-D odometry without an IMU (yaw-rate bias σ 0.3°/s; scale
+    σ 0.5 %, the depth being metric), the backend told so. Loop closure (map matching,
+    merging, place recognition) against none; the SLAM issue asks for ≤ 0.3 × without.
+    Seeds 0, 1 give 0.22 and 0.27. (A scale error is another matter: a rectangle walked
+    with the wrong scale closes on itself, so no loop closure can see it — with scale σ 2 %
+    seeds 1 and 3 gain only 15 %; the issue's closing note has the figures.)"""
     from sim.config import OdometryConfig
     from slam.backend_config import BackendConfig, LoopClosureConfig, OdometryNoise
 
     venue = load_venue("floor:size=3,seed=1")
-    odometry = OdometryConfig(yaw_bias_sigma_deg_s=0.3, scale_error_sigma=0.02)
-    noise = OdometryNoise(translation_sigma_per_m=0.04, yaw_sigma_rad_per_s=math.radians(0.5))
+    odometry = OdometryConfig(yaw_bias_sigma_deg_s=0.3, scale_error_sigma=0.005)
+    noise = OdometryNoise(translation_sigma_per_m=0.04, yaw_sigma_rad_per_s=math.radians(0.5),
+                          yaw_bias_sigma_rad_per_s=math.radians(0.3))
     runs = {enabled: run_slam(venue, seed=0, odometry=odometry,
                               backend=BackendConfig(odometry=noise,
                                                     loop_closure=LoopClosureConfig(
@@ -266,6 +268,6 @@ def test_a_generated_floor_loop_with_a_drifting_odometry() -> None:
     print(f"\nfloor loop: ATE {with_lc['ate_rmse_m']:.3f} m with loop closure "
           f"({with_lc['loop_closures']} closures, {with_lc['place_matches']} by registration), "
           f"{without_lc['ate_rmse_m']:.3f} m without, odometry {odometry_ate:.3f} m")
-    assert float(with_lc["ate_rmse_m"]) <= float(without_lc["ate_rmse_m"])
-    assert float(with_lc["ate_rmse_m"]) <= 0.5 * odometry_ate
+    assert float(with_lc["ate_rmse_m"]) <= 0.3 * float(without_lc["ate_rmse_m"])
+    assert float(with_lc["ate_rmse_m"]) <= 0.3 * odometry_ate
     assert with_lc["duplicate_landmarks"] == 0 and with_lc["association_precision"] >= 0.99
