@@ -82,9 +82,12 @@ class Guidance:
             previous = self.waypoints[self.index - 1]
             if _distance_to_segment(position, previous, target) > cfg.off_path_m:
                 replan = ReplanReason.OFF_PATH
+            # The rest of the path as planned (not from where the user is: a veer close to
+            # an obstacle is OFF_PATH's business, and would otherwise ask for a new plan at
+            # every tick): blocked only when the map has changed under it.
             elif cspace is not None and not all(
                     cspace.segment_free(a, b) for a, b in
-                    zip([position, *self.waypoints[self.index:-1]], self.waypoints[self.index:],
+                    zip(self.waypoints[self.index - 1:-1], self.waypoints[self.index:],
                         strict=True)):
                 replan = ReplanReason.BLOCKED
         return GuidanceStep(self.index, target, bearing_error(pose, target), remaining,

@@ -47,6 +47,30 @@ class SimSettings(BaseModel):
     user: UserConfig = Field(default_factory=UserConfig)
 
 
+class SessionConfig(BaseModel):
+    """The session loop (``seatcane/session.py``)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    frame_rate_hz: float = Field(10.0, gt=0)        # camera frames the loop processes
+    verbal_overview: bool = True                      # the paper's study: on and off
+    speech: bool = True                               # speak (espeak-ng) or print only
+    select_every_s: float = Field(1.0, gt=0)          # seat scoring while scanning
+    coverage_radius_m: float = Field(3.0, gt=0)       # for the explore/exploit policy
+    min_observations: int = Field(3, ge=1)            # a landmark counts once seen this often
+    seat_radius_m: float = Field(0.3, gt=0)           # a seat landmark's footprint
+    # Unknown ground this close to where the camera has been is free: the user stood there.
+    stood_radius_m: float = Field(0.6, gt=0)
+    taken_radius_m: float = Field(0.45, gt=0)         # a person this close: seat taken
+    navigation_timeout_s: float = Field(150.0, gt=0)  # the paper's 2.5 min cut-off
+    heading_window_s: float = Field(1.2, gt=0)        # over one sweep of the cane
+    plan_retry_budget_s: float = Field(1.0, gt=0)     # when the first budget found no path
+    # Odometry faster than a person moves in one frame, or frozen while walking: lost.
+    tracking_jump_m: float = Field(0.5, gt=0)
+    tracking_jump_rad: float = Field(1.0, gt=0)
+    tracking_frozen_s: float = Field(1.5, gt=0)
+
+
 class SeatcaneConfig(BaseModel):
     """Everything a seatcane run can be told."""
 
@@ -59,6 +83,7 @@ class SeatcaneConfig(BaseModel):
     grid: GridConfig = Field(default_factory=GridConfig)
     social: SocialConfig = Field(default_factory=SocialConfig)
     navigation: NavConfig = Field(default_factory=NavConfig)
+    session: SessionConfig = Field(default_factory=SessionConfig)
 
 
 def load_config(path: Path | None = None, overrides: dict[str, Any] | None = None

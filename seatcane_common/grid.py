@@ -110,6 +110,23 @@ class GridMap:
             states[self.unknown] = CellState.OCCUPIED
         return GridMap(states, self.resolution, self.origin)
 
+    def stood_on(self, positions: NDArray[np.floating], radius: float) -> GridMap:
+        """A copy where the unknown cells within ``radius`` of where someone stood are free.
+
+        A camera on a cane cannot see the floor under the user (its blind zone reaches about
+        0.6 m), yet nobody stands inside an obstacle: without this the planner finds its
+        start in unknown space. Occupied cells stay occupied."""
+        points = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+        states = self.states.copy()
+        rows, cols = np.indices(self.shape)
+        x = self.origin[0] + (cols + 0.5) * self.resolution
+        y = self.origin[1] + (rows + 0.5) * self.resolution
+        near = np.zeros(self.shape, dtype=bool)
+        for px, py in points:
+            near |= (x - px) ** 2 + (y - py) ** 2 <= radius**2
+        states[near & (states == CellState.UNKNOWN)] = CellState.FREE
+        return GridMap(states, self.resolution, self.origin)
+
     def bounds(self) -> tuple[float, float, float, float]:
         """(min_x, min_y, max_x, max_y) covered by the grid."""
         height, width = self.shape

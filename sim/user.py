@@ -104,6 +104,11 @@ class SimulatedUser:
         shapely.prepare(self._walls)
         self._inside = self.venue.outline()
 
+    def set_venue(self, venue: Venue) -> None:
+        """The venue changed around the user (someone sat down): new obstacles."""
+        self.venue = venue
+        self._build_obstacles()
+
     # --- input ----------------------------------------------------------------------------
 
     def start_guidance(self) -> None:

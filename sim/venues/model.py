@@ -4,7 +4,7 @@ expected seat. Built by ``sim.venues.loader`` (from YAML) or ``sim.venues.genera
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +12,7 @@ import shapely
 from shapely import affinity
 from shapely.geometry import Point, Polygon
 
-from sim.venues.classes import CLASSES, ClassSpec, Shape
+from sim.venues.classes import CLASSES, SEATED_PERSON_SIZE, ClassSpec, Shape
 
 # Segments used to approximate circles and ellipses in footprints (a 32-gon is within 0.5 % of
 # the circle's radius, far below the 5 cm grid the maps use).
@@ -132,6 +132,15 @@ class Venue:
         xs = [p[0] for p in self.walls]
         ys = [p[1] for p in self.walls]
         return (min(xs), min(ys), max(xs), max(ys))
+
+    def with_person_seated(self, seat_id: str, person_id: str = "newcomer") -> Venue:
+        """The venue after someone sits down on the seat (the session's seat-taken path)."""
+        seat = self.object(seat_id)
+        if not seat.is_seat:
+            raise KeyError(f"{seat_id} is a {seat.cls}, not a seat")
+        person = VenueObject(person_id, "person", seat.x, seat.y, seat.yaw, SEATED_PERSON_SIZE,
+                             posture="seated", parent=seat.id)
+        return replace(self, objects=(*self.objects, person))
 
     def object(self, object_id: str) -> VenueObject:
         for obj in self.objects:

@@ -1,0 +1,465 @@
+"""The session: scan → select → plan → announce → start → guide → arrive, one ``step()`` per
+camera frame.
+
+The core knows nothing of where frames come from (the simulator, a RealSense, a recording)
+or where its outputs go (motors, speech): each frame brings the depth, the odometry's camera
+pose and the detections; each step returns the state, the motor intensities to play now and
+the sentences to say. Decisions are the stages' pure functions (``social.policy.decide``,
+``social.scoring.score_seats``, ``navigation``'s planner and guidance, ``haptics.codes``).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from haptics.codes import CodeSelector, TurnCode, intensities
+from haptics.patterns import START_SEQUENCE, STOP_SEQUENCE, Pattern
+from navigation.cspace import ConfigurationSpace
+from navigation.guidance import Guidance
+from navigation.planner import NoPathReason
+from seatcane.config import SeatcaneConfig
+from seatcane.nav_run import NavRun, plan_on
+from seatcane_common.errors import SeatcaneError
+from seatcane_common.grid import GridMap
+from seatcane_common.pinhole import PinholeLike
+from seatcane_common.transforms import compose_pose2
+from semantics.detector import Detection
+from semantics.projection import project_all
+from slam.mapping import GridMapper
+from slam.object_slam import Landmark, ObjectSlam, PlanarFrame
+from slam.planar import PlanarObservation, Pose2, level, planar_pose
+from social.policy import coverage, decide
+from social.scoring import MapObject, Role, Selection, score_seats
+
+log = logging.getLogger(__name__)
+
+
+class SessionError(SeatcaneError):
+    """The session cannot go on (a frame it cannot use)."""
+
+
+class SessionState(StrEnum):
+    SCANNING = "scanning"
+    SELECTING = "selecting"
+    PLANNING = "planning"
+    ANNOUNCING = "announcing"
+    START = "start sequence"
+    GUIDING = "guiding"
+    ARRIVED = "arrived"
+    # Failures, each with a spoken reason.
+    NO_SEAT = "no seat found"
+    SEAT_TAKEN = "seat taken"
+    TRACKING_LOST = "tracking lost"
+    HAPTICS_LOST = "haptic device lost"
+
+
+FINAL_STATES = frozenset({SessionState.ARRIVED, SessionState.NO_SEAT,
+                          SessionState.TRACKING_LOST})
+
+
+@dataclass(frozen=True)
+class SessionFrame:
+    """One camera frame as the session needs it."""
+
+    t: float
+    depth: NDArray[np.float32]                 # metres, 0 = no depth
+    intrinsics: PinholeLike
+    T_world_camera: NDArray[np.float64]        # the odometry's camera pose (optical frame)
+    detections: list[Detection]
+    haptics_connected: bool = True
+
+
+@dataclass(frozen=True)
+class SessionOutput:
+    state: SessionState
+    motors: tuple[float, float]                # left, right intensity in [0, 1]
+    code: TurnCode | None = None               # the turn code while guiding
+    pattern: Pattern | None = None             # a sequence that starts now
+    say: tuple[str, ...] = ()
+
+
+@dataclass
+class Goal:
+    landmark_id: int
+    cls: str
+    position: tuple[float, float]
+    true_object_id: str | None                 # in simulation: the venue object
+
+
+@dataclass
+class SessionLog:
+    """What the report needs: states with times, the choice, the plan, timings."""
+
+    states: list[tuple[float, str]] = field(default_factory=list)
+    selection: Selection | None = None
+    goals: list[Goal] = field(default_factory=list)
+    waypoints: list[NDArray[np.float64]] = field(default_factory=list)
+    tree: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = field(default_factory=list)
+    unpruned: list[NDArray[np.float64]] = field(default_factory=list)
+    said: list[tuple[float, str]] = field(default_factory=list)
+    frame_ms: list[float] = field(default_factory=list)
+    plan_ms: list[float] = field(default_factory=list)
+    replans: list[float] = field(default_factory=list)
+    poses: list[tuple[float, Pose2]] = field(default_factory=list)
+    scan_end_t: float | None = None
+    start_t: float | None = None
+    end_t: float | None = None
+    scan_coverage: float = 0.0
+
+
+def map_objects(landmarks: list[Landmark], min_observations: int) -> list[MapObject]:
+    """The landmark map as the seat scorer reads it (seats, people, the rest)."""
+    objects = []
+    for landmark in landmarks:
+        if landmark.observations < min_observations:
+            continue
+        role = Role(landmark.role) if landmark.role in Role._value2member_map_ else None
+        objects.append(MapObject(f"L{landmark.id}", landmark.cls,
+                                 (float(landmark.mean[0]), float(landmark.mean[1])),
+                                 None, landmark.covariance, landmark.observations, role))
+    return objects
+
+
+class Session:
+    """The product's loop, one :meth:`step` per camera frame."""
+
+    def __init__(self, config: SeatcaneConfig, intrinsics: PinholeLike) -> None:
+        self.config = config
+        self.slam = ObjectSlam()
+        self.mapper = GridMapper(intrinsics, config.grid)
+        self.state = SessionState.SCANNING
+        self.log = SessionLog()
+        self.goal: Goal | None = None
+        self.guidance: Guidance | None = None
+        self.selector = CodeSelector(config.haptics.thresholds)
+        self._t0: float | None = None
+        self._last_select_t = -math.inf
+        self._sequence: tuple[Pattern, float] | None = None
+        self._excluded: set[int] = set()
+        self._previous_pose: NDArray[np.float64] | None = None
+        self._still_since: float | None = None
+        self._paused_from: SessionState | None = None
+        self._grid: GridMap | None = None
+        self._cspace: ConfigurationSpace | None = None
+
+    # --- the step ---------------------------------------------------------------------------
+    def step(self, frame: SessionFrame) -> SessionOutput:
+        begin = time.perf_counter()
+        if self._t0 is None:
+            self._t0 = frame.t
+            self._enter(SessionState.SCANNING, frame.t)
+        say: list[str] = []
+        if not np.all(np.isfinite(frame.T_world_camera)):
+            raise SessionError(f"frame at t={frame.t:.2f} s: the camera pose is not finite")
+        if self.state not in FINAL_STATES and self._tracking_lost(frame):
+            self._enter(SessionState.TRACKING_LOST, frame.t)
+            say.append("Tracking lost. Stop, please, and scan the room again.")
+            return self._output(frame.t, (0.0, 0.0), say=say)
+        self._perceive(frame)
+        output = self._decide(frame, say)
+        self.log.frame_ms.append((time.perf_counter() - begin) * 1e3)
+        return output
+
+    def _perceive(self, frame: SessionFrame) -> None:
+        observations = project_all(frame.detections, frame.depth, frame.intrinsics, frame.t)
+        planar = []
+        for obs in observations:
+            xy, cov = level(frame.T_world_camera, obs.position, obs.covariance)
+            planar.append(PlanarObservation(obs.cls, xy, cov, obs.role.value, obs.score,
+                                            obs.true_object_id))
+        keyframes = self.slam.graph.keyframes
+        self.slam.step(PlanarFrame(frame.t, planar_pose(frame.T_world_camera), planar))
+        new_keyframe = self.slam.graph.keyframes > keyframes
+        # The grid is fused while scanning (and at keyframes while walking: what the planner
+        # checks the path against).
+        if self.state is SessionState.SCANNING or new_keyframe:
+            self.mapper.step(frame.depth, frame.T_world_camera,
+                             keyframe=self.slam.graph.keyframes - 1 if new_keyframe else None)
+            self._grid = None
+        self.log.poses.append((frame.t, self.pose()))
+
+    def pose(self) -> Pose2:
+        """The camera's floor pose now, from the optimised keyframe and the odometry since."""
+        keyframe, delta = self.slam.last_anchor
+        return compose_pose2(self.slam.graph.pose(keyframe), delta)
+
+    def user_pose(self) -> Pose2:
+        """The user's body: the camera's heading averaged over the cane's sweep (the camera
+        swings ±20° about once a second while walking), the body behind the grip."""
+        camera = self.pose()
+        cfg = self.config.session
+        if self.log.poses:
+            now = self.log.poses[-1][0]
+            yaws = np.array([p[2] for t, p in self.log.poses[-200:]
+                             if t >= now - cfg.heading_window_s])
+            yaw = math.atan2(float(np.sin(yaws).mean()), float(np.cos(yaws).mean()))
+        else:
+            yaw = camera[2]
+        mount = self.config.sim.cane   # the mount geometry, shared with the simulator
+        c, s = math.cos(yaw), math.sin(yaw)
+        return (camera[0] - c * mount.mount_forward_m + s * mount.mount_left_m,
+                camera[1] - s * mount.mount_forward_m - c * mount.mount_left_m, yaw)
+
+    def grid(self) -> GridMap:
+        """The occupancy grid, with the ground the user has stood on marked free."""
+        if self._grid is None:
+            stood = np.array([pose[:2] for _, pose in self.log.poses[::5]] + [self.pose()[:2]])
+            self._grid = self.mapper.gridmap().stood_on(stood,
+                                                        self.config.session.stood_radius_m)
+            self._cspace = None
+        return self._grid
+
+    def cspace(self) -> ConfigurationSpace:
+        if self._cspace is None or self._grid is None:
+            nav = self.config.navigation
+            self._cspace = ConfigurationSpace(self.grid(), nav.body_radius_m,
+                                              nav.unknown_is_obstacle)
+        return self._cspace
+
+    # --- decisions --------------------------------------------------------------------------
+    def _decide(self, frame: SessionFrame, say: list[str]) -> SessionOutput:
+        t = frame.t
+        cfg = self.config.session
+        if not frame.haptics_connected and self.state in (SessionState.START,
+                                                          SessionState.GUIDING):
+            self._paused_from = self.state
+            self._enter(SessionState.HAPTICS_LOST, t)
+            say.append("The handle is disconnected. Guidance is paused; please stand still.")
+            return self._output(t, (0.0, 0.0), say=say)
+        if self.state is SessionState.HAPTICS_LOST:
+            if not frame.haptics_connected:
+                return self._output(t, (0.0, 0.0))
+            resumed = self._paused_from or SessionState.GUIDING
+            self._enter(resumed, t)
+            say.append("The handle is back. Guidance resumes.")
+            if resumed is SessionState.START:
+                self._sequence = (START_SEQUENCE, t)
+        if self.state is SessionState.SCANNING:
+            if t - self._last_select_t >= cfg.select_every_s:
+                self._last_select_t = t
+                return self._select(t, say)
+            return self._output(t, (0.0, 0.0), say=say)
+        if self.state is SessionState.START:
+            return self._play_start(t, say)
+        if self.state is SessionState.GUIDING:
+            return self._guide(t, say)
+        return self._output(t, self._sequence_motors(t), say=say)
+
+    def _select(self, t: float, say: list[str]) -> SessionOutput:
+        assert self._t0 is not None
+        grid = self.grid()
+        user = self.user_pose()
+        selection = score_seats(grid, self._map_objects(), user, self.config.social)
+        seen = coverage(grid, user, self.config.session.coverage_radius_m)
+        self.log.scan_coverage = seen
+        decision = decide(selection, t - self._t0, seen, self.config.social)
+        if not decision.go:
+            if decision.reason.startswith("time-out"):
+                self._enter(SessionState.NO_SEAT, t)
+                self.log.scan_end_t = t
+                say.append("No free seat found. Turn slowly in place to scan again.")
+            return self._output(t, (0.0, 0.0), say=say)
+        self.log.selection = selection
+        self.log.scan_end_t = self.log.scan_end_t or t
+        self._enter(SessionState.SELECTING, t)
+        return self._plan(selection, t, say)
+
+    def _path_to(self, landmark: Landmark) -> NavRun | None:
+        """A path from the user to the seat's approach point, or None."""
+        nav = self.config.navigation
+        seat = (float(landmark.mean[0]), float(landmark.mean[1]))
+        begin = time.perf_counter()
+        run = plan_on(self.grid(), self.user_pose(), seat=seat,
+                      seat_radius=self.config.session.seat_radius_m, seat_class=landmark.cls,
+                      config=nav)
+        if run.plan.reason is NoPathReason.NOT_FOUND:
+            # The sampler ran out of time (a long way round, a narrow door): the user waits
+            # a moment longer rather than being sent to a worse seat.
+            run = plan_on(self.grid(), self.user_pose(), seat=seat,
+                          seat_radius=self.config.session.seat_radius_m,
+                          seat_class=landmark.cls,
+                          config=nav.model_copy(update={
+                              "time_budget_s": self.config.session.plan_retry_budget_s}))
+        self.log.plan_ms.append((time.perf_counter() - begin) * 1e3)
+        if not run.plan.found:
+            log.info("no path to seat L%d: %s", landmark.id, run.plan.reason)
+            return None
+        return run
+
+    def _follow(self, landmark: Landmark, run: NavRun) -> None:
+        true_id = landmark.true_ids.most_common(1)[0][0] if landmark.true_ids else None
+        goal = Goal(landmark.id, landmark.cls, (float(landmark.mean[0]),
+                                                float(landmark.mean[1])), true_id)
+        if self.goal is None or self.goal.landmark_id != goal.landmark_id:
+            self.log.goals.append(goal)
+        self.goal = goal
+        self.log.waypoints = [np.asarray(w) for w in run.plan.waypoints]
+        self.log.unpruned = [np.asarray(w) for w in run.plan.raw]
+        self.log.tree = list(run.plan.tree)
+        self.guidance = Guidance(run.plan.waypoints, landmark.mean,
+                                 self.config.session.seat_radius_m, self.config.navigation)
+
+    def _plan(self, selection: Selection, t: float, say: list[str]) -> SessionOutput:
+        """Plan to the best available seat that has a path, announce it, start."""
+        self._enter(SessionState.PLANNING, t)
+        for seat in [s for s in selection.ranking if s.available]:
+            landmark = self.slam.landmarks[int(seat.id[1:])]
+            run = self._path_to(landmark)
+            if run is None:
+                continue
+            self._follow(landmark, run)
+            self.selector.reset()
+            self._enter(SessionState.ANNOUNCING, t)
+            if self.config.session.verbal_overview:
+                say.append(run.overview)
+            self._enter(SessionState.START, t)
+            self._sequence = (START_SEQUENCE, t)
+            return self._output(t, START_SEQUENCE.at(0), pattern=START_SEQUENCE, say=say)
+        self._enter(SessionState.NO_SEAT, t)
+        say.append("Seats were found, but no free path to any of them. Turn slowly in place "
+                   "to scan again.")
+        return self._output(t, (0.0, 0.0), say=say)
+
+    def _play_start(self, t: float, say: list[str]) -> SessionOutput:
+        assert self._sequence is not None
+        pattern, since = self._sequence
+        duration = (pattern.duration_ms or 0) / 1e3
+        if t - since < duration:
+            return self._output(t, pattern.at(int((t - since) * 1e3)), say=say)
+        self._sequence = None
+        self._enter(SessionState.GUIDING, t)
+        self.log.start_t = self.log.start_t if self.log.start_t is not None else since
+        return self._guide(t, say)
+
+    def _guide(self, t: float, say: list[str]) -> SessionOutput:
+        assert self.guidance is not None and self.goal is not None
+        if self._goal_taken():
+            return self._seat_taken(t, say)
+        if self.log.start_t is not None and \
+                t - self.log.start_t > self.config.session.navigation_timeout_s:
+            self._enter(SessionState.ARRIVED, t)
+            self.log.end_t = t
+            say.append("Guidance stopped: the walk took too long.")
+            return self._output(t, (0.0, 0.0), say=say)
+        step = self.guidance.update(self.user_pose(), self.cspace())
+        if step.arrived:
+            return self.arrive(t, say)
+        if step.replan is not None:
+            log.info("replanning at t=%.1f s: %s", t, step.replan.value)
+            self._grid = None
+            assert self.log.selection is not None
+            return self._replan(t, say)
+        code = self.selector.update(step.bearing_error)
+        return self._output(t, intensities(code, self.config.haptics), code=code, say=say)
+
+    def arrive(self, t: float, say: list[str] | None = None) -> SessionOutput:
+        """The seat is reached (by the map, or the source felt the cane touch it)."""
+        say = say if say is not None else []
+        self._enter(SessionState.ARRIVED, t)
+        self.log.end_t = t
+        self._sequence = (STOP_SEQUENCE, t)
+        say.append("You have reached the seat.")
+        return self._output(t, STOP_SEQUENCE.at(0), pattern=STOP_SEQUENCE, say=say)
+
+    def _replan(self, t: float, say: list[str]) -> SessionOutput:
+        """A new path to the same seat, from where the user is, and guidance goes on; a new
+        choice (announced, with the start sequence) only if that seat has no path now."""
+        assert self.goal is not None
+        self.log.replans.append(t)
+        landmark = self.slam.landmarks[self.slam.resolve(self.goal.landmark_id)]
+        run = self._path_to(landmark)
+        if run is not None:
+            self._follow(landmark, run)
+            return self._output(t, (0.0, 0.0), say=say)
+        self._excluded.add(landmark.id)
+        selection = score_seats(self.grid(), self._map_objects(), self.user_pose(),
+                                self.config.social)
+        self.log.selection = selection
+        return self._plan(selection, t, say)
+
+    def _map_objects(self) -> list[MapObject]:
+        """The map for seat scoring, without the seats this session gave up on."""
+        return [obj for obj in map_objects(self.slam.live_landmarks(),
+                                           self.config.session.min_observations)
+                if not (obj.kind is Role.SEAT and int(obj.id[1:]) in self._excluded)]
+
+    def _goal_taken(self) -> bool:
+        """A person is mapped on the goal seat (someone sat down)."""
+        assert self.goal is not None
+        radius = self.config.session.taken_radius_m
+        goal = np.array(self.goal.position)
+        return any(lm.role == Role.HUMAN.value and
+                   lm.observations >= self.config.session.min_observations and
+                   float(np.linalg.norm(lm.mean - goal)) <= radius
+                   for lm in self.slam.live_landmarks())
+
+    def _seat_taken(self, t: float, say: list[str]) -> SessionOutput:
+        assert self.goal is not None
+        self._enter(SessionState.SEAT_TAKEN, t)
+        self._excluded.add(self.goal.landmark_id)
+        selection = score_seats(self.grid(), self._map_objects(), self.user_pose(),
+                                self.config.social)
+        self.log.selection = selection
+        if selection.chosen is None:
+            self._enter(SessionState.NO_SEAT, t)
+            say.append("Someone sat down on the seat, and no other free seat is known.")
+            return self._output(t, (0.0, 0.0), say=say)
+        say.append("Someone sat down on the seat. Going to the next best seat.")
+        return self._plan(selection, t, say)
+
+    def _tracking_lost(self, frame: SessionFrame) -> bool:
+        """An odometry jump (faster than anyone walks or turns) or a frozen pose while the
+        user is being guided."""
+        cfg = self.config.session
+        pose = np.asarray(frame.T_world_camera, dtype=np.float64)
+        previous, self._previous_pose = self._previous_pose, pose
+        if previous is None:
+            return False
+        jump = float(np.linalg.norm(pose[:3, 3] - previous[:3, 3]))
+        turn = math.acos(float(np.clip((np.trace(previous[:3, :3].T @ pose[:3, :3]) - 1) / 2,
+                                       -1.0, 1.0)))
+        if jump > cfg.tracking_jump_m or turn > cfg.tracking_jump_rad:
+            log.warning("odometry jumped %.2f m / %.0f° in one frame", jump, math.degrees(turn))
+            return True
+        if self.state is SessionState.GUIDING and np.array_equal(pose, previous):
+            self._still_since = self._still_since if self._still_since is not None else frame.t
+            if frame.t - self._still_since >= cfg.tracking_frozen_s:
+                log.warning("odometry frozen for %.1f s", frame.t - self._still_since)
+                return True
+        else:
+            self._still_since = None
+        return False
+
+    # --- helpers ----------------------------------------------------------------------------
+    def _sequence_motors(self, t: float) -> tuple[float, float]:
+        if self._sequence is None:
+            return (0.0, 0.0)
+        pattern, since = self._sequence
+        duration = (pattern.duration_ms or 0) / 1e3
+        if t - since >= duration:
+            self._sequence = None
+            return (0.0, 0.0)
+        return pattern.at(int((t - since) * 1e3))
+
+    def _enter(self, state: SessionState, t: float) -> None:
+        if not self.log.states or self.log.states[-1][1] != state.value:
+            self.log.states.append((t, state.value))
+            log.info("t=%.1f s: %s", t, state.value)
+        self.state = state
+
+    def _output(self, t: float, motors: tuple[float, float], *, code: TurnCode | None = None,
+                pattern: Pattern | None = None, say: list[str] | None = None) -> SessionOutput:
+        said = tuple(say or ())
+        self.log.said.extend((t, sentence) for sentence in said)
+        return SessionOutput(self.state, motors, code, pattern, said)
+
+    @property
+    def done(self) -> bool:
+        return self.state in FINAL_STATES and self._sequence is None

@@ -1,0 +1,162 @@
+"""The session on the simulated source: the loop that ``seatcane demo`` runs, and its report.
+
+Each frame: the source renders and tracks, the session steps, its sentences go to the
+speaker, its motor output to the haptic device (when one is attached) and to the simulated
+user, who walks by it. The run ends when the session does (arrived, no seat, tracking lost)
+or at the paper's cut-offs.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from haptics.driver import HapticOutput
+from seatcane.config import SeatcaneConfig, write_config
+from seatcane.report import save_run_png
+from seatcane.session import Session, SessionOutput, SessionState
+from seatcane.sim_source import SimEvents, SimSource
+from seatcane.speech import Speaker, make_speaker
+from sim.venues import Venue, load_venue
+from slam.map_output import write_tum
+from slam.metrics import MappedObject, ate_rmse, score_association
+
+log = logging.getLogger(__name__)
+
+# Past the scan time-out and the navigation cut-off, a run stops whatever the state (a
+# margin for the start and stop sequences).
+RUN_MARGIN_S = 10.0
+
+
+@dataclass
+class Progress:
+    t: float
+    state: SessionState
+    seats_seen: int
+    coverage: float
+
+
+@dataclass
+class SessionRun:
+    report: dict[str, Any]
+    session: Session
+    source: SimSource
+    files: list[Path] = field(default_factory=list)
+
+
+def run_simulated_session(config: SeatcaneConfig, *, venue: Venue | None = None,
+                          out_dir: Path | None = None, events: SimEvents | None = None,
+                          speaker: Speaker | None = None, haptics: HapticOutput | None = None,
+                          progress: Callable[[Progress], None] | None = None) -> SessionRun:
+    venue = venue or load_venue(config.venue)
+    source = SimSource(venue, config, events)
+    session = Session(config, source.intrinsics)
+    speaker = speaker or make_speaker(config.session.speech)
+    limit = config.social.scan_timeout_s + config.session.navigation_timeout_s + RUN_MARGIN_S
+    try:
+        while not session.done and source.t < limit:
+            frame = source.frame()
+            output = session.step(frame)
+            if session.goal is not None and source.goal_id != session.goal.true_object_id:
+                source.set_goal(session.goal.true_object_id)
+            for sentence in output.say:
+                speaker.say(sentence)
+            if haptics is not None:
+                _play(haptics, output)
+            source.apply(output)
+            if source.reached and session.state is SessionState.GUIDING:
+                # The cane touched the seat: what the user feels ends the walk.
+                for sentence in session.arrive(source.t).say:
+                    speaker.say(sentence)
+            if progress is not None:
+                progress(Progress(source.t, session.state, _seats_seen(session),
+                                  session.log.scan_coverage))
+    finally:
+        speaker.close()
+    session.slam.finish()
+    run = SessionRun(_report(config, venue, session, source), session, source)
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        run.files.append(out_dir / "run.json")
+        (out_dir / "run.json").write_text(json.dumps(run.report, indent=2))
+        write_config(config, out_dir / "config.yaml")
+        run.files.append(out_dir / "config.yaml")
+        run.files.append(write_tum(session.slam.trajectory(), out_dir / "trajectory.tum"))
+        run.files.append(save_run_png(session, source, out_dir / "map.png"))
+    return run
+
+
+def _play(haptics: HapticOutput, output: SessionOutput) -> None:
+    if not haptics.connected:
+        return
+    if output.pattern is not None:
+        haptics.play(output.pattern)
+    elif output.code is not None:
+        haptics.set_code(output.code)
+    elif output.state not in (SessionState.START, SessionState.ARRIVED):
+        haptics.stop()
+
+
+def _seats_seen(session: Session) -> int:
+    return sum(1 for lm in session.slam.live_landmarks()
+               if lm.role == "seat" and lm.observations >= session.config.session.min_observations)
+
+
+def _report(config: SeatcaneConfig, venue: Venue, session: Session, source: SimSource
+            ) -> dict[str, Any]:
+    log_ = session.log
+    goal = session.goal
+    user = source.user
+    reached = bool(user is not None and user.reached)
+    start_t = log_.start_t
+    navigation_time = (user.reached_t - start_t) if reached and user is not None and \
+        user.reached_t is not None and start_t is not None else None
+    world_from_venue = source.T_world_venue
+    truth_xy = {obj.id: (world_from_venue @ np.array([obj.x, obj.y, 0.0, 1.0]))[:2]
+                for obj in venue.objects}
+    seats = [obj.id for obj in venue.objects if obj.is_seat]
+    lost: Counter[str | None] = Counter(r.true_object_id for r in session.slam.expired_records)
+    for record in session.slam.graph.measurements:
+        if record.removed:
+            lost[record.true_object_id] += 1
+    mapped = [MappedObject(lm.mean, lm.true_ids) for lm in session.slam.live_landmarks()]
+    score = score_association(mapped, lost, truth_xy, seats,
+                              session.slam.config.association.confirm_hits)
+    truth = dict(source.truth)
+    keyframe_truth = [(t, truth[t]) for t in session.slam.keyframe_times if t in truth]
+    frame_ms = np.array(log_.frame_ms) if log_.frame_ms else np.array([np.nan])
+    matched = goal.true_object_id if goal is not None else None
+    return {
+        "venue": venue.name,
+        "seed": config.seed,
+        "goal": None if goal is None else {
+            "landmark_id": goal.landmark_id, "class": goal.cls,
+            "position": list(goal.position), "matched_object_id": matched},
+        "expected_preferred": list(venue.expected_preferred),
+        "socially_preferred": bool(matched is not None and matched in venue.expected_preferred),
+        "seat_found": goal is not None,
+        "reached": reached,
+        "navigation_time_s": navigation_time,
+        "scan_time_s": log_.scan_end_t,
+        "collisions": user.collisions if user is not None else 0,
+        "verbal_overview": config.session.verbal_overview,
+        "states": [{"t": t, "state": state} for t, state in log_.states],
+        "said": [{"t": t, "sentence": s} for t, s in log_.said],
+        "final_state": session.state.value,
+        "world_in_venue": list(source.start),
+        "slam": {"ate_rmse_m": ate_rmse(session.slam.trajectory(), keyframe_truth),
+                 "landmark_rmse_m": score.landmark_rmse_m,
+                 "association_precision": score.precision,
+                 "association_recall": score.recall,
+                 "duplicate_landmarks": score.duplicates},
+        "timing_ms": {"frame_p50": float(np.median(frame_ms)),
+                      "frame_p95": float(np.percentile(frame_ms, 95)),
+                      "plan": float(np.median(log_.plan_ms)) if log_.plan_ms else None},
+    }
