@@ -114,6 +114,7 @@ def plan_path(cspace: ConfigurationSpace, start: Point, goal: Point,
         setup.solve(config.time_budget_s)
     iterations = int(planner.numIterations()) if hasattr(planner, "numIterations") else 0
     if not setup.haveExactSolutionPath():  # bool(status) is True for approximate paths
+        del setup  # as below: else nanobind reports the planner's objects leaked at exit
         return PlanResult(False, NoPathReason.NOT_FOUND, iterations=iterations,
                           plan_ms=(time.perf_counter() - began) * 1e3)
     raw = [np.array([s[0], s[1]]) for s in setup.getSolutionPath().getStates()]

@@ -49,35 +49,51 @@ def demo(
     venue: Annotated[str, typer.Option(help="Built-in venue name or a venue YAML file.")]
     = "room2",
     seed: Annotated[int, typer.Option(help="Random seed of the run.")] = 0,
+    no_verbal: Annotated[bool, typer.Option("--no-verbal",
+                                            help="No verbal overview of the seat.")] = False,
+    no_speech: Annotated[bool, typer.Option("--no-speech",
+                                            help="Print what would be said.")] = False,
     out: Annotated[Path, typer.Option(help="Folder for the run's files.")] = Path("runs/demo"),
     config: Annotated[Path | None, typer.Option(help="A YAML configuration file.")] = None,
 ) -> None:
-    """Run the main job on a simulated room (for now: the scan and what it sees)."""
+    """The main job on a simulated venue: scan, choose a seat, plan, announce, guide, arrive."""
     from seatcane.config import load_config
-    from seatcane.demo import run_scan_demo
+    from seatcane.session_run import Progress, run_simulated_session
+
+    last: list[str] = []
+
+    def show(progress: Progress) -> None:
+        if not last or last[0] != progress.state.value:
+            last[:] = [progress.state.value]
+            typer.echo(f"  t={progress.t:5.1f} s  {progress.state.value:<15} seats seen "
+                       f"{progress.seats_seen}, scan coverage {progress.coverage:.0%}")
 
     try:
         settings = load_config(config, {"venue": venue, "seed": seed})
-        report = run_scan_demo(settings, out)
+        session_settings = settings.session.model_copy(update={
+            "verbal_overview": settings.session.verbal_overview and not no_verbal,
+            "speech": settings.session.speech and not no_speech})
+        settings = settings.model_copy(update={"session": session_settings})
+        run = run_simulated_session(settings, out_dir=out, progress=show)
     except SeatcaneError as exc:
         raise _fail(exc) from exc
-    typer.echo(f"{report.venue}: the user turned {report.turned_deg:.0f}° in place in "
-               f"{report.scan_time_s:.1f} s; {report.frames} frames rendered and detected.")
-    for object_id, count in report.detections.items():
-        cls = report.detected_classes.get(object_id, "?")
-        typer.echo(f"  seen: {object_id:<6} {cls:<14} in {count} frames")
-    if report.missed_objects:
-        typer.echo(f"  never detected: {', '.join(report.missed_objects)}")
-    typer.echo(f"  false detections: {report.false_positives}")
-    typer.echo(f"  odometry drift over the scan: {report.odometry_error_m * 100:.1f} cm, "
-               f"{report.odometry_yaw_error_deg:.2f}°")
-    grid = report.grid
-    typer.echo(f"  occupancy grid (odometry poses): occupied IoU {grid['occupied_iou']:.2f}, "
-               f"free precision {grid['free_precision']:.3f}, seen {grid['seen_fraction']:.0%}")
-    typer.echo("No seat is chosen: the factor graph is not built yet, and seat choice, planning "
-               "and guidance are not wired into the session yet.")
-    typer.echo(f"Wrote {report.out_dir}/ (color.png, depth.png, instances.png, topdown.png, "
-               "map.pgm, map.yaml, map.png, config.yaml, scan.json)")
+    report = run.report
+    for said in report["said"]:
+        typer.echo(f"  said at {said['t']:.1f} s: \"{said['sentence']}\"")
+    goal = report["goal"]
+    if goal is None:
+        typer.echo(f"{report['venue']}: no seat ({report['final_state']}).")
+    else:
+        preferred = "the socially preferred seat" if report["socially_preferred"] else \
+            f"not the preferred one ({', '.join(report['expected_preferred']) or 'none'})"
+        walk = (f"reached in {report['navigation_time_s']:.1f} s" if report["reached"]
+                else "not reached")
+        typer.echo(f"{report['venue']}: {goal['class']} {goal['matched_object_id']} chosen, "
+                   f"{preferred}; {walk}, {report['collisions']} collisions; scan "
+                   f"{report['scan_time_s']:.1f} s; frames p50 "
+                   f"{report['timing_ms']['frame_p50']:.1f} ms, p95 "
+                   f"{report['timing_ms']['frame_p95']:.1f} ms.")
+    typer.echo(f"Wrote {out}/ ({', '.join(p.name for p in run.files)})")
 
 
 @sim_app.command("venues")

@@ -63,6 +63,7 @@ class SessionConfig(BaseModel):
     stood_radius_m: float = Field(0.6, gt=0)
     taken_radius_m: float = Field(0.45, gt=0)         # a person this close: seat taken
     navigation_timeout_s: float = Field(150.0, gt=0)  # the paper's 2.5 min cut-off
+    start_snap_m: float = Field(0.6, gt=0)            # plan from the nearest free spot
     heading_window_s: float = Field(1.2, gt=0)        # over one sweep of the cane
     plan_retry_budget_s: float = Field(1.0, gt=0)     # when the first budget found no path
     # Odometry faster than a person moves in one frame, or frozen while walking: lost.

@@ -58,10 +58,11 @@ class SessionState(StrEnum):
     SEAT_TAKEN = "seat taken"
     TRACKING_LOST = "tracking lost"
     HAPTICS_LOST = "haptic device lost"
+    TIMED_OUT = "timed out"      # the paper's 2.5 min cut-off of a walk
 
 
 FINAL_STATES = frozenset({SessionState.ARRIVED, SessionState.NO_SEAT,
-                          SessionState.TRACKING_LOST})
+                          SessionState.TRACKING_LOST, SessionState.TIMED_OUT})
 
 
 @dataclass(frozen=True)
@@ -125,6 +126,25 @@ def map_objects(landmarks: list[Landmark], min_observations: int) -> list[MapObj
                                  (float(landmark.mean[0]), float(landmark.mean[1])),
                                  None, landmark.covariance, landmark.observations, role))
     return objects
+
+
+def nearest_free(cspace: ConfigurationSpace, point: tuple[float, float] | NDArray[np.float64],
+                 radius: float) -> NDArray[np.float64] | None:
+    """The point itself when the body fits there, else the centre of the nearest free cell
+    within ``radius``, else None."""
+    x, y = float(point[0]), float(point[1])
+    if cspace.is_free(x, y):
+        return np.array([x, y])
+    grid = cspace.grid
+    free = cspace.free_mask
+    rows, cols = np.nonzero(free)
+    if len(rows) == 0:
+        return None
+    centres = np.column_stack([grid.origin[0] + (cols + 0.5) * grid.resolution,
+                               grid.origin[1] + (rows + 0.5) * grid.resolution])
+    distances = np.hypot(centres[:, 0] - x, centres[:, 1] - y)
+    best = int(np.argmin(distances))
+    return centres[best] if distances[best] <= radius else None
 
 
 class Session:
@@ -276,13 +296,21 @@ class Session:
         nav = self.config.navigation
         seat = (float(landmark.mean[0]), float(landmark.mean[1]))
         begin = time.perf_counter()
-        run = plan_on(self.grid(), self.user_pose(), seat=seat,
+        user = self.user_pose()
+        start = nearest_free(self.cspace(), user[:2], self.config.session.start_snap_m)
+        if start is None:
+            log.info("the user stands in no free space within %.1f m",
+                     self.config.session.start_snap_m)
+            return None
+        # A user pressed against an obstacle first steps away to the nearest free spot.
+        planned_from = (float(start[0]), float(start[1]), user[2])
+        run = plan_on(self.grid(), planned_from, seat=seat,
                       seat_radius=self.config.session.seat_radius_m, seat_class=landmark.cls,
                       config=nav)
         if run.plan.reason is NoPathReason.NOT_FOUND:
             # The sampler ran out of time (a long way round, a narrow door): the user waits
             # a moment longer rather than being sent to a worse seat.
-            run = plan_on(self.grid(), self.user_pose(), seat=seat,
+            run = plan_on(self.grid(), planned_from, seat=seat,
                           seat_radius=self.config.session.seat_radius_m,
                           seat_class=landmark.cls,
                           config=nav.model_copy(update={
@@ -291,6 +319,9 @@ class Session:
         if not run.plan.found:
             log.info("no path to seat L%d: %s", landmark.id, run.plan.reason)
             return None
+        if planned_from[:2] != user[:2]:
+            run.plan.waypoints.insert(0, np.array(user[:2]))
+            run.plan.raw.insert(0, np.array(user[:2]))
         return run
 
     def _follow(self, landmark: Landmark, run: NavRun) -> None:
@@ -344,9 +375,9 @@ class Session:
             return self._seat_taken(t, say)
         if self.log.start_t is not None and \
                 t - self.log.start_t > self.config.session.navigation_timeout_s:
-            self._enter(SessionState.ARRIVED, t)
+            self._enter(SessionState.TIMED_OUT, t)
             self.log.end_t = t
-            say.append("Guidance stopped: the walk took too long.")
+            say.append("Guidance stopped: the walk took too long. Please ask for help.")
             return self._output(t, (0.0, 0.0), say=say)
         step = self.guidance.update(self.user_pose(), self.cspace())
         if step.arrived:

@@ -12,7 +12,7 @@ import json
 import logging
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +63,8 @@ def run_simulated_session(config: SeatcaneConfig, *, venue: Venue | None = None,
     try:
         while not session.done and source.t < limit:
             frame = source.frame()
+            if haptics is not None and not haptics.connected:
+                frame = replace(frame, haptics_connected=False)
             output = session.step(frame)
             if session.goal is not None and source.goal_id != session.goal.true_object_id:
                 source.set_goal(session.goal.true_object_id)
@@ -70,7 +72,7 @@ def run_simulated_session(config: SeatcaneConfig, *, venue: Venue | None = None,
                 speaker.say(sentence)
             if haptics is not None:
                 _play(haptics, output)
-            source.apply(output)
+            source.apply(output, haptics is None or haptics.connected)
             if source.reached and session.state is SessionState.GUIDING:
                 # The cane touched the seat: what the user feels ends the walk.
                 for sentence in session.arrive(source.t).say:
@@ -104,6 +106,23 @@ def _play(haptics: HapticOutput, output: SessionOutput) -> None:
         haptics.stop()
 
 
+def _reached_at(session: Session, source: SimSource, venue: Venue) -> float | None:
+    """When the user got to the seat: the cane touched it, or guidance ended with the seat
+    within the cane's reach of the user (who then finds it with the cane)."""
+    user = source.user
+    if user is None or session.goal is None:
+        return None
+    if user.reached:
+        return user.reached_t
+    if session.state is not SessionState.ARRIVED or session.goal.true_object_id is None:
+        return None
+    from shapely.geometry import Point
+
+    seat = venue.object(session.goal.true_object_id)
+    gap = seat.footprint().distance(Point(user.pose[0], user.pose[1]))
+    return session.log.end_t if gap <= session.config.sim.cane.cane_reach_m else None
+
+
 def _seats_seen(session: Session) -> int:
     return sum(1 for lm in session.slam.live_landmarks()
                if lm.role == "seat" and lm.observations >= session.config.session.min_observations)
@@ -114,10 +133,11 @@ def _report(config: SeatcaneConfig, venue: Venue, session: Session, source: SimS
     log_ = session.log
     goal = session.goal
     user = source.user
-    reached = bool(user is not None and user.reached)
     start_t = log_.start_t
-    navigation_time = (user.reached_t - start_t) if reached and user is not None and \
-        user.reached_t is not None and start_t is not None else None
+    reached_t = _reached_at(session, source, venue)
+    reached = reached_t is not None
+    navigation_time = reached_t - start_t if reached_t is not None and start_t is not None \
+        else None
     world_from_venue = source.T_world_venue
     truth_xy = {obj.id: (world_from_venue @ np.array([obj.x, obj.y, 0.0, 1.0]))[:2]
                 for obj in venue.objects}

@@ -62,6 +62,8 @@ class SimSource:
         self._user_rng = np.random.default_rng(rng.integers(1 << 32))
         self.user: SimulatedUser | None = None
         self.user_guided = False
+        self._was_connected = True
+        self._sat_down = False
         self.t = 0.0
         self.period = 1.0 / config.session.frame_rate_hz
         self._odometry_period = 1.0 / config.sim.odometry.rate_hz
@@ -88,8 +90,9 @@ class SimSource:
         return SessionFrame(self.t, image.depth, image.intrinsics, T_world_camera, detections,
                             haptics_connected=self._connected())
 
-    def apply(self, output: SessionOutput) -> None:
-        """Play the session's output to the user, then let one frame period pass."""
+    def apply(self, output: SessionOutput, handle_connected: bool = True) -> None:
+        """Play the session's output to the user, then let one frame period pass.
+        ``handle_connected``: whether a real haptic device in the loop is connected."""
         if output.state not in (SessionState.SCANNING,) and self.user is None:
             self._start_walking()
         if self.user is not None:
@@ -98,9 +101,17 @@ class SimSource:
                 self.user_guided = True
                 self.guidance_t = self.t
             left, right = output.motors
-            if not self._connected():
-                left, right = 0.0, 0.0
-            self.user.feel(self.t, left, right)
+            connected = self._connected() and handle_connected
+            if connected != self._was_connected and self.user_guided:
+                # The user hears the warning and stands still (no vibration would otherwise
+                # mean "walk straight on"); back, they wait for the first code again.
+                if connected:
+                    self.user.start_guidance()
+                else:
+                    self.user.stop_guidance()
+            self._was_connected = connected
+            if connected:
+                self.user.feel(self.t, left, right)
         self._scripted()
         self.t += self.period
         self._advance_odometry(self.t)
@@ -161,8 +172,10 @@ class SimSource:
                 and np.array_equal(self._jump, np.eye(4)):
             self._jump = pose2_to_transform(events.jump_m, 0.0, 0.0)
         if events.sit_on_goal_after_s is not None and since >= events.sit_on_goal_after_s \
-                and self.goal_id is not None and not self._someone_on(self.goal_id):
-            self._sit_down_on(self.goal_id)
+                and self.goal_id is not None and not self._sat_down:
+            self._sat_down = True   # once: the newcomer takes the first goal, not the next
+            if not self._someone_on(self.goal_id):
+                self._sit_down_on(self.goal_id)
 
     def _someone_on(self, seat_id: str) -> bool:
         return any(obj.parent == seat_id for obj in self.venue.objects)

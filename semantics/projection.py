@@ -52,6 +52,11 @@ class ProjectionConfig(BaseModel):
     centre_sigma_share: float = Field(0.6, ge=0)
     height_sigma_share: float = Field(0.25, ge=0)
     border_margin_px: int = Field(2, ge=0)     # a mask this near the border is cut by it
+    # A mask cut only by the top border is kept: the camera on the cane looks down (25°),
+    # so beyond about 2 m everything above ~0.7 m is out of view — every person, standing or
+    # seated, would be dropped. What is cut off is the object's top; its floor position comes
+    # from the nearest surface and the horizontal spread, which the lower part still shows.
+    keep_cut_at_top: bool = True
     occluded_quality: float = Field(0.25, gt=0, le=1)  # an occluded object: σ doubled
     pixel_sigma_px: float = Field(1.0, ge=0)   # mask edges are uncertain by about a pixel
     roles: RoleConfig = Field(default_factory=RoleConfig)
@@ -144,7 +149,8 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     # as well as ninety thousand, at a fraction of the cost. (A lattice, not every n-th pixel
     # of the list: that aliases with the row length and leans the samples to one side.)
     step = max(1, math.ceil(math.sqrt(area / config.max_sample_pixels)))
-    if _truncated(window, top, left, (height_px, width_px), config.border_margin_px):
+    if _truncated(window, top, left, (height_px, width_px), config.border_margin_px,
+                  config.keep_cut_at_top):
         # Only part of it is in view: its centre cannot be told from what is seen. The scan
         # sees it whole in another frame.
         return DropReason.TRUNCATED
@@ -265,14 +271,15 @@ def _window(detection: Detection, top: int, left: int, bottom: int, right: int
 
 
 def _truncated(window: NDArray[np.bool_], top: int, left: int, shape: tuple[int, int],
-               edge: int) -> bool:
+               edge: int, keep_cut_at_top: bool = False) -> bool:
     """Whether the mask (its ``window`` at ``top``, ``left``) has pixels within ``edge`` pixels
-    of the image border. Only a window that reaches that band needs looking at."""
+    of the image border (of the other three, with ``keep_cut_at_top``). Only a window that
+    reaches that band needs looking at."""
     height_px, width_px = shape
     rows, cols = window.shape
     near_top, near_left = edge - top, edge - left
     near_bottom, near_right = top + rows - (height_px - edge), left + cols - (width_px - edge)
-    return bool((near_top > 0 and window[:near_top].any())
+    return bool((not keep_cut_at_top and near_top > 0 and window[:near_top].any())
                 or (near_bottom > 0 and window[rows - near_bottom:].any())
                 or (near_left > 0 and window[:, :near_left].any())
                 or (near_right > 0 and window[:, cols - near_right:].any()))

@@ -77,17 +77,35 @@ def test_console_script_exit_status_is_2_on_a_bad_venue(tmp_path: Path) -> None:
     assert "key 'start'" in done.stderr
 
 
-def test_demo_scans_and_does_not_pretend_to_choose_a_seat(tmp_path: Path) -> None:
-    result = runner.invoke(app, ["demo", "--venue", "room1", "--out", str(tmp_path)])
+def test_demo_runs_the_session_and_writes_the_report(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["demo", "--venue", "room1", "--no-speech", "--no-verbal",
+                                 "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
-    assert "No seat is chosen" in result.output
-    assert "seen: c1" in result.output
-    assert "occupancy grid" in result.output
-    for name in ("color.png", "depth.png", "instances.png", "topdown.png", "config.yaml",
-                 "scan.json", "map.pgm", "map.yaml", "map.png"):
+    assert "guiding" in result.output and "arrived" in result.output
+    assert "chair c1 chosen, the socially preferred seat; reached in" in result.output
+    for name in ("run.json", "config.yaml", "trajectory.tum", "map.png"):
         assert (tmp_path / name).exists()
     saved = load_config(tmp_path / "config.yaml")
-    assert saved.venue == "room1"
+    assert saved.venue == "room1" and saved.session.verbal_overview is False
+
+
+def test_demo_on_a_venue_file_written_to_the_design_format(tmp_path: Path) -> None:
+    venue = tmp_path / "office.yaml"
+    venue.write_text("name: office\nwalls: [[0, 0], [5, 0], [5, 4], [0, 4]]\n"
+                     "objects:\n  - {id: c1, class: chair, pose: [4.3, 3.4, -2.4]}\n"
+                     "  - {id: t1, class: dining table, pose: [2.5, 2.0, 0]}\n"
+                     "start: {pose: [1.0, 1.0, 0.8]}\n")
+    result = runner.invoke(app, ["demo", "--venue", str(venue), "--no-speech", "--out",
+                                 str(tmp_path / "run")])
+    assert result.exit_code == 0, result.output
+    assert "office: chair c1 chosen" in result.output
+
+
+def test_demo_with_a_broken_venue_exits_2(tmp_path: Path) -> None:
+    venue = tmp_path / "broken.yaml"
+    venue.write_text("name: broken\nwalls: [[0, 0], [5, 0]]\nobjects: []\n")
+    result = runner.invoke(app, ["demo", "--venue", str(venue), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2 and "broken.yaml" in result.output
 
 
 def test_generate_writes_a_valid_venue(tmp_path: Path) -> None:

@@ -106,7 +106,13 @@ def test_infinite_depth_is_invalid_depth() -> None:
 def test_a_mask_cut_by_any_border_is_truncated(box: tuple[float, float, float, float]) -> None:
     k = Intrinsics.from_fov(160, 120, 87.0)
     depth = np.full((120, 160), 2.0, dtype=np.float32)
-    assert project(Detection("chair", 0.9, box), depth, k) is DropReason.TRUNCATED
+    strict = ProjectionConfig(keep_cut_at_top=False)
+    assert project(Detection("chair", 0.9, box), depth, k, config=strict) is \
+        DropReason.TRUNCATED
+    # By default only the top may be cut (the camera looks down: a person's head is out of
+    # view beyond 2 m, their floor position is not).
+    kept = project(Detection("chair", 0.9, box), depth, k)
+    assert isinstance(kept, Observation) if box[1] == 0.0 else kept is DropReason.TRUNCATED
     inside = (box[0] + 5, box[1] + 5, box[2] - 5, box[3] - 5)
     assert isinstance(project(Detection("chair", 0.9, inside), depth, k), Observation)
 

@@ -1,0 +1,115 @@
+"""The session on the simulated source: the paper's rooms end to end, and each failure path
+driven by the simulator (no chair, a person sitting down on the goal, an odometry jump, the
+handle unplugged and plugged back)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import pytest
+
+from seatcane.config import SeatcaneConfig, load_config
+from seatcane.session import SessionState
+from seatcane.session_run import run_simulated_session
+from seatcane.sim_source import SimEvents
+from seatcane.speech import TextSpeaker
+from sim.venues import parse_venue
+
+RUN_KEYS = {"venue", "seed", "goal", "expected_preferred", "socially_preferred", "seat_found",
+            "reached", "navigation_time_s", "scan_time_s", "collisions", "verbal_overview",
+            "states", "slam", "timing_ms"}
+
+
+def _config(venue: str, seed: int = 0, **session: object) -> SeatcaneConfig:
+    config = load_config(overrides={"venue": venue, "seed": seed})
+    return config.model_copy(update={"session": config.session.model_copy(
+        update={"speech": False, **session})})
+
+
+def _states(report: dict[str, object]) -> list[str]:
+    return [entry["state"] for entry in report["states"]]  # type: ignore[attr-defined, index]
+
+
+@pytest.mark.parametrize("room", ["room1", "room2", "room3"])
+def test_the_demo_finds_the_preferred_seat_and_reaches_it(room: str, tmp_path: Path) -> None:
+    speaker = TextSpeaker()
+    run = run_simulated_session(_config(room), out_dir=tmp_path, speaker=speaker)
+    report = run.report
+    assert set(report) >= RUN_KEYS
+    assert report["seat_found"] and report["reached"]
+    assert report["goal"]["matched_object_id"] in report["expected_preferred"]
+    assert report["socially_preferred"]
+    assert _states(report) == ["scanning", "selecting", "planning", "announcing",
+                               "start sequence", "guiding", "arrived"]
+    # The paper's pilot: 45 s on average, cut off at 2.5 min.
+    assert 0 < report["navigation_time_s"] < 150
+    # The overview first (the paper's template), the arrival last.
+    assert speaker.said[0].startswith("Chair found about") and "o'clock" in speaker.said[0]
+    assert speaker.said[-1] == "You have reached the seat."
+    assert report["slam"]["association_precision"] >= 0.99
+    for name in ("run.json", "config.yaml", "trajectory.tum", "map.png"):
+        assert (tmp_path / name).exists()
+    assert json.loads((tmp_path / "run.json").read_text())["venue"] == report["venue"]
+    assert load_config(tmp_path / "config.yaml").venue == room
+    picture = cv2.imread(str(tmp_path / "map.png"))
+    assert picture is not None and picture.std() > 10   # drawn, not blank
+
+
+def test_no_verbal_overview_says_nothing_before_the_walk(tmp_path: Path) -> None:
+    speaker = TextSpeaker()
+    report = run_simulated_session(_config("room1", verbal_overview=False),
+                                   speaker=speaker).report
+    assert report["verbal_overview"] is False and report["reached"]
+    assert speaker.said == ["You have reached the seat."]
+
+
+def test_a_venue_without_a_chair_ends_in_no_seat_found() -> None:
+    venue = parse_venue("name: empty\nwalls: [[0, 0], [4, 0], [4, 4], [0, 4]]\n"
+                        "objects: [{id: b, class: box, pose: [2.5, 2.5, 0]}]\n"
+                        "start: {pose: [1.0, 1.0, 0]}\n")
+    speaker = TextSpeaker()
+    run = run_simulated_session(_config("room1"), venue=venue, speaker=speaker)
+    assert run.report["final_state"] == SessionState.NO_SEAT.value
+    assert not run.report["seat_found"] and run.report["goal"] is None
+    # After the scan time-out, and said so.
+    assert run.report["scan_time_s"] >= run.session.config.social.scan_timeout_s
+    assert "No free seat found" in speaker.said[-1]
+
+
+def test_a_person_sitting_down_on_the_goal_sends_the_user_to_the_next_seat() -> None:
+    speaker = TextSpeaker()
+    run = run_simulated_session(_config("room2"), events=SimEvents(sit_on_goal_after_s=2.0),
+                                speaker=speaker)
+    report = run.report
+    states = _states(report)
+    assert "seat taken" in states
+    goals = run.session.log.goals
+    assert len(goals) == 2 and goals[0].true_object_id == "c1"
+    assert goals[1].true_object_id not in (None, "c1")
+    assert any("Someone sat down" in s for s in speaker.said)
+    assert report["reached"] and report["goal"]["matched_object_id"] == goals[1].true_object_id
+
+
+def test_an_odometry_jump_stops_the_motors_and_asks_for_a_rescan() -> None:
+    speaker = TextSpeaker()
+    run = run_simulated_session(_config("room1"),
+                                events=SimEvents(odometry_jump_after_s=3.0), speaker=speaker)
+    assert run.report["final_state"] == SessionState.TRACKING_LOST.value
+    assert not run.report["reached"]
+    assert any("Tracking lost" in s for s in speaker.said)
+    assert run.source.user is not None and run.source.user.state.walking is False
+
+
+def test_the_handle_unplugged_pauses_guidance_until_it_is_back() -> None:
+    speaker = TextSpeaker()
+    run = run_simulated_session(_config("room1"),
+                                events=SimEvents(unplug_after_s=4.0, replug_after_s=7.0),
+                                speaker=speaker)
+    states = _states(run.report)
+    lost = states.index("haptic device lost")
+    assert states[lost + 1] == "guiding" and states[-1] == "arrived"
+    assert any("disconnected" in s for s in speaker.said)
+    assert any("back" in s for s in speaker.said)
+    assert run.report["reached"]
