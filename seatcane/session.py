@@ -197,11 +197,11 @@ class Session:
         keyframes = self.slam.graph.keyframes
         self.slam.step(PlanarFrame(frame.t, planar_pose(frame.T_world_camera), planar))
         new_keyframe = self.slam.graph.keyframes > keyframes
-        # The grid is fused while scanning (and at keyframes while walking: what the planner
-        # checks the path against).
+        # The grid is fused while scanning (and at keyframes while walking: what the path is
+        # checked against). Keyframe scans are not kept for rebuilds: a room-sized session
+        # closes no loop that would move them, and keeping one costs 13 ms (voxel filter).
         if self.state is SessionState.SCANNING or new_keyframe:
-            self.mapper.step(frame.depth, frame.T_world_camera,
-                             keyframe=self.slam.graph.keyframes - 1 if new_keyframe else None)
+            self.mapper.step(frame.depth, frame.T_world_camera)
             self._grid = None
         self.log.poses.append((frame.t, self.pose()))
 

@@ -8,6 +8,7 @@ y ∈ [origin_y + i·res, origin_y + (i+1)·res), column ``j`` likewise in x.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -118,12 +119,22 @@ class GridMap:
         start in unknown space. Occupied cells stay occupied."""
         points = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
         states = self.states.copy()
-        rows, cols = np.indices(self.shape)
-        x = self.origin[0] + (cols + 0.5) * self.resolution
-        y = self.origin[1] + (rows + 0.5) * self.resolution
+        rows, cols = self.cells(points)
+        inside = (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
+        if not inside.any():
+            return GridMap(states, self.resolution, self.origin)
+        from scipy import ndimage
+
+        # One distance transform for all the positions, in the window they span.
+        pad = math.ceil(radius / self.resolution) + 1
+        r0, c0 = max(int(rows[inside].min()) - pad, 0), max(int(cols[inside].min()) - pad, 0)
+        r1 = min(int(rows[inside].max()) + pad + 1, self.shape[0])
+        c1 = min(int(cols[inside].max()) + pad + 1, self.shape[1])
+        seeds = np.ones((r1 - r0, c1 - c0), dtype=bool)
+        seeds[rows[inside] - r0, cols[inside] - c0] = False
+        window = np.asarray(ndimage.distance_transform_edt(seeds)) * self.resolution <= radius
         near = np.zeros(self.shape, dtype=bool)
-        for px, py in points:
-            near |= (x - px) ** 2 + (y - py) ** 2 <= radius**2
+        near[r0:r1, c0:c1] = window
         states[near & (states == CellState.UNKNOWN)] = CellState.FREE
         return GridMap(states, self.resolution, self.origin)
 

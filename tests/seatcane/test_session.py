@@ -113,3 +113,40 @@ def test_the_handle_unplugged_pauses_guidance_until_it_is_back() -> None:
     assert any("disconnected" in s for s in speaker.said)
     assert any("back" in s for s in speaker.said)
     assert run.report["reached"]
+
+
+def test_the_pty_device_unplugged_mid_guidance_pauses_and_resumes(tmp_path: Path) -> None:
+    """The real driver over the pty-simulated handle: codes reach its motors; the cable
+    pulled 2 s into the walk pauses guidance with a warning; plugged back 3 s later (the
+    driver reconnects on its own), guidance resumes and the user arrives."""
+    from haptics.config import HapticsConfig
+    from haptics.driver import HapticDriver
+    from haptics.simdevice import PtyHapticDevice
+    from seatcane.session_run import Progress
+
+    speaker = TextSpeaker()
+    marks: dict[str, float] = {}
+    with PtyHapticDevice(tmp_path / "ttyCANE") as device, \
+            HapticDriver(HapticsConfig(port=device.port, reconnect_interval_s=0.1)) as driver:
+
+        def pull_the_cable(progress: Progress) -> None:
+            if progress.state is SessionState.GUIDING:
+                marks.setdefault("guiding", progress.t)
+            if "guiding" in marks and "unplug" not in marks and \
+                    progress.t - marks["guiding"] >= 2.0:
+                device.unplug()
+                marks["unplug"] = progress.t
+            if "unplug" in marks and "replug" not in marks and \
+                    progress.t - marks["unplug"] >= 3.0:
+                device.replug()
+                marks["replug"] = progress.t
+
+        run = run_simulated_session(_config("room1"), speaker=speaker, haptics=driver,
+                                    progress=pull_the_cable)
+        felt = [change for change in device.motors.history if change.left or change.right]
+    states = _states(run.report)
+    assert "haptic device lost" in states
+    assert states[states.index("haptic device lost") + 1] == "guiding"
+    assert states[-1] == "arrived" and run.report["reached"]
+    assert any("disconnected" in s for s in speaker.said)
+    assert felt   # the codes and the sequences reached the handle's motors
