@@ -55,6 +55,8 @@ def demo(
                                             help="Print what would be said.")] = False,
     out: Annotated[Path, typer.Option(help="Folder for the run's files.")] = Path("runs/demo"),
     config: Annotated[Path | None, typer.Option(help="A YAML configuration file.")] = None,
+    record: Annotated[Path | None, typer.Option(
+        help="Record every frame and decision to this folder (for seatcane replay).")] = None,
 ) -> None:
     """The main job on a simulated venue: scan, choose a seat, plan, announce, guide, arrive."""
     from seatcane.config import load_config
@@ -74,7 +76,7 @@ def demo(
             "verbal_overview": settings.session.verbal_overview and not no_verbal,
             "speech": settings.session.speech and not no_speech})
         settings = settings.model_copy(update={"session": session_settings})
-        run = run_simulated_session(settings, out_dir=out, progress=show)
+        run = run_simulated_session(settings, out_dir=out, progress=show, record_dir=record)
     except SeatcaneError as exc:
         raise _fail(exc) from exc
     report = run.report
@@ -94,6 +96,26 @@ def demo(
                    f"{report['timing_ms']['frame_p50']:.1f} ms, p95 "
                    f"{report['timing_ms']['frame_p95']:.1f} ms.")
     typer.echo(f"Wrote {out}/ ({', '.join(p.name for p in run.files)})")
+
+
+@app.command()
+def replay(
+    folder: Annotated[Path, typer.Argument(help="A session recording (seatcane demo --record).")],
+) -> None:
+    """Play a recording back through the session and check it decides the same."""
+    from seatcane.replay import replay as run_replay
+
+    try:
+        result = run_replay(folder)
+    except SeatcaneError as exc:
+        raise _fail(exc) from exc
+    if result.same:
+        typer.echo(f"same decisions: {result.frames} frames, ending {result.final_state}")
+        return
+    for index, recorded, now in result.differences:
+        typer.echo(f"frame {index}: recorded {recorded}, now {now}")
+    typer.echo(f"{len(result.differences)} or more frames decide differently")
+    raise typer.Exit(1)
 
 
 @sim_app.command("venues")

@@ -75,6 +75,8 @@ class SessionFrame:
     T_world_camera: NDArray[np.float64]        # the odometry's camera pose (optical frame)
     detections: list[Detection]
     haptics_connected: bool = True
+    # The cane touched the goal seat (the simulator knows; a handle button could say so).
+    goal_touched: bool = False
 
 
 @dataclass(frozen=True)
@@ -269,6 +271,8 @@ class Session:
         if self.state is SessionState.START:
             return self._play_start(t, say)
         if self.state is SessionState.GUIDING:
+            if frame.goal_touched:
+                return self.arrive(t, say)
             return self._guide(t, say)
         return self._output(t, self._sequence_motors(t), say=say)
 
@@ -313,8 +317,7 @@ class Session:
             run = plan_on(self.grid(), planned_from, seat=seat,
                           seat_radius=self.config.session.seat_radius_m,
                           seat_class=landmark.cls,
-                          config=nav.model_copy(update={
-                              "time_budget_s": self.config.session.plan_retry_budget_s}))
+                          config=nav.model_copy(update=self._retry_budget()))
         self.log.plan_ms.append((time.perf_counter() - begin) * 1e3)
         if not run.plan.found:
             log.info("no path to seat L%d: %s", landmark.id, run.plan.reason)
@@ -323,6 +326,15 @@ class Session:
             run.plan.waypoints.insert(0, np.array(user[:2]))
             run.plan.raw.insert(0, np.array(user[:2]))
         return run
+
+    def _retry_budget(self) -> dict[str, float | int]:
+        """The planner's second budget: more time, or as many more iterations."""
+        nav = self.config.navigation
+        scale = self.config.session.plan_retry_budget_s / nav.time_budget_s
+        budget: dict[str, float | int] = {"time_budget_s": self.config.session.plan_retry_budget_s}
+        if nav.max_iterations is not None:
+            budget["max_iterations"] = math.ceil(nav.max_iterations * scale)
+        return budget
 
     def _follow(self, landmark: Landmark, run: NavRun) -> None:
         true_id = landmark.true_ids.most_common(1)[0][0] if landmark.true_ids else None

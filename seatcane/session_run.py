@@ -20,6 +20,7 @@ import numpy as np
 
 from haptics.driver import HapticOutput
 from seatcane.config import SeatcaneConfig, write_config
+from seatcane.recording import RecordingWriter
 from seatcane.report import save_run_png
 from seatcane.session import Session, SessionOutput, SessionState
 from seatcane.sim_source import SimEvents, SimSource
@@ -54,11 +55,19 @@ class SessionRun:
 def run_simulated_session(config: SeatcaneConfig, *, venue: Venue | None = None,
                           out_dir: Path | None = None, events: SimEvents | None = None,
                           speaker: Speaker | None = None, haptics: HapticOutput | None = None,
-                          progress: Callable[[Progress], None] | None = None) -> SessionRun:
+                          progress: Callable[[Progress], None] | None = None,
+                          record_dir: Path | None = None) -> SessionRun:
+    """The session on the simulated source; with ``record_dir``, every frame and output is
+    recorded there (planning bounded by iterations, so a replay decides the same)."""
     venue = venue or load_venue(config.venue)
+    if record_dir is not None and config.navigation.max_iterations is None:
+        config = config.model_copy(update={"navigation": config.navigation.model_copy(
+            update={"max_iterations": config.session.record_plan_iterations})})
     source = SimSource(venue, config, events)
     session = Session(config, source.intrinsics)
     speaker = speaker or make_speaker(config.session.speech)
+    recorder = RecordingWriter(record_dir, config, source.intrinsics, f"sim:{venue.name}") \
+        if record_dir is not None else None
     limit = config.social.scan_timeout_s + config.session.navigation_timeout_s + RUN_MARGIN_S
     try:
         while not session.done and source.t < limit:
@@ -72,16 +81,16 @@ def run_simulated_session(config: SeatcaneConfig, *, venue: Venue | None = None,
                 speaker.say(sentence)
             if haptics is not None:
                 _play(haptics, output)
+            if recorder is not None:
+                recorder.write(frame, output)
             source.apply(output, haptics is None or haptics.connected)
-            if source.reached and session.state is SessionState.GUIDING:
-                # The cane touched the seat: what the user feels ends the walk.
-                for sentence in session.arrive(source.t).say:
-                    speaker.say(sentence)
             if progress is not None:
                 progress(Progress(source.t, session.state, _seats_seen(session),
                                   session.log.scan_coverage))
     finally:
         speaker.close()
+        if recorder is not None:
+            recorder.close()
     session.slam.finish()
     run = SessionRun(_report(config, venue, session, source), session, source)
     if out_dir is not None:

@@ -88,7 +88,7 @@ class SimSource:
         T_world_camera = self._jump @ self.odometry_sample  # noqa: N806
         self.truth.append((self.t, planar_pose(self.T_world_venue @ T_venue_camera)))
         return SessionFrame(self.t, image.depth, image.intrinsics, T_world_camera, detections,
-                            haptics_connected=self._connected())
+                            haptics_connected=self._connected(), goal_touched=self.reached)
 
     def apply(self, output: SessionOutput, handle_connected: bool = True) -> None:
         """Play the session's output to the user, then let one frame period pass.
