@@ -99,6 +99,47 @@ def demo(
 
 
 @app.command()
+def live(
+    port: Annotated[str | None, typer.Option(
+        help="Serial port of the handle (default: the Trinket M0 found by its USB ids).")]
+    = None,
+    record: Annotated[Path | None, typer.Option(
+        help="Record every frame and decision to this folder (for seatcane replay).")] = None,
+    no_verbal: Annotated[bool, typer.Option("--no-verbal",
+                                            help="No verbal overview of the seat.")] = False,
+    config: Annotated[Path | None, typer.Option(help="A YAML configuration file.")] = None,
+) -> None:
+    """Guide a cane user live: a RealSense on the cane, the handle on a serial port."""
+    from haptics.driver import make_haptics
+    from seatcane.config import load_config
+    from seatcane.realsense_source import RealSenseSource
+    from seatcane.session_run import Progress, run_live_session
+
+    def show(progress: Progress) -> None:
+        typer.echo(f"  t={progress.t:5.1f} s  {progress.state.value:<15} seats seen "
+                   f"{progress.seats_seen}")
+
+    try:
+        settings = load_config(config)
+        settings = settings.model_copy(update={
+            "haptics": settings.haptics.model_copy(update={"port": port or
+                                                           settings.haptics.port}),
+            "session": settings.session.model_copy(update={
+                "verbal_overview": settings.session.verbal_overview and not no_verbal})})
+        source = RealSenseSource(settings)
+        haptics = make_haptics(settings.haptics)
+        try:
+            session = run_live_session(settings, source, source.intrinsics, haptics=haptics,
+                                       record_dir=record, progress=show)
+        finally:
+            haptics.close()
+            source.close()
+    except SeatcaneError as exc:
+        raise _fail(exc) from exc
+    typer.echo(f"ended: {session.state.value}")
+
+
+@app.command()
 def replay(
     folder: Annotated[Path, typer.Argument(help="A session recording (seatcane demo --record).")],
 ) -> None:

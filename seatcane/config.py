@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from haptics.config import HapticsConfig
 from navigation.config import NavConfig
 from seatcane_common.errors import SeatcaneError
+from semantics.config import SemanticsConfig
 from sim.config import (
     CameraConfig,
     CaneConfig,
@@ -87,6 +88,7 @@ class SeatcaneConfig(BaseModel):
     social: SocialConfig = Field(default_factory=SocialConfig)
     navigation: NavConfig = Field(default_factory=NavConfig)
     session: SessionConfig = Field(default_factory=SessionConfig)
+    semantics: SemanticsConfig = Field(default_factory=SemanticsConfig)
 
 
 def load_config(path: Path | None = None, overrides: dict[str, Any] | None = None

@@ -14,7 +14,7 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -22,9 +22,10 @@ from haptics.driver import HapticOutput
 from seatcane.config import SeatcaneConfig, write_config
 from seatcane.recording import RecordingWriter
 from seatcane.report import save_run_png
-from seatcane.session import Session, SessionOutput, SessionState
+from seatcane.session import Session, SessionFrame, SessionOutput, SessionState
 from seatcane.sim_source import SimEvents, SimSource
 from seatcane.speech import Speaker, make_speaker
+from seatcane_common.pinhole import PinholeLike
 from sim.venues import Venue, load_venue
 from slam.map_output import write_tum
 from slam.metrics import MappedObject, ate_rmse, score_association
@@ -70,23 +71,7 @@ def run_simulated_session(config: SeatcaneConfig, *, venue: Venue | None = None,
         if record_dir is not None else None
     limit = config.social.scan_timeout_s + config.session.navigation_timeout_s + RUN_MARGIN_S
     try:
-        while not session.done and source.t < limit:
-            frame = source.frame()
-            if haptics is not None and not haptics.connected:
-                frame = replace(frame, haptics_connected=False)
-            output = session.step(frame)
-            if session.goal is not None and source.goal_id != session.goal.true_object_id:
-                source.set_goal(session.goal.true_object_id)
-            for sentence in output.say:
-                speaker.say(sentence)
-            if haptics is not None:
-                _play(haptics, output)
-            if recorder is not None:
-                recorder.write(frame, output)
-            source.apply(output, haptics is None or haptics.connected)
-            if progress is not None:
-                progress(Progress(source.t, session.state, _seats_seen(session),
-                                  session.log.scan_coverage))
+        _loop(source, session, speaker, haptics, recorder, progress, limit)
     finally:
         speaker.close()
         if recorder is not None:
@@ -102,6 +87,62 @@ def run_simulated_session(config: SeatcaneConfig, *, venue: Venue | None = None,
         run.files.append(write_tum(session.slam.trajectory(), out_dir / "trajectory.tum"))
         run.files.append(save_run_png(session, source, out_dir / "map.png"))
     return run
+
+
+class FrameSource(Protocol):
+    """What the loop reads frames from and plays outputs to (simulated or live)."""
+
+    def frame(self) -> SessionFrame: ...
+
+    def apply(self, output: SessionOutput, handle_connected: bool = True) -> None: ...
+
+
+def _loop(source: FrameSource, session: Session, speaker: Speaker,
+          haptics: HapticOutput | None, recorder: RecordingWriter | None,
+          progress: Callable[[Progress], None] | None, limit_s: float) -> None:
+    """Frames in, outputs out, until the session is done or ``limit_s`` has passed."""
+    while not session.done:
+        frame = source.frame()
+        if frame.t > limit_s:
+            break
+        if haptics is not None and not haptics.connected:
+            frame = replace(frame, haptics_connected=False)
+        output = session.step(frame)
+        if isinstance(source, SimSource) and session.goal is not None and \
+                source.goal_id != session.goal.true_object_id:
+            source.set_goal(session.goal.true_object_id)
+        for sentence in output.say:
+            speaker.say(sentence)
+        if haptics is not None:
+            _play(haptics, output)
+        if recorder is not None:
+            recorder.write(frame, output)
+        source.apply(output, haptics is None or haptics.connected)
+        if progress is not None:
+            progress(Progress(frame.t, session.state, _seats_seen(session),
+                              session.log.scan_coverage))
+
+
+def run_live_session(config: SeatcaneConfig, source: FrameSource, intrinsics: PinholeLike, *,
+                     haptics: HapticOutput | None = None, speaker: Speaker | None = None,
+                     record_dir: Path | None = None,
+                     progress: Callable[[Progress], None] | None = None) -> Session:
+    """The session on a live source (a RealSense on the cane), optionally recorded."""
+    if record_dir is not None and config.navigation.max_iterations is None:
+        config = config.model_copy(update={"navigation": config.navigation.model_copy(
+            update={"max_iterations": config.session.record_plan_iterations})})
+    session = Session(config, intrinsics)
+    speaker = speaker or make_speaker(config.session.speech)
+    recorder = RecordingWriter(record_dir, config, intrinsics, "realsense") \
+        if record_dir is not None else None
+    limit = config.social.scan_timeout_s + config.session.navigation_timeout_s + RUN_MARGIN_S
+    try:
+        _loop(source, session, speaker, haptics, recorder, progress, limit)
+    finally:
+        speaker.close()
+        if recorder is not None:
+            recorder.close()
+    return session
 
 
 def _play(haptics: HapticOutput, output: SessionOutput) -> None:
