@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint typecheck unit bench clean venv speech
+.PHONY: demo test lint typecheck unit bench clean venv speech viewer-deps
 
 venv: $(STAMP)
 
@@ -24,6 +24,13 @@ speech:
 	  { apt-get install -y -qq espeak-ng >/dev/null 2>&1 || \
 	    { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq espeak-ng >/dev/null 2>&1; }; }; } || \
 	  echo "espeak-ng not installed (no root or no apt): speech falls back to text"
+
+# Debian's chromium: the viewer test screenshots the meshcat scene with it, headless.
+viewer-deps:
+	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && \
+	  { apt-get install -y -qq chromium >/dev/null 2>&1 || \
+	    { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq chromium >/dev/null 2>&1; }; }; } || \
+	  echo "chromium not installed (no root or no apt): the viewer test will fail"
 
 demo: $(STAMP) speech
 	$(BIN)/seatcane demo

@@ -57,6 +57,9 @@ def demo(
     config: Annotated[Path | None, typer.Option(help="A YAML configuration file.")] = None,
     record: Annotated[Path | None, typer.Option(
         help="Record every frame and decision to this folder (for seatcane replay).")] = None,
+    viewer: Annotated[bool, typer.Option("--viewer",
+                                         help="Show the map live in meshcat (127.0.0.1).")]
+    = False,
 ) -> None:
     """The main job on a simulated venue: scan, choose a seat, plan, announce, guide, arrive."""
     from seatcane.config import load_config
@@ -76,7 +79,18 @@ def demo(
             "verbal_overview": settings.session.verbal_overview and not no_verbal,
             "speech": settings.session.speech and not no_speech})
         settings = settings.model_copy(update={"session": session_settings})
-        run = run_simulated_session(settings, out_dir=out, progress=show, record_dir=record)
+        live_view = None
+        if viewer:
+            from seatcane.viewer import Viewer
+
+            live_view = Viewer()
+            typer.echo(f"viewer: {live_view.web_url}")
+        try:
+            run = run_simulated_session(settings, out_dir=out, progress=show,
+                                        record_dir=record, viewer=live_view)
+        finally:
+            if live_view is not None:
+                live_view.close()
     except SeatcaneError as exc:
         raise _fail(exc) from exc
     report = run.report

@@ -14,7 +14,7 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -30,11 +30,16 @@ from sim.venues import Venue, load_venue
 from slam.map_output import write_tum
 from slam.metrics import MappedObject, ate_rmse, score_association
 
+if TYPE_CHECKING:
+    from seatcane.viewer import Viewer
+
 log = logging.getLogger(__name__)
 
 # Past the scan time-out and the navigation cut-off, a run stops whatever the state (a
 # margin for the start and stop sequences).
 RUN_MARGIN_S = 10.0
+# The viewer is redrawn this often (in the session's time): drawing takes tens of ms.
+VIEWER_PERIOD_S = 1.0
 
 
 @dataclass
@@ -57,7 +62,8 @@ def run_simulated_session(config: SeatcaneConfig, *, venue: Venue | None = None,
                           out_dir: Path | None = None, events: SimEvents | None = None,
                           speaker: Speaker | None = None, haptics: HapticOutput | None = None,
                           progress: Callable[[Progress], None] | None = None,
-                          record_dir: Path | None = None) -> SessionRun:
+                          record_dir: Path | None = None,
+                          viewer: Viewer | None = None) -> SessionRun:
     """The session on the simulated source; with ``record_dir``, every frame and output is
     recorded there (planning bounded by iterations, so a replay decides the same)."""
     venue = venue or load_venue(config.venue)
@@ -71,12 +77,15 @@ def run_simulated_session(config: SeatcaneConfig, *, venue: Venue | None = None,
         if record_dir is not None else None
     limit = config.social.scan_timeout_s + config.session.navigation_timeout_s + RUN_MARGIN_S
     try:
-        _loop(source, session, speaker, haptics, recorder, progress, limit)
+        _loop(source, session, speaker, haptics, recorder, _with_viewer(progress, viewer,
+                                                                          session), limit)
     finally:
         speaker.close()
         if recorder is not None:
             recorder.close()
     session.slam.finish()
+    if viewer is not None:
+        viewer.draw(session)
     run = SessionRun(_report(config, venue, session, source), session, source)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -143,6 +152,23 @@ def run_live_session(config: SeatcaneConfig, source: FrameSource, intrinsics: Pi
         if recorder is not None:
             recorder.close()
     return session
+
+
+def _with_viewer(progress: Callable[[Progress], None] | None, viewer: Viewer | None,
+                 session: Session) -> Callable[[Progress], None] | None:
+    """The progress callback, plus a redraw of the viewer every VIEWER_PERIOD_S."""
+    if viewer is None:
+        return progress
+    last = [-float("inf")]
+
+    def both(update: Progress) -> None:
+        if progress is not None:
+            progress(update)
+        if update.t - last[0] >= VIEWER_PERIOD_S:
+            last[0] = update.t
+            viewer.draw(session)
+
+    return both
 
 
 def _play(haptics: HapticOutput, output: SessionOutput) -> None:
