@@ -170,6 +170,7 @@ class Session:
         self._paused_from: SessionState | None = None
         self._grid: GridMap | None = None
         self._cspace: ConfigurationSpace | None = None
+        self._optimistic = False   # the current path goes through unseen space
 
     # --- the step ---------------------------------------------------------------------------
     def step(self, frame: SessionFrame) -> SessionOutput:
@@ -239,10 +240,12 @@ class Session:
         return self._grid
 
     def cspace(self) -> ConfigurationSpace:
+        """The configuration space the path being walked is checked in (unseen space free
+        when that path had to go through it)."""
         if self._cspace is None or self._grid is None:
             nav = self.config.navigation
             self._cspace = ConfigurationSpace(self.grid(), nav.body_radius_m,
-                                              nav.unknown_is_obstacle)
+                                              nav.unknown_is_obstacle and not self._optimistic)
         return self._cspace
 
     # --- decisions --------------------------------------------------------------------------
@@ -290,18 +293,44 @@ class Session:
                 self.log.scan_end_t = t
                 say.append("No free seat found. Turn slowly in place to scan again.")
             return self._output(t, (0.0, 0.0), say=say)
+        reachable = self._first_reachable(selection)
+        timed_out = t - self._t0 >= self.config.social.scan_timeout_s
+        if reachable is None and not timed_out:
+            # A seat worth going to, but no way to it through what is seen so far (a shadow
+            # behind a table, a doorway not yet in view): scan on rather than give up.
+            log.info("t=%.1f s: no path to a good seat yet; scanning on", t)
+            return self._output(t, (0.0, 0.0), say=say)
         self.log.selection = selection
         self.log.scan_end_t = self.log.scan_end_t or t
         self._enter(SessionState.SELECTING, t)
-        return self._plan(selection, t, say)
+        return self._plan(selection, t, say, reachable=reachable)
 
     def _path_to(self, landmark: Landmark) -> NavRun | None:
-        """A path from the user to the seat's approach point, or None."""
+        """A path from the user to the seat's approach point, or None.
+
+        Through seen free space first; failing that, through unseen space too (a shadow
+        behind a table is usually floor): guidance then checks the path against the grid
+        as the walk reveals it and replans when it turns out blocked."""
+        for optimistic in (False, True):
+            run = self._plan_from_user(landmark, optimistic)
+            if run is not None:
+                if optimistic:
+                    log.info("path to seat L%d through unseen space", landmark.id)
+                if optimistic != self._optimistic:
+                    self._optimistic = optimistic
+                    self._cspace = None
+                return run
+        return None
+
+    def _plan_from_user(self, landmark: Landmark, optimistic: bool) -> NavRun | None:
         nav = self.config.navigation
+        if optimistic:
+            nav = nav.model_copy(update={"unknown_is_obstacle": False})
         seat = (float(landmark.mean[0]), float(landmark.mean[1]))
         begin = time.perf_counter()
         user = self.user_pose()
-        start = nearest_free(self.cspace(), user[:2], self.config.session.start_snap_m)
+        cspace = ConfigurationSpace(self.grid(), nav.body_radius_m, nav.unknown_is_obstacle)
+        start = nearest_free(cspace, user[:2], self.config.session.start_snap_m)
         if start is None:
             log.info("the user stands in no free space within %.1f m",
                      self.config.session.start_snap_m)
@@ -349,26 +378,34 @@ class Session:
         self.guidance = Guidance(run.plan.waypoints, landmark.mean,
                                  self.config.session.seat_radius_m, self.config.navigation)
 
-    def _plan(self, selection: Selection, t: float, say: list[str]) -> SessionOutput:
-        """Plan to the best available seat that has a path, announce it, start."""
-        self._enter(SessionState.PLANNING, t)
+    def _first_reachable(self, selection: Selection) -> tuple[Landmark, NavRun] | None:
+        """The best available seat that has a path from the user, with that path."""
         for seat in [s for s in selection.ranking if s.available]:
             landmark = self.slam.landmarks[int(seat.id[1:])]
             run = self._path_to(landmark)
-            if run is None:
-                continue
-            self._follow(landmark, run)
-            self.selector.reset()
-            self._enter(SessionState.ANNOUNCING, t)
-            if self.config.session.verbal_overview:
-                say.append(run.overview)
-            self._enter(SessionState.START, t)
-            self._sequence = (START_SEQUENCE, t)
-            return self._output(t, START_SEQUENCE.at(0), pattern=START_SEQUENCE, say=say)
-        self._enter(SessionState.NO_SEAT, t)
-        say.append("Seats were found, but no free path to any of them. Turn slowly in place "
-                   "to scan again.")
-        return self._output(t, (0.0, 0.0), say=say)
+            if run is not None:
+                return landmark, run
+        return None
+
+    def _plan(self, selection: Selection, t: float, say: list[str], *,
+              reachable: tuple[Landmark, NavRun] | None = None) -> SessionOutput:
+        """Plan to the best available seat that has a path, announce it, start."""
+        self._enter(SessionState.PLANNING, t)
+        reachable = reachable or self._first_reachable(selection)
+        if reachable is None:
+            self._enter(SessionState.NO_SEAT, t)
+            say.append("Seats were found, but no free path to any of them. Turn slowly in "
+                       "place to scan again.")
+            return self._output(t, (0.0, 0.0), say=say)
+        landmark, run = reachable
+        self._follow(landmark, run)
+        self.selector.reset()
+        self._enter(SessionState.ANNOUNCING, t)
+        if self.config.session.verbal_overview:
+            say.append(run.overview)
+        self._enter(SessionState.START, t)
+        self._sequence = (START_SEQUENCE, t)
+        return self._output(t, START_SEQUENCE.at(0), pattern=START_SEQUENCE, say=say)
 
     def _play_start(self, t: float, say: list[str]) -> SessionOutput:
         assert self._sequence is not None

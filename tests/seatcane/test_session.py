@@ -32,10 +32,12 @@ def _states(report: dict[str, object]) -> list[str]:
     return [entry["state"] for entry in report["states"]]  # type: ignore[attr-defined, index]
 
 
+@pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("room", ["room1", "room2", "room3"])
-def test_the_demo_finds_the_preferred_seat_and_reaches_it(room: str, tmp_path: Path) -> None:
+def test_the_demo_finds_the_preferred_seat_and_reaches_it(room: str, seed: int,
+                                                           tmp_path: Path) -> None:
     speaker = TextSpeaker()
-    run = run_simulated_session(_config(room), out_dir=tmp_path, speaker=speaker)
+    run = run_simulated_session(_config(room, seed), out_dir=tmp_path, speaker=speaker)
     report = run.report
     assert set(report) >= RUN_KEYS
     assert report["seat_found"] and report["reached"]
