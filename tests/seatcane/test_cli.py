@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -99,6 +100,21 @@ def test_demo_on_a_venue_file_written_to_the_design_format(tmp_path: Path) -> No
                                  str(tmp_path / "run")])
     assert result.exit_code == 0, result.output
     assert "office: chair c1 chosen" in result.output
+
+
+def test_demo_runs_the_example_venue_of_the_design(tmp_path: Path) -> None:
+    """The venue in DESIGN.md (written by its authors, not by us) runs end to end. (Its only
+    free seat, c1, sits in a corner boxed in by its table: the mapped approach is too tight
+    for the planner today, so the run ends with no path — see the session issue's note.)"""
+    design = (Path(__file__).resolve().parents[3] / "shared" / "DESIGN.md").read_text()
+    venue = tmp_path / "design.yaml"
+    venue.write_text(design.split("## Venue files")[1].split("```yaml")[1].split("```")[0])
+    result = runner.invoke(app, ["demo", "--venue", str(venue), "--no-speech", "--out",
+                                 str(tmp_path / "run")])
+    assert result.exit_code == 0, result.output
+    report = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert report["venue"] == "room2" and report["states"][0]["state"] == "scanning"
+    assert report["expected_preferred"] == ["c1"]
 
 
 def test_demo_with_a_broken_venue_exits_2(tmp_path: Path) -> None:
