@@ -1,11 +1,13 @@
 """The live source: a RealSense D4xx on the cane (pyrealsense2, the ``realsense`` extra).
 
 Colour and depth at 848×480, 30 Hz, depth aligned to colour; the IMU's accelerometer levels
-the first frame (the world's z is up, its x the camera's first heading on the floor), and
-Open3D RGB-D odometry between frames carries the pose on (librealsense dropped the T265's
-pose stream in 2.54.1, so there is no tracking camera to read). Detections come from the
-configured detector (YOLOX through OpenCV DNN by default). Untested without a camera here:
-the tests cover the clear errors (no pyrealsense2, no camera) and the levelling.
+the first frame (the world's z is up, its x the camera's first heading on the floor),
+Open3D RGB-D odometry between frames carries the pose on, and the gyro's rate about the
+vertical, integrated between frames, enters the factor graph as heading factors beside it
+(librealsense dropped the T265's pose stream in 2.54.1, so there is no tracking camera).
+Detections come from the configured detector (YOLOX through OpenCV DNN by default).
+Untested without a camera here: the tests cover the clear errors (no pyrealsense2, no
+camera) and the levelling; the gyro's factor is tested in ``slam``.
 """
 
 from __future__ import annotations
@@ -28,6 +30,9 @@ log = logging.getLogger(__name__)
 WIDTH, HEIGHT, FPS = 848, 480, 30
 # The accelerometer is averaged over this many samples at start (the user holds still).
 LEVELLING_SAMPLES = 30
+# The D455's BMI085 gyro: white noise about 0.014 °/s/√Hz; with its bias unmodelled, 0.1° per
+# frame pair at 30 Hz is an honest σ for the heading increment.
+GYRO_YAW_SIGMA_RAD = math.radians(0.1)
 
 
 class CameraError(SeatcaneError):
@@ -79,6 +84,7 @@ class RealSenseSource:
         stream.enable_stream(rs.stream.depth, WIDTH, HEIGHT, rs.format.z16, FPS)
         stream.enable_stream(rs.stream.color, WIDTH, HEIGHT, rs.format.rgb8, FPS)
         stream.enable_stream(rs.stream.accel)
+        stream.enable_stream(rs.stream.gyro)
         try:
             profile = self.pipeline.start(stream)
         except RuntimeError as exc:
@@ -94,6 +100,8 @@ class RealSenseSource:
         self._previous: object | None = None
         self._pose: NDArray[np.float64] | None = None
         self._accel: list[NDArray[np.float64]] = []
+        self._gyro_t: float | None = None
+        self._gyro_yaw = 0.0
         self.t0: float | None = None
 
     def frame(self) -> SessionFrame:
@@ -104,6 +112,17 @@ class RealSenseSource:
             if accel:
                 data = accel.as_motion_frame().get_motion_data()
                 self._accel.append(np.array([data.x, data.y, data.z]))
+            gyro = frames.first_or_default(rs.stream.gyro)
+            if gyro and self._pose is not None:
+                data = gyro.as_motion_frame().get_motion_data()
+                stamp = gyro.get_timestamp() / 1e3
+                if self._gyro_t is not None:
+                    # The rate about the world's vertical: the camera-frame rate onto the
+                    # world's z axis as seen from the camera (the pose's third row).
+                    up = self._pose[2, :3]
+                    self._gyro_yaw += float(up @ np.array([data.x, data.y, data.z])) \
+                        * (stamp - self._gyro_t)
+                self._gyro_t = stamp
             depth_frame, color_frame = frames.get_depth_frame(), frames.get_color_frame()
             if not depth_frame or not color_frame:
                 continue
@@ -127,7 +146,10 @@ class RealSenseSource:
         self._previous = current
         depth = raw.astype(np.float32) * np.float32(self.depth_scale)
         detections = self.detector.detect(color[:, :, ::-1].copy())   # the backend takes BGR
-        return SessionFrame(t - self.t0, depth, self.intrinsics, self._pose.copy(), detections)
+        gyro_yaw, self._gyro_yaw = self._gyro_yaw, 0.0
+        return SessionFrame(t - self.t0, depth, self.intrinsics, self._pose.copy(), detections,
+                            gyro_yaw=gyro_yaw if self._gyro_t is not None else None,
+                            gyro_yaw_sigma_rad=GYRO_YAW_SIGMA_RAD)
 
     def apply(self, output: SessionOutput, handle_connected: bool = True) -> None:
         del output, handle_connected

@@ -8,7 +8,8 @@ Format version 1, a folder:
 - ``frames/000000.npz`` … (one per frame, NumPy ``savez_compressed``): ``t`` (s), ``depth_mm``
   (uint16, millimetres, 0 = none: the D4xx's own unit, so nothing is lost), ``pose`` (4×4
   float64, the odometry's ``T_world_camera``), ``connected`` (the handle), ``touched`` (the
-  cane on the goal seat), and per detection
+  cane on the goal seat), ``gyro`` (heading change since the previous frame and its σ, NaN
+  when none), and per detection
   ``classes``, ``scores``, ``boxes`` (N×4), ``masks`` (N×H×W bool, empty when the backend
   gives none), ``true_ids`` ("" when unknown);
 - ``outputs.jsonl``: one line per frame: state, motors, code, pattern name, sentences.
@@ -72,6 +73,8 @@ class RecordingWriter:
             pose=np.asarray(frame.T_world_camera, dtype=np.float64),
             connected=np.bool_(frame.haptics_connected),
             touched=np.bool_(frame.goal_touched),
+            gyro=np.array([np.nan if frame.gyro_yaw is None else frame.gyro_yaw,
+                           frame.gyro_yaw_sigma_rad]),
             classes=np.array([d.cls for d in detections], dtype=str),
             scores=np.array([d.score for d in detections], dtype=np.float64),
             boxes=np.array([d.box for d in detections], dtype=np.float64).reshape(-1, 4),
@@ -111,10 +114,12 @@ class Recording:
                 for i, (cls, score, b, true_id) in enumerate(zip(
                     data["classes"], data["scores"], data["boxes"], data["true_ids"],
                     strict=True))]
+            gyro = data["gyro"]
             return SessionFrame(float(data["t"]),
                                 data["depth_mm"].astype(np.float32) / np.float32(1000.0),
                                 self.intrinsics, np.asarray(data["pose"], dtype=np.float64),
-                                detections, bool(data["connected"]), bool(data["touched"]))
+                                detections, bool(data["connected"]), bool(data["touched"]),
+                                None if np.isnan(gyro[0]) else float(gyro[0]), float(gyro[1]))
         except FileNotFoundError:
             raise RecordingError(f"{path}: missing (the recording has {self.frames} "
                                  "frames)") from None

@@ -77,6 +77,10 @@ class SessionFrame:
     haptics_connected: bool = True
     # The cane touched the goal seat (the simulator knows; a handle button could say so).
     goal_touched: bool = False
+    # A gyro's heading change since the previous frame (rad, about the vertical) and its σ:
+    # a factor of its own in the graph (the live source without a tracking camera).
+    gyro_yaw: float | None = None
+    gyro_yaw_sigma_rad: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -198,7 +202,9 @@ class Session:
             planar.append(PlanarObservation(obs.cls, xy, cov, obs.role.value, obs.score,
                                             obs.true_object_id))
         keyframes = self.slam.graph.keyframes
-        self.slam.step(PlanarFrame(frame.t, planar_pose(frame.T_world_camera), planar))
+        self.slam.step(PlanarFrame(frame.t, planar_pose(frame.T_world_camera), planar,
+                                   gyro_yaw=frame.gyro_yaw,
+                                   gyro_yaw_sigma_rad=frame.gyro_yaw_sigma_rad))
         new_keyframe = self.slam.graph.keyframes > keyframes
         # The grid is fused while scanning (and at keyframes while walking: what the path is
         # checked against). Keyframe scans are not kept for rebuilds: a room-sized session

@@ -21,6 +21,8 @@ MERGE_TIE_SIGMA_M = 0.05
 MERGE_TIE_CAUCHY_K = 3.0   # in σ: a tie off by more than ~15 cm starts to give way
 # A landmark whose every measurement was proven wrong is held by a prior this loose.
 ORPHAN_PRIOR_SIGMA_M = 100.0
+# A gyro's heading factor leaves the translation free: x-y σ this large (m).
+GYRO_FREE_XY_SIGMA_M = 1e3
 # A measurement factor is never trusted more than this, whatever the observation claims.
 MIN_MEASUREMENT_SIGMA_M = 0.01
 

@@ -18,6 +18,7 @@ from gtsam.symbol_shorthand import L, X
 from numpy.typing import NDArray
 
 from slam.backend_config import (
+    GYRO_FREE_XY_SIGMA_M,
     MERGE_TIE_CAUCHY_K,
     MERGE_TIE_SIGMA_M,
     MIN_MEASUREMENT_SIGMA_M,
@@ -80,6 +81,18 @@ class LandmarkGraph:
         self._new_values.insert(X(index), gtsam.Pose2(*guess))
         self.keyframes += 1
         return index
+
+    def add_heading_constraint(self, first: int, second: int, yaw: float, sigma_rad: float
+                               ) -> None:
+        """A gyro's heading change between two keyframes: a between-factor that constrains
+        the yaw alone (its x-y noise so loose that it says nothing of the translation)."""
+        noise = gtsam.noiseModel.Diagonal.Sigmas(
+            np.array([GYRO_FREE_XY_SIGMA_M, GYRO_FREE_XY_SIGMA_M, sigma_rad]))
+        # The measured translation is the current estimate's, so its loose terms pull nowhere.
+        a, b = self.pose(first), self.pose(second)
+        step = gtsam.Pose2(*a).between(gtsam.Pose2(*b))
+        self._add(gtsam.BetweenFactorPose2(X(first), X(second),
+                                           gtsam.Pose2(step.x(), step.y(), yaw), noise), None)
 
     def add_landmark(self, landmark: int, guess: NDArray[np.float64]) -> None:
         if landmark in self.landmarks:

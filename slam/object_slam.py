@@ -67,6 +67,10 @@ class PlanarFrame:
     # The frame's levelled point cloud (``place_recognition.level_cloud``), made only if the
     # frame becomes a keyframe: for place recognition.
     cloud: Callable[[], NDArray[np.float32]] | None = None
+    # A gyro's heading change since the previous frame (rad, about the world's vertical) and
+    # its σ: fused in the graph as its own factor between keyframes, beside the odometry.
+    gyro_yaw: float | None = None
+    gyro_yaw_sigma_rad: float = 0.0
 
 
 @dataclass
@@ -158,6 +162,8 @@ class ObjectSlam:
         self._chain_yaw: list[float] = [0.0]
         self._previous_odometry: Pose2 = (0.0, 0.0, 0.0)
         self._given_covariance: NDArray[np.float64] | None = None  # since the keyframe
+        # The gyro's heading change and variance since the last keyframe.
+        self._gyro_yaw, self._gyro_var, self._gyro_frames = 0.0, 0.0, 0
         self._next_landmark = 0
         self._next_tentative = 0
         self._frame = -1
@@ -176,6 +182,7 @@ class ObjectSlam:
         self._frame += 1
         self.stats.frames += 1
         self._accumulate(frame)
+        self._accumulate_gyro(frame)
         new_keyframe = self._keyframe(frame)
         keyframe = self.graph.keyframes - 1
         delta = between_pose2(self._keyframe_odometry, frame.odometry)
@@ -191,6 +198,12 @@ class ObjectSlam:
         self._refresh_touched()
         if new_keyframe:
             self._after_keyframe()
+
+    def _accumulate_gyro(self, frame: PlanarFrame) -> None:
+        if frame.gyro_yaw is not None and self.graph.keyframes > 0:
+            self._gyro_yaw += frame.gyro_yaw
+            self._gyro_var += frame.gyro_yaw_sigma_rad ** 2
+            self._gyro_frames += 1
 
     def _accumulate(self, frame: PlanarFrame) -> None:
         """Carry a given increment covariance to the keyframe's frame (first order)."""
@@ -226,6 +239,12 @@ class ObjectSlam:
             self._chain_yaw.append(self._chain_yaw[-1] + float(step_cov[2, 2]))
             if self._given_covariance is not None:
                 self._given_covariance = np.zeros((3, 3))
+            if self._gyro_frames:
+                keyframe = self.graph.keyframes - 1
+                self.graph.add_heading_constraint(
+                    keyframe - 1, keyframe, self._gyro_yaw,
+                    max(math.sqrt(self._gyro_var), self.config.odometry.yaw_floor_sigma_rad))
+                self._gyro_yaw, self._gyro_var, self._gyro_frames = 0.0, 0.0, 0
         else:
             return False
         # No iSAM2 update here: the pose waits for this frame's measurements (one update

@@ -271,3 +271,47 @@ def test_a_generated_floor_loop_with_a_drifting_odometry() -> None:
     assert float(with_lc["ate_rmse_m"]) <= 0.3 * float(without_lc["ate_rmse_m"])
     assert float(with_lc["ate_rmse_m"]) <= 0.3 * odometry_ate
     assert with_lc["duplicate_landmarks"] == 0 and with_lc["association_precision"] >= 0.99
+
+
+def test_a_gyro_in_the_graph_holds_the_heading_that_rgbd_odometry_loses() -> None:
+    """A rectangle walked with an RGB-D odometry whose heading drifts 1° per metre (and says
+    so), nothing mapped to correct it; a gyro's heading increments (σ 0.1° per frame, bias
+    0.01°/s) enter the graph as heading factors. The keyframe ATE must fall at least by half
+    (the gyro is ~10× better than the odometry's heading here)."""
+    from slam.backend_config import BackendConfig, OdometryNoise
+    from slam.metrics import ate_rmse
+
+    rng = np.random.default_rng(4)
+    corners = [(0.0, 0.0), (8.0, 0.0), (8.0, 5.0), (0.0, 5.0)]
+    truth_path: list[tuple[float, float, float]] = []
+    for k in range(4):
+        (x0, y0), (x1, y1) = corners[k], corners[(k + 1) % 4]
+        steps = int(math.hypot(x1 - x0, y1 - y0) / 0.1)
+        heading = math.atan2(y1 - y0, x1 - x0)
+        truth_path += [(x0 + (x1 - x0) * i / steps, y0 + (y1 - y0) * i / steps, heading)
+                       for i in range(steps)]
+    noise = OdometryNoise(translation_sigma_per_m=0.03, yaw_sigma_per_rad=0.05,
+                          yaw_sigma_rad_per_s=math.radians(1.5))
+    results = {}
+    for with_gyro in (False, True):
+        slam = ObjectSlam(BackendConfig(odometry=noise))
+        draw = np.random.default_rng(rng.integers(1 << 32))
+        odometry = truth = truth_path[0]
+        truths = {}
+        for k, pose in enumerate(truth_path):
+            step = between_pose2(truth, pose)
+            distance = math.hypot(step[0], step[1])
+            odometry = compose_pose2(odometry, (step[0], step[1] + draw.normal(0, 0.002),
+                                                step[2] + math.radians(1.0) * distance
+                                                + draw.normal(0, 0.002)))
+            gyro = step[2] + draw.normal(0, math.radians(0.1)) + math.radians(0.01) * 0.1
+            truth = pose
+            t = 0.1 * k
+            truths[t] = pose
+            slam.step(PlanarFrame(t, odometry, [], gyro_yaw=gyro if with_gyro else None,
+                                  gyro_yaw_sigma_rad=math.radians(0.1)))
+        slam.finish()
+        estimate = slam.trajectory()
+        results[with_gyro] = ate_rmse(estimate, [(t, truths[t]) for t, _ in estimate])
+    print(f"\ngyro: ATE {results[True]:.3f} m with the gyro, {results[False]:.3f} m without")
+    assert results[True] <= 0.5 * results[False]
