@@ -59,7 +59,9 @@ class SessionConfig(BaseModel):
     select_every_s: float = Field(1.0, gt=0)          # seat scoring while scanning
     coverage_radius_m: float = Field(3.0, gt=0)       # for the explore/exploit policy
     min_observations: int = Field(3, ge=1)            # a landmark counts once seen this often
-    seat_radius_m: float = Field(0.3, gt=0)           # a seat landmark's footprint
+    # A seat landmark's footprint: a chair's half-diagonal (0.32 m) plus its position's error
+    # (~7 cm): the approach point must clear the whole chair, wherever it turns.
+    seat_radius_m: float = Field(0.4, gt=0)
     # Unknown ground this close to where the camera has been is free: the user stood there.
     stood_radius_m: float = Field(0.6, gt=0)
     taken_radius_m: float = Field(0.45, gt=0)         # a person this close: seat taken

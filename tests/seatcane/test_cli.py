@@ -103,9 +103,9 @@ def test_demo_on_a_venue_file_written_to_the_design_format(tmp_path: Path) -> No
 
 
 def test_demo_runs_the_example_venue_of_the_design(tmp_path: Path) -> None:
-    """The venue in DESIGN.md (written by its authors, not by us) runs end to end. (Its only
-    free seat, c1, sits in a corner boxed in by its table: the mapped approach is too tight
-    for the planner today, so the run ends with no path — see the session issue's note.)"""
+    """The venue in DESIGN.md (written by its authors, not by us) runs end to end: its only
+    free seat, c1 (c2 has a person on it, c3 a backpack), in a corner boxed in by its table,
+    is chosen and reached."""
     design = (Path(__file__).resolve().parents[3] / "shared" / "DESIGN.md").read_text()
     venue = tmp_path / "design.yaml"
     venue.write_text(design.split("## Venue files")[1].split("```yaml")[1].split("```")[0])
@@ -114,7 +114,8 @@ def test_demo_runs_the_example_venue_of_the_design(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     report = json.loads((tmp_path / "run" / "run.json").read_text())
     assert report["venue"] == "room2" and report["states"][0]["state"] == "scanning"
-    assert report["expected_preferred"] == ["c1"]
+    assert report["goal"]["matched_object_id"] == "c1" and report["socially_preferred"]
+    assert report["reached"]
 
 
 def test_demo_with_a_broken_venue_exits_2(tmp_path: Path) -> None:
