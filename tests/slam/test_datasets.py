@@ -53,8 +53,8 @@ def _replaced(original: gtsam.NonlinearFactorGraph, corrupted: gtsam.NonlinearFa
 @pytest.mark.parametrize(("name", "rms_m", "worst_m"), [
     # INTEL, a 1228-pose lab: 10 cm RMS, 50 cm worst keeps the map usable to walk.
     ("INTEL", 0.10, 0.5),
-    # M3500, 3500 poses over a 60 × 60 m grid: the kernels alone end metres off here
-    # (Cauchy 16.9 m RMS, GNC-TLS 28 m: the initial guess is too far for them); gated and
+    # M3500, 3500 poses of a simulated Manhattan-world walk: the kernels alone end metres off
+    # here (Cauchy 16.9 m RMS, GNC-TLS 28 m: the initial guess is too far for them); gated and
     # pruned, it must stay as close as INTEL.
     ("M3500", 0.10, 0.5),
 ])
