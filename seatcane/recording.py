@@ -61,9 +61,9 @@ class RecordingWriter:
     def write(self, frame: SessionFrame, output: SessionOutput) -> None:
         detections = frame.detections
         shape = frame.depth.shape[:2]
-        masks = np.array([d.region(shape) for d in detections if d.mask is not None],
-                         dtype=bool).reshape(-1, *shape) \
-            if detections and all(d.mask is not None for d in detections) \
+        # Masks when the backend gave one for every detection (the usual case), else none.
+        with_masks = detections and all(d.mask is not None for d in detections)
+        masks = np.array([d.mask for d in detections], dtype=bool) if with_masks \
             else np.zeros((0, *shape), dtype=bool)
         depth = np.where(np.isfinite(frame.depth), frame.depth, 0.0)
         np.savez_compressed(

@@ -26,6 +26,7 @@ from navigation.guidance import Guidance
 from navigation.planner import NoPathReason
 from seatcane.config import SeatcaneConfig
 from seatcane.nav_run import NavRun, plan_on
+from seatcane.slam_run import planar_observations
 from seatcane_common.errors import SeatcaneError
 from seatcane_common.grid import GridMap
 from seatcane_common.pinhole import PinholeLike
@@ -34,7 +35,7 @@ from semantics.detector import Detection
 from semantics.projection import project_all
 from slam.mapping import GridMapper
 from slam.object_slam import Landmark, ObjectSlam, PlanarFrame
-from slam.planar import PlanarObservation, Pose2, level, planar_pose
+from slam.planar import Pose2, planar_pose
 from social.policy import coverage, decide
 from social.scoring import MapObject, Role, Selection, score_seats
 
@@ -195,12 +196,9 @@ class Session:
         return output
 
     def _perceive(self, frame: SessionFrame) -> None:
-        observations = project_all(frame.detections, frame.depth, frame.intrinsics, frame.t)
-        planar = []
-        for obs in observations:
-            xy, cov = level(frame.T_world_camera, obs.position, obs.covariance)
-            planar.append(PlanarObservation(obs.cls, xy, cov, obs.role.value, obs.score,
-                                            obs.true_object_id))
+        planar = planar_observations(
+            project_all(frame.detections, frame.depth, frame.intrinsics, frame.t),
+            frame.T_world_camera)
         keyframes = self.slam.graph.keyframes
         self.slam.step(PlanarFrame(frame.t, planar_pose(frame.T_world_camera), planar,
                                    gyro_yaw=frame.gyro_yaw,

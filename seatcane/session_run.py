@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import logging
-from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -24,11 +23,12 @@ from seatcane.recording import RecordingWriter
 from seatcane.report import save_run_png
 from seatcane.session import Session, SessionFrame, SessionOutput, SessionState
 from seatcane.sim_source import SimEvents, SimSource
+from seatcane.slam_run import score_slam
 from seatcane.speech import Speaker, make_speaker
 from seatcane_common.pinhole import PinholeLike
 from sim.venues import Venue, load_venue
 from slam.map_output import write_tum
-from slam.metrics import MappedObject, ate_rmse, score_association
+from slam.metrics import ate_rmse
 
 if TYPE_CHECKING:
     from seatcane.viewer import Viewer
@@ -214,17 +214,7 @@ def _report(config: SeatcaneConfig, venue: Venue, session: Session, source: SimS
     reached = reached_t is not None
     navigation_time = reached_t - start_t if reached_t is not None and start_t is not None \
         else None
-    world_from_venue = source.T_world_venue
-    truth_xy = {obj.id: (world_from_venue @ np.array([obj.x, obj.y, 0.0, 1.0]))[:2]
-                for obj in venue.objects}
-    seats = [obj.id for obj in venue.objects if obj.is_seat]
-    lost: Counter[str | None] = Counter(r.true_object_id for r in session.slam.expired_records)
-    for record in session.slam.graph.measurements:
-        if record.removed:
-            lost[record.true_object_id] += 1
-    mapped = [MappedObject(lm.mean, lm.true_ids) for lm in session.slam.live_landmarks()]
-    score = score_association(mapped, lost, truth_xy, seats,
-                              session.slam.config.association.confirm_hits)
+    score = score_slam(session.slam, venue, source.T_world_venue)
     truth = dict(source.truth)
     keyframe_truth = [(t, truth[t]) for t in session.slam.keyframe_times if t in truth]
     frame_ms = np.array(log_.frame_ms) if log_.frame_ms else np.array([np.nan])

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from seatcane_common.pinhole import PinholeLike
 from seatcane_common.transforms import invert_transform, pose2_to_transform
 from semantics.detector import Detection
-from semantics.projection import project_all
+from semantics.projection import Observation, project_all
 from sim.camera import SimCamera
 from sim.config import CameraConfig, DetectorConfig, OdometryConfig, ScanConfig
 from sim.detector import SimulatedDetector
@@ -35,7 +35,7 @@ from slam.backend_config import BackendConfig
 from slam.baseline_ekf import EkfObjectMap
 from slam.depth_cloud import camera_frame_points
 from slam.map_output import write_landmarks_json, write_tum
-from slam.metrics import MappedObject, ate_rmse, score_association
+from slam.metrics import AssociationScore, MappedObject, ate_rmse, score_association
 from slam.object_slam import ObjectSlam, PlanarFrame
 from slam.place_recognition import level_cloud
 from slam.planar import PlanarObservation, Pose2, level, planar_pose
@@ -96,12 +96,8 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
         T_world_camera = stream.latest.T_world_camera  # noqa: N806
         detections = [Detection(d.cls, d.score, d.box, d.mask, d.true_object_id)
                       for d in sim_detector.detect(image)]
-        observations = project_all(detections, image.depth, image.intrinsics, float(t))
-        planar = []
-        for obs in observations:
-            xy, cov = level(T_world_camera, obs.position, obs.covariance)
-            planar.append(PlanarObservation(obs.cls, xy, cov, obs.role.value, obs.score,
-                                            obs.true_object_id))
+        planar = planar_observations(
+            project_all(detections, image.depth, image.intrinsics, float(t)), T_world_camera)
         odometry_pose = planar_pose(T_world_camera)
         frame = PlanarFrame(float(t), odometry_pose, planar,
                             cloud=_cloud_maker(image.depth, image.intrinsics, T_world_camera,
@@ -113,15 +109,8 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
         truth_poses.append((float(t), planar_pose(T_world_venue @ T_venue_camera)))
         odometry_poses.append((float(t), frame.odometry))
     slam.finish()
-    truth_xy = {obj.id: (T_world_venue @ np.array([obj.x, obj.y, 0.0, 1.0]))[:2]
-                for obj in venue.objects}
-    seats = [obj.id for obj in venue.objects if obj.is_seat]
-    lost = Counter(r.true_object_id for r in slam.expired_records)
-    ours_map = [MappedObject(lm.mean, lm.true_ids) for lm in slam.live_landmarks()]
-    for record in slam.graph.measurements:
-        if record.removed:
-            lost[record.true_object_id] += 1
-    ours = score_association(ours_map, lost, truth_xy, seats, slam.config.association.confirm_hits)
+    truth_xy, seats = venue_truth(venue, T_world_venue)
+    ours = score_slam(slam, venue, T_world_venue)
     ekf_map = [MappedObject(o.mean, o.true_ids) for o in ekf.objects]
     baseline = score_association(ekf_map, Counter(), truth_xy, seats,
                                  slam.config.association.confirm_hits)
@@ -129,7 +118,8 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
     keyframe_odometry = _at_times(odometry_poses, slam.keyframe_times)
     run = SlamRun(
         venue.name, seed, start, len(times),
-        ours=_figures(ours, ate_rmse(slam.trajectory(), keyframe_truth), len(ours_map)),
+        ours=_figures(ours, ate_rmse(slam.trajectory(), keyframe_truth),
+                      len(slam.live_landmarks())),
         baseline_ekf=_figures(baseline, ate_rmse(keyframe_odometry, keyframe_truth),
                               len(ekf_map)),
         step_ms={"p50": float(np.median(step_times)),
@@ -146,6 +136,39 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
         run.files.append(write_landmarks_json(slam, out_dir / "landmarks.json"))
         run.files.append(slam.graph.write_g2o(out_dir / "graph.g2o"))
     return run
+
+
+def planar_observations(observations: list[Observation], T_world_camera: NDArray[np.float64]  # noqa: N803
+                        ) -> list[PlanarObservation]:
+    """Projected observations, levelled into the floor plane of the camera's pose."""
+    planar = []
+    for obs in observations:
+        xy, cov = level(T_world_camera, obs.position, obs.covariance)
+        planar.append(PlanarObservation(obs.cls, xy, cov, obs.role.value, obs.score,
+                                        obs.true_object_id))
+    return planar
+
+
+def venue_truth(venue: Venue, T_world_venue: NDArray[np.float64]  # noqa: N803
+                ) -> tuple[dict[str, NDArray[np.float64]], list[str]]:
+    """Every object's true position in the run's world frame, and the seats' ids."""
+    truth_xy = {obj.id: (T_world_venue @ np.array([obj.x, obj.y, 0.0, 1.0]))[:2]
+                for obj in venue.objects}
+    return truth_xy, [obj.id for obj in venue.objects if obj.is_seat]
+
+
+def score_slam(slam: ObjectSlam, venue: Venue, T_world_venue: NDArray[np.float64]  # noqa: N803
+               ) -> AssociationScore:
+    """Our backend's association against the simulator's truth: the observations of
+    tentatives that expired and of measurements removed count as lost."""
+    truth_xy, seats = venue_truth(venue, T_world_venue)
+    lost: Counter[str | None] = Counter(r.true_object_id for r in slam.expired_records)
+    for record in slam.graph.measurements:
+        if record.removed:
+            lost[record.true_object_id] += 1
+    mapped = [MappedObject(lm.mean, lm.true_ids) for lm in slam.live_landmarks()]
+    return score_association(mapped, lost, truth_xy, seats,
+                             slam.config.association.confirm_hits)
 
 
 def _cloud_maker(depth: NDArray[np.float32], intrinsics: PinholeLike,

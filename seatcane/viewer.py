@@ -11,7 +11,6 @@ heading (magenta) and the trajectory (yellow).
 
 from __future__ import annotations
 
-import io
 import logging
 import math
 import subprocess
@@ -99,7 +98,7 @@ class Viewer:
         # Grid row 0 (y = origin) is the PNG's row 0: no flip (STACK_NOTES).
         floor = g.Box([size_x, size_y, 0.01])
         texture = g.MeshLambertMaterial(map=g.ImageTexture(
-            image=g.PngImage(io.BytesIO(png.tobytes()).getvalue()), magFilter=1003))
+            image=g.PngImage(png.tobytes()), magFilter=1003))
         vis["grid"].set_object(floor, texture)
         vis["grid"].set_transform(tf.translation_matrix(
             [grid.origin[0] + size_x / 2, grid.origin[1] + size_y / 2, -0.01]))

@@ -199,19 +199,29 @@ def batch_solve(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values) -> gts
     return gtsam.LevenbergMarquardtOptimizer(graph, initial, params).optimize()
 
 
-def incremental_solve(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values
-                      ) -> tuple[gtsam.Values, list[float]]:
-    """iSAM2, one pose per step: each pose with every factor whose newest key it is, its
-    value dead-reckoned from the previous estimate through its odometry edge."""
-    by_newest: dict[int, list[gtsam.NonlinearFactor]] = {}
+def _by_newest_key(graph: gtsam.NonlinearFactorGraph
+                   ) -> tuple[dict[int, list[tuple[int, gtsam.NonlinearFactor]]],
+                              dict[int, gtsam.Pose2]]:
+    """The factors (with their index) grouped by their newest pose key — when a live run
+    would add them — and the odometry increment that reaches each pose."""
+    by_newest: dict[int, list[tuple[int, gtsam.NonlinearFactor]]] = {}
     odometry: dict[int, gtsam.Pose2] = {}
     for i in range(graph.size()):
         factor = graph.at(i)
         keys = [int(k) for k in factor.keys()]  # noqa: SIM118 - a gtsam KeyVector
-        by_newest.setdefault(max(keys), []).append(factor)
+        by_newest.setdefault(max(keys), []).append((i, factor))
         if len(keys) == 2 and keys[1] == keys[0] + 1 and isinstance(
                 factor, gtsam.BetweenFactorPose2):
             odometry[keys[1]] = factor.measured()
+    return by_newest, odometry
+
+
+def incremental_solve(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values
+                      ) -> tuple[gtsam.Values, list[float]]:
+    """iSAM2, one pose per step: each pose with every factor whose newest key it is, its
+    value dead-reckoned from the previous estimate through its odometry edge."""
+    grouped, odometry = _by_newest_key(graph)
+    by_newest = {key: [factor for _, factor in factors] for key, factors in grouped.items()}
     params = gtsam.ISAM2Params()
     params.setRelinearizeThreshold(0.01)
     # INTEL's information matrices are nearly singular in x-y (determinant ~1e-6 of their
@@ -262,17 +272,8 @@ def robust_solve(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values) -> Ro
     checked against the finished map with its own noise alone: those it cannot honour are
     removed and the map re-solved (batch LM from the incremental answer).
     """
-    by_newest: dict[int, list[tuple[int, gtsam.NonlinearFactor]]] = {}
-    odometry: dict[int, gtsam.Pose2] = {}
-    loops = 0
-    for i in range(graph.size()):
-        factor = graph.at(i)
-        keys = [int(k) for k in factor.keys()]  # noqa: SIM118 - a gtsam KeyVector
-        by_newest.setdefault(max(keys), []).append((i, factor))
-        loops += _is_loop(factor)
-        if len(keys) == 2 and keys[1] == keys[0] + 1 and isinstance(
-                factor, gtsam.BetweenFactorPose2):
-            odometry[keys[1]] = factor.measured()
+    by_newest, odometry = _by_newest_key(graph)
+    loops = sum(_is_loop(graph.at(i)) for i in range(graph.size()))
     params = gtsam.ISAM2Params()
     params.setRelinearizeThreshold(0.01)
     params.setFactorization("QR")   # see incremental_solve

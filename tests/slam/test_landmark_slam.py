@@ -181,6 +181,19 @@ def test_rooms_meet_the_acceptance_with_the_ekf_beside(room: str,
     assert ours_rmse <= 0.10
 
 
+def _rectangle(corners: list[tuple[float, float]], step_m: float
+               ) -> list[tuple[float, float, float]]:
+    """Poses every ``step_m`` round the corners, each heading along its side."""
+    path = []
+    for k in range(len(corners)):
+        (x0, y0), (x1, y1) = corners[k], corners[(k + 1) % len(corners)]
+        steps = int(math.hypot(x1 - x0, y1 - y0) / step_m)
+        heading = math.atan2(y1 - y0, x1 - x0)
+        path += [(x0 + (x1 - x0) * i / steps, y0 + (y1 - y0) * i / steps, heading)
+                 for i in range(steps)]
+    return path
+
+
 def _loop_walk(loop_closure: bool, seed: int = 3) -> tuple[float, int, ObjectSlam]:
     """A 12 × 8 m rectangle walked twice at 0.4 m per keyframe past 40 irregularly placed
     chairs, with an odometry heading bias of 0.5° per metre (the loop does not close by
@@ -189,15 +202,7 @@ def _loop_walk(loop_closure: bool, seed: int = 3) -> tuple[float, int, ObjectSla
 
     rng = np.random.default_rng(seed)
     corners = [(0.0, 0.0), (12.0, 0.0), (12.0, 8.0), (0.0, 8.0)]
-    path = []
-    for lap in range(2):
-        for k in range(4):
-            (x0, y0), (x1, y1) = corners[k], corners[(k + 1) % 4]
-            steps = int(math.hypot(x1 - x0, y1 - y0) / 0.4)
-            heading = math.atan2(y1 - y0, x1 - x0)
-            path += [(x0 + (x1 - x0) * i / steps, y0 + (y1 - y0) * i / steps, heading)
-                     for i in range(steps)]
-        del lap
+    path = 2 * _rectangle(corners, 0.4)
     side = rng.uniform(-1.5, 1.5, 40)
     along = rng.uniform(0, 40, 40)
     chairs = []
@@ -282,14 +287,7 @@ def test_a_gyro_in_the_graph_holds_the_heading_that_rgbd_odometry_loses() -> Non
     from slam.metrics import ate_rmse
 
     rng = np.random.default_rng(4)
-    corners = [(0.0, 0.0), (8.0, 0.0), (8.0, 5.0), (0.0, 5.0)]
-    truth_path: list[tuple[float, float, float]] = []
-    for k in range(4):
-        (x0, y0), (x1, y1) = corners[k], corners[(k + 1) % 4]
-        steps = int(math.hypot(x1 - x0, y1 - y0) / 0.1)
-        heading = math.atan2(y1 - y0, x1 - x0)
-        truth_path += [(x0 + (x1 - x0) * i / steps, y0 + (y1 - y0) * i / steps, heading)
-                       for i in range(steps)]
+    truth_path = _rectangle([(0.0, 0.0), (8.0, 0.0), (8.0, 5.0), (0.0, 5.0)], 0.1)
     noise = OdometryNoise(translation_sigma_per_m=0.03, yaw_sigma_per_rad=0.05,
                           yaw_sigma_rad_per_s=math.radians(1.5))
     results = {}
