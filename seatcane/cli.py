@@ -13,6 +13,7 @@ from typing import Annotated
 
 import typer
 
+from seatcane.cli_study import study_app
 from seatcane_common.errors import SeatcaneError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
@@ -28,6 +29,7 @@ social_app = typer.Typer(no_args_is_help=True, help="Seat choice: anchor and pro
 app.add_typer(social_app, name="social")
 haptics_app = typer.Typer(no_args_is_help=True, help="The haptic device: ports, self-test.")
 app.add_typer(haptics_app, name="haptics")
+app.add_typer(study_app, name="study")
 
 USAGE_ERROR = 2
 
@@ -548,6 +550,12 @@ def main() -> None:
         app()
     except KeyboardInterrupt:  # pragma: no cover - interactive
         sys.exit(130)
+    except SystemExit:
+        raise
+    except BaseException:
+        # A bug: its traceback is printed now, as standard error closes below.
+        sys.excepthook(*sys.exc_info())
+        sys.exit(1)
     finally:
         silence_exit_noise()
 

@@ -51,6 +51,9 @@ class SlamRun:
     baseline_ekf: dict[str, float | int]
     step_ms: dict[str, float]
     slam: ObjectSlam
+    # Per frame: keyframes in the graph after the step, the step's time (association and
+    # iSAM2) and its iSAM2 update's alone (NaN when the step added nothing to solve).
+    steps: list[tuple[int, float, float]] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
@@ -87,6 +90,7 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
     truth_poses: list[tuple[float, Pose2]] = []
     odometry_poses: list[tuple[float, Pose2]] = []
     step_times = []
+    steps: list[tuple[int, float, float]] = []
     times = np.arange(0.0, motion.duration, 1.0 / frame_rate_hz)
     for t in times:
         T_venue_camera = motion.camera_pose(float(t))  # noqa: N806
@@ -102,9 +106,12 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
         frame = PlanarFrame(float(t), odometry_pose, planar,
                             cloud=_cloud_maker(image.depth, image.intrinsics, T_world_camera,
                                                odometry_pose[2], slam.config))
+        updates = slam.graph.updates
         begin = time.perf_counter()
         slam.step(frame)
         step_times.append((time.perf_counter() - begin) * 1e3)
+        steps.append((slam.graph.keyframes, step_times[-1], slam.graph.last_update_ms
+                      if slam.graph.updates > updates else math.nan))
         ekf.step(frame)
         truth_poses.append((float(t), planar_pose(T_world_venue @ T_venue_camera)))
         odometry_poses.append((float(t), frame.odometry))
@@ -124,7 +131,7 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
                               len(ekf_map)),
         step_ms={"p50": float(np.median(step_times)),
                  "p99": float(np.percentile(step_times, 99))},
-        slam=slam)
+        slam=slam, steps=steps)
     run.ours.update({"loop_closures": slam.stats.loop_closures,
                      "place_matches": slam.stats.place_matches,
                      "rejected_measurements": slam.stats.rejected,

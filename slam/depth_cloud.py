@@ -104,7 +104,10 @@ def camera_frame_points(depth: NDArray[np.floating], intrinsics: PinholeLike, *,
 
 
 def _skip(stats: InputStats | None, reason: str, message: str) -> None:
-    logger.warning("depth frame skipped: %s", message)
+    # A camera held against an object (at the seat, at a wall) sees nothing in range: normal,
+    # and counted in the stats; a bad shape or pose is an input error worth a warning.
+    level = logging.DEBUG if reason == "no valid depth" else logging.WARNING
+    logger.log(level, "depth frame skipped: %s", message)
     if stats is not None:
         stats.frames_skipped[reason] += 1
     return None

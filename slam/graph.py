@@ -63,6 +63,7 @@ class LandmarkGraph:
         self.landmarks: set[int] = set()
         self._estimate: gtsam.Values | None = None
         self.last_update_ms = 0.0   # the iSAM2 update alone, for the benchmark
+        self.updates = 0            # iSAM2 updates with new factors so far
 
     # --- building ---------------------------------------------------------------------------
     def add_first_pose(self, pose: Pose2) -> None:
@@ -154,6 +155,7 @@ class LandmarkGraph:
         begin = time.perf_counter()
         result = self.isam.update(self._new_factors, self._new_values, self._remove)
         self.last_update_ms = (time.perf_counter() - begin) * 1e3
+        self.updates += 1
         slots = result.getNewFactorsIndices()
         for record, slot in zip(self._pending_records, slots, strict=True):
             if record is not None:

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-from shapely.geometry import Point
+from shapely.geometry import LineString, Point
 from shapely.geometry.base import BaseGeometry
 
 from sim.errors import VenueError
@@ -32,6 +32,11 @@ CAFE_CELL_M = 2.6
 CAFE_MARGIN_M = 1.2       # free band along the walls (the start area is in it)
 WALL_SEAT_PITCH_M = 0.9   # chairs along the back wall
 STANDING_CLEARANCE_M = 0.35
+# A table per cell: below 2.3 m the chairs of neighbouring tables (0.95 m from their table's
+# centre, tables jittered ±0.15 m) can touch; above 4 m a café is a hall.
+CAFE_MIN_CELL_M = 2.3
+CAFE_MAX_CELL_M = 4.0
+ROUTE_CLEARANCE_M = 0.5   # nobody stands this close to a walking route
 
 # Floor layout (m).
 ROOM_WIDTH_M = 4.0
@@ -58,23 +63,28 @@ def _chairs_around(table_id: str, x: float, y: float, table_size: float, sides: 
     return chairs
 
 
-def cafe(size: int = 8, seed: int = 0, *, seated_probability: float = 0.3,
-         standing_people: int | None = None, backpack_probability: float = 0.15,
-         table_item_probability: float = 0.4) -> VenueData:
-    """A café with ``size`` tables."""
+def cafe(size: int = 8, seed: int = 0, *, cell: float = CAFE_CELL_M, loop: bool = False,
+         seated_probability: float = 0.3, standing_people: int | None = None,
+         backpack_probability: float = 0.15, table_item_probability: float = 0.4) -> VenueData:
+    """A café with ``size`` tables, one per ``cell`` × ``cell`` metres (the chair density's
+    knob); with ``loop``, a walking route around the room along the walls (for loop closure)."""
     if size < 1:
         raise VenueError("a café needs at least one table", key="size")
+    if not CAFE_MIN_CELL_M <= cell <= CAFE_MAX_CELL_M:
+        raise VenueError(f"a café's table cell must be {CAFE_MIN_CELL_M}–{CAFE_MAX_CELL_M} m "
+                         f"(chairs of neighbouring tables would overlap below), got {cell}",
+                         key="cell")
     rng = np.random.default_rng(seed)
     cols = max(1, math.ceil(math.sqrt(size * 1.4)))
     rows = math.ceil(size / cols)
-    width = cols * CAFE_CELL_M + 2 * CAFE_MARGIN_M
-    depth = rows * CAFE_CELL_M + 2 * CAFE_MARGIN_M + 0.6  # + a row of seats along the back
+    width = cols * cell + 2 * CAFE_MARGIN_M
+    depth = rows * cell + 2 * CAFE_MARGIN_M + 0.6  # + a row of seats along the back
     objects: list[dict[str, Any]] = []
     seats: list[str] = []
     for index in range(size):
         r, c = divmod(index, cols)
-        x = CAFE_MARGIN_M + (c + 0.5) * CAFE_CELL_M + rng.uniform(-0.15, 0.15)
-        y = CAFE_MARGIN_M + (r + 0.5) * CAFE_CELL_M + rng.uniform(-0.15, 0.15)
+        x = CAFE_MARGIN_M + (c + 0.5) * cell + rng.uniform(-0.15, 0.15)
+        y = CAFE_MARGIN_M + (r + 0.5) * cell + rng.uniform(-0.15, 0.15)
         table_id = f"t{index}"
         objects.append({"id": table_id, "class": "dining table",
                         "pose": [_r(x), _r(y), 0.0], "size": [0.8, 0.8, 0.75]})
@@ -106,15 +116,24 @@ def cafe(size: int = 8, seed: int = 0, *, seated_probability: float = 0.3,
         elif draw < seated_probability + backpack_probability:
             objects.append({"id": f"bag_{seat_id}", "class": "backpack", "parent": seat_id})
     start = {"pose": [_r(width / 2), 0.6, 1.5708], "yaw_jitter": 3.1416, "size": [1.0, 0.5]}
+    spacing = "" if cell == CAFE_CELL_M else f"_cell{cell:g}"
     data: VenueData = {
-        "name": f"cafe_{size}_s{seed}",
-        "description": f"generated café, {size} tables, seed {seed}",
+        "name": f"cafe_{size}_s{seed}{spacing}{'_loop' if loop else ''}",
+        "description": f"generated café, {size} tables at {cell:g} m, seed {seed}",
         "walls": [[0, 0], [_r(width), 0], [_r(width), _r(depth)], [0, _r(depth)]],
         "wall_height": 3.0,
         "objects": objects,
         "start": start,
     }
-    # Standing people in the aisles, placed where nothing else stands.
+    if loop:
+        # Along the walls in the free band: the front and sides at half the band, the back in
+        # front of the wall seats (their fronts are 0.53 m off the wall).
+        front, back = CAFE_MARGIN_M / 2, depth - 0.6 - CAFE_MARGIN_M / 2
+        left, right = CAFE_MARGIN_M / 2, width - CAFE_MARGIN_M / 2
+        data["route"] = [[_r(x), _r(y)] for x, y in (
+            (width / 2, front), (right, front), (right, back), (left, back), (left, front),
+            (width / 2, front))]
+    # Standing people in the aisles, placed where nothing else stands (nor on the route).
     wanted = standing_people if standing_people is not None else max(1, size // 3)
     _place_standing(data, wanted, rng)
     return data
@@ -125,6 +144,8 @@ def _place_standing(data: VenueData, wanted: int, rng: np.random.Generator) -> N
     taken: list[BaseGeometry] = [obj.footprint().buffer(STANDING_CLEARANCE_M)
                                  for obj in venue.objects]
     taken.append(Point(venue.start.x, venue.start.y).buffer(1.0))
+    if venue.route:
+        taken.append(LineString(venue.route).buffer(ROUTE_CLEARANCE_M))
     inner = venue.outline().buffer(-0.5)
     min_x, min_y, max_x, max_y = inner.bounds
     placed = 0
@@ -248,24 +269,34 @@ def _furnish_room(objects: list[dict[str, Any]], room: str, x0: float, y_low: fl
 
 
 GENERATORS: dict[str, Callable[..., VenueData]] = {"cafe": cafe, "floor": floor}
+# What a spec may set, and as what: ``cafe:size=12,seed=3,cell=3.2,loop=1``.
+GENERATOR_PARAMETERS: dict[str, dict[str, type]] = {
+    "cafe": {"size": int, "seed": int, "cell": float, "loop": bool},
+    "floor": {"size": int, "seed": int},
+}
 
 
 def generate_from_spec(spec: str) -> Venue:
-    """``cafe`` / ``floor`` / ``cafe:size=12,seed=3`` → a validated venue."""
+    """``cafe`` / ``floor`` / ``cafe:size=12,seed=3,cell=3,loop=1`` → a validated venue."""
     name, _, args = spec.partition(":")
     if name not in GENERATORS:
         raise VenueError(f"unknown generator {name!r} (known: {', '.join(GENERATORS)})")
-    params: dict[str, int] = {}
+    known = GENERATOR_PARAMETERS[name]
+    params: dict[str, int | float | bool] = {}
     for part in filter(None, args.split(",")):
         key, sep, value = part.partition("=")
-        if not sep or key not in ("size", "seed", "tables", "rooms"):
-            raise VenueError(f"bad generator parameter {part!r} (use size=N,seed=N)",
-                             path=spec)
+        key = "size" if key in ("tables", "rooms") else key
+        if not sep or key not in known:
+            raise VenueError(f"bad generator parameter {part!r} (the {name} takes "
+                             f"{', '.join(f'{k}=N' for k in known)})", path=spec)
+        kind = known[key]
         try:
-            params["size" if key in ("tables", "rooms") else key] = int(value)
+            number = float(value) if kind is float else int(value)
         except ValueError:
-            raise VenueError(f"generator parameter {key} must be an integer, got {value!r}",
+            what = "a number" if kind is float else "an integer"
+            raise VenueError(f"generator parameter {key} must be {what}, got {value!r}",
                              path=spec) from None
+        params[key] = bool(number) if kind is bool else number
     return venue_from_dict(GENERATORS[name](**params), path=Path(f"<{spec}>"))
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from shapely.geometry import Point
+from shapely.geometry import LineString, Point
 
 from sim.errors import VenueError
 from sim.venues import Venue, load_venue, parse_venue
@@ -275,3 +275,34 @@ def test_bad_generator_spec() -> None:
         generate_from_spec("cafe:tables")
     with pytest.raises(VenueError, match="must be an integer"):
         generate_from_spec("cafe:size=many")
+    with pytest.raises(VenueError, match="must be a number"):
+        generate_from_spec("cafe:cell=wide")
+    with pytest.raises(VenueError, match="the floor takes size=N, seed=N"):
+        generate_from_spec("floor:cell=3")   # a café's knob
+    with pytest.raises(VenueError, match=r"table cell must be 2\.3–4\.0 m"):
+        generate_from_spec("cafe:size=4,cell=1.5")
+
+
+def test_cafe_spacing_sets_the_chair_density() -> None:
+    def density(cell: float) -> float:
+        venue = generate_from_spec(f"cafe:size=9,seed=2,cell={cell}")
+        return len(venue.seats()) / venue.outline().area
+
+    sparse, default, dense = density(4.0), density(2.6), density(2.3)
+    assert sparse < default < dense
+    assert dense > 1.5 * sparse   # the knob spans a real range of densities
+
+
+def test_cafe_loop_walks_the_free_band_along_the_walls() -> None:
+    venue = generate_from_spec("cafe:size=8,seed=1,loop=1")
+    assert venue.route[0] == venue.route[-1]            # a closed loop ...
+    assert math.dist(venue.route[0], (venue.start.x, venue.start.y)) < 0.5  # ... from the start
+    route = LineString(venue.route)
+    inside = venue.outline().buffer(-0.4)
+    assert inside.contains(route)
+    for obj in venue.objects:
+        if obj.parent is None:
+            # Nobody stands on the route and no chair is in the way: 0.4 m leaves a walker's
+            # shoulder half-width (0.25 m) and the sweep of the cane's tip above a chair leg.
+            assert obj.footprint().distance(route) > 0.4, obj.id
+    assert not generate_from_spec("cafe:size=8,seed=1").route   # opt-in: scans stay scans

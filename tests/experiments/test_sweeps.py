@@ -1,0 +1,143 @@
+"""The association sweep and the venue study, small, on a LocalCluster; the CLI's study
+commands and their bad options."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+from typer.testing import CliRunner
+
+from experiments.studies import association, venues
+from experiments.studies.association import Knob
+from experiments.studies.drive import run_association_study, run_venue_study
+from experiments.studies.runner import RunOptions, StudyError
+from seatcane.cli import app
+from sim.config import OdometryConfig
+
+# Two cafés of two tables, scanned only: the sweep's machinery at a few seconds a trial.
+SMALL_SWEEP: dict[Knob, tuple[float, ...]] = {Knob.MISS_RATE: (0.0, 0.3)}
+
+
+def _deterministic(row: dict[str, Any]) -> dict[str, Any]:
+    result = dict(row["result"] or {})
+    result.pop("timing", None)
+    return {**{k: v for k, v in row.items() if k != "run"}, "result": result}
+
+
+def test_small_sweep_is_the_same_on_one_worker_and_on_two(tmp_path: Path) -> None:
+    two = run_association_study(tmp_path / "two", knobs=SMALL_SWEEP, seeds=1, tables=2,
+                                walk=False, options=RunOptions(workers=2))
+    one = run_association_study(tmp_path / "one", knobs=SMALL_SWEEP, seeds=1, tables=2,
+                                walk=False, options=RunOptions(workers=1))
+    assert [_deterministic(r) for r in two.rows] == [_deterministic(r) for r in one.rows]
+    data = two.data
+    assert not data["failed"] and len(data["trials"]) == 2
+    for backend in ("ours", "baseline_ekf"):
+        for metric in association.METRICS:
+            assert metric in data["headline"][backend]
+        assert 0.5 <= data["headline"][backend]["association_precision"] <= 1.0
+    entries = data["summary"]["miss_rate"]
+    assert [e["value"] for e in entries] == [0.0, 0.3]
+    # A detector that misses 30 % of what it sees confirms fewer observations.
+    assert entries[1]["ours"]["association_recall"] <= entries[0]["ours"][
+        "association_recall"] + 0.05
+    names = {p.name for p in two.files}
+    assert {f"association_{m}.png" for m in association.METRICS} <= names
+    assert {"association.json", "association.csv", "results.jsonl"} <= names
+    with (tmp_path / "two" / "association.csv").open() as source:
+        header = next(csv.reader(source))
+    assert "ours_association_precision" in header and "baseline_ekf_landmark_rmse_m" in header
+    assert "factor graph (ours)" in two.table and "EKF baseline (paper)" in two.table
+
+
+def test_sweep_design_and_knobs() -> None:
+    trials = association.association_trials(seeds=2, tables=4)
+    expected = sum(len(v) for v in association.DEFAULT_VALUES.values()) * 2
+    assert len(trials) == expected and len({t.key for t in trials}) == expected
+    cell = next(t for t in trials if t.params["knob"] == "cell")
+    assert association.venue_spec(cell.params) == \
+        f"cafe:size=4,seed=0,cell={cell.params['value']:g},loop=1"
+    # Each knob value sees the same café layouts (the repeat is the layout's seed).
+    miss = [association.venue_spec(t.params) for t in trials if t.params["knob"] == "miss_rate"]
+    assert len(set(miss)) == 2
+    doubled = association.scaled_odometry(OdometryConfig(), 2.0)
+    assert doubled.yaw_bias_sigma_deg_s == pytest.approx(2 * OdometryConfig().
+                                                         yaw_bias_sigma_deg_s)
+    assert doubled.rate_hz == OdometryConfig().rate_hz     # not an error term
+    with pytest.raises(StudyError, match="at least one seed"):
+        association.association_trials(seeds=0)
+
+
+def test_venue_study_with_and_without_loop_closure(tmp_path: Path) -> None:
+    output = run_venue_study(tmp_path, venue_families=("cafe:size=1,loop=1",), seeds=1,
+                             options=RunOptions(workers=2))
+    data = output.data
+    assert not data["failed"] and len(data["trials"]) == 2
+    entry = data["summary"]["cafe:size=1,loop=1"]
+    for side in ("with", "without"):
+        assert entry[side]["ate_rmse_m"] is not None and entry[side]["ate_rmse_m"] > 0
+        assert entry[side]["keyframes"] > 50
+    assert entry["without"]["loop_closures"] == 0
+    assert entry["ate_ratio"] == pytest.approx(entry["with"]["ate_rmse_m"]
+                                               / entry["without"]["ate_rmse_m"])
+    curve = next(r for r in output.rows if r["params"]["loop_closure"])["result"]["timing"][
+        "by_keyframes"]
+    assert [c[0] for c in curve] == sorted(c[0] for c in curve) and curve[0][1] > 0
+    names = {p.name for p in output.files}
+    assert {"venues_ate.png", "venues_landmark_rmse.png", "venues_step_time.png",
+            "venues.json", "venues.csv"} <= names
+    assert json.loads((tmp_path / "venues.json").read_text())["summary"] == data["summary"]
+    assert "cafe:size=1,loop=1" in output.table
+
+
+def test_step_curve_bins_by_keyframes() -> None:
+    steps = [(k, float(k), math.nan if k % 2 else 0.5) for k in range(1, 60)]
+    curve = venues.step_curve(steps, bin_size=25)
+    assert [c[0] for c in curve] == [12.5, 37.5, 62.5]
+    # Bin 0 holds keyframes 1–24: median step 12.5 ms; the steps without an update are
+    # not in the iSAM2 median.
+    assert curve[0][1] == pytest.approx(12.5) and curve[0][3] == pytest.approx(0.5)
+
+
+def test_bad_venue_study_input_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(StudyError, match="without a seed"):
+        venues.venue_trials(venues=("floor:size=2,seed=3",))
+    with pytest.raises(StudyError, match="no walking route"):
+        run_venue_study(tmp_path, venue_families=("cafe:size=2",))
+    from sim.errors import VenueError
+
+    with pytest.raises(VenueError, match="not a built-in venue"):
+        run_venue_study(tmp_path, venue_families=("hall:size=2",))
+
+
+def test_cli_study_commands_refuse_bad_options(tmp_path: Path) -> None:
+    runner = CliRunner()
+    cases = [
+        (["study", "association", "--knob", "speed"], "unknown knob 'speed'"),
+        (["study", "association", "--knob", "miss_rate=a,b"], "values must be numbers"),
+        (["study", "pilot", "--rooms", "room9"], "rooms are room1, room2, room3"),
+        (["study", "pilot", "--retry-failed"], "--retry-failed goes with --resume"),
+        (["study", "venues", "--venue", "cafe:size=2"], "no walking route"),
+    ]
+    for args, message in cases:
+        result = runner.invoke(app, [*args, "--out", str(tmp_path / "x")])
+        assert result.exit_code == 2, (args, result.output)
+        assert message in result.output, (args, result.output)
+
+
+def test_cli_runs_a_tiny_sweep_and_resumes(tmp_path: Path) -> None:
+    runner = CliRunner()
+    args = ["study", "association", "--knob", "false_positive_rate=0.5", "--seeds", "1",
+            "--tables", "1", "--no-walk", "--workers", "1", "--out", str(tmp_path)]
+    first = runner.invoke(app, args)
+    assert first.exit_code == 0, first.output
+    assert "factor graph (ours)" in first.output and "association.json" in first.output
+    again = runner.invoke(app, args)
+    assert again.exit_code == 2 and "--resume" in again.output
+    resumed = runner.invoke(app, [*args, "--resume"])
+    assert resumed.exit_code == 0, resumed.output
