@@ -219,6 +219,7 @@ def _report(config: SeatcaneConfig, venue: Venue, session: Session, source: SimS
     keyframe_truth = [(t, truth[t]) for t in session.slam.keyframe_times if t in truth]
     frame_ms = np.array(log_.frame_ms) if log_.frame_ms else np.array([np.nan])
     matched = goal.true_object_id if goal is not None else None
+    contacts = user.contacts if user is not None else []
     return {
         "venue": venue.name,
         "seed": config.seed,
@@ -232,6 +233,10 @@ def _report(config: SeatcaneConfig, venue: Venue, session: Session, source: SimS
         "navigation_time_s": navigation_time,
         "scan_time_s": log_.scan_end_t,
         "collisions": user.collisions if user is not None else 0,
+        # Fig. 7 counts the obstacles a user touched, not the touches: both are kept.
+        "obstacles_touched": len({c.object_id for c in contacts}),
+        "contacts": [{"t": round(c.t, 3), "object_id": c.object_id, "part": c.part}
+                     for c in contacts],
         "verbal_overview": config.session.verbal_overview,
         "states": [{"t": t, "state": state} for t, state in log_.states],
         "said": [{"t": t, "sentence": s} for t, s in log_.said],

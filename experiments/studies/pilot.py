@@ -17,8 +17,11 @@ What is measured, as the paper measures it:
 * ``navigation_time_s``: from the end of the start sequence ("the moment the user is able to
   begin moving, after ... the start sequence has been communicated") to the cane's contact
   with the seat. (``run.json``'s own ``navigation_time_s`` starts at the start sequence.)
-* ``collisions``: contacts of the body or the cane with objects, walls and people during the
-  walk (Fig. 7), debounced.
+* ``obstacles_touched``: how many obstacles (objects, walls, people; the goal aside) the
+  body or the cane touched during the walk — what Fig. 7 plots ("the average number of
+  obstacles the users physically interacted with"). ``collisions`` counts the touches
+  (debounced: one held contact is one), as ``run.json`` does; ``body_contacts`` the touches
+  of the body alone (a walker stopped by an obstacle, not the cane finding it).
 
 The simulated participant does not listen: the verbal condition changes what is said, not the
 walk, so on/off differ by their noise only. The paper saw its users do better without it.
@@ -58,13 +61,15 @@ PAPER: dict[str, float | None] = {
     "preferred_rate": 20 / 24,         # 10/12 in room 2 and 10/12 in room 3: 83.3 %
     "mean_navigation_time_s": 45.0,    # "within 45 seconds on average"
     "mean_collisions": None,           # Fig. 7: bars only, mostly 0–1 per scenario
+    "mean_obstacles_touched": None,    # what Fig. 7's bars measure
 }
 PAPER_PER_ROOM_PREFERRED = {"room2": 10 / 12, "room3": 10 / 12}
 PAPER_TRIALS = 36
 
 SCENARIO_COLUMNS = ("key", "user", "room", "verbal", "order", "seed", "status",
                     "seat_found", "socially_preferred", "navigation_time_s", "collisions",
-                    "scan_time_s", "seat_chosen", "goal", "final_state", "error")
+                    "obstacles_touched", "body_contacts", "scan_time_s", "seat_chosen", "goal",
+                    "final_state", "error")
 
 
 def draw_participant(rng: np.random.Generator) -> dict[str, float]:
@@ -146,6 +151,8 @@ def run_pilot_trial(config_data: dict[str, Any], trial: Trial) -> dict[str, Any]
         "navigation_time_s": _round(reached_t - guided) if found and guided is not None
         and reached_t is not None else None,
         "collisions": int(report["collisions"]),
+        "obstacles_touched": int(report["obstacles_touched"]),
+        "body_contacts": sum(1 for c in report["contacts"] if c["part"] == "body"),
         "scan_time_s": _round(report["scan_time_s"]),
         "seat_chosen": bool(report["seat_found"]),
         "goal": (report["goal"] or {}).get("matched_object_id"),
@@ -188,6 +195,9 @@ def summarise(rows: list[Row]) -> dict[str, Any]:
         "sd_navigation_time_s": float(np.std(times, ddof=1)) if len(times) > 1 else None,
         "max_navigation_time_s": max(times) if times else None,
         "mean_collisions": output.finite_mean([r["collisions"] for r in results]),
+        "mean_obstacles_touched": output.finite_mean([r["obstacles_touched"]
+                                                      for r in results]),
+        "mean_body_contacts": output.finite_mean([r["body_contacts"] for r in results]),
         "zero_collision_rate": _rate([r["collisions"] == 0 for r in results]),
         "mean_scan_time_s": output.finite_mean([r["scan_time_s"] for r in results
                                    if r["scan_time_s"] is not None]),
@@ -213,6 +223,8 @@ def scenario_rows(rows: list[Row]) -> list[dict[str, Any]]:
             "order": p["order"], "seed": row["seed"], "status": row["status"],
             "seat_found": r.get("seat_found"), "socially_preferred": r.get("socially_preferred"),
             "navigation_time_s": r.get("navigation_time_s"), "collisions": r.get("collisions"),
+            "obstacles_touched": r.get("obstacles_touched"),
+            "body_contacts": r.get("body_contacts"),
             "scan_time_s": r.get("scan_time_s"), "seat_chosen": r.get("seat_chosen"),
             "goal": r.get("goal"), "final_state": r.get("final_state"),
             "error": output.error_text(row)})
@@ -255,17 +267,20 @@ def table(data: dict[str, Any]) -> str:
          _number(s["mean_navigation_time_s"], " s")
          + (f" (sd {s['sd_navigation_time_s']:.1f}, max {s['max_navigation_time_s']:.1f})"
             if s["sd_navigation_time_s"] is not None else "")),
-        ("mean collisions per scenario", "Fig. 7: mostly 0–1 (no number given)",
+        ("obstacles touched per scenario (Fig. 7)", "mostly 0–1 (bars, no number given)",
+         _number(s["mean_obstacles_touched"], "", 2)),
+        ("contacts per scenario (cane + body)", "—",
          _number(s["mean_collisions"], "", 2)
-         + (f" ({_percent(s['zero_collision_rate'])} with none)"
+         + (f" ({_percent(s['zero_collision_rate'])} with none; body alone "
+            f"{_number(s['mean_body_contacts'], '', 2)})"
             if s["zero_collision_rate"] is not None else "")),
         ("mean scan time", "—", _number(s["mean_scan_time_s"], " s")),
         ("timed out (2.5 min) / failed trials", "0 / —", f"{s['timed_out']} / {s['failed']}"),
     ]
     lines = output.text_table(rows)
     lines.append("")
-    per = [("room / verbal", "scenarios", "found", "preferred", "nav. time", "collisions",
-            "scan time")]
+    per = [("room / verbal", "scenarios", "found", "preferred", "nav. time",
+            "obstacles touched", "contacts", "scan time")]
     for name, group in [*data["per_room"].items(),
                         *((f"verbal {'on' if k == 'True' else 'off'}", v)
                           for k, v in data["per_verbal"].items())]:
@@ -276,6 +291,7 @@ def table(data: dict[str, Any]) -> str:
             preferred += f" [paper {_percent(paper_pref)}]"
         per.append((name, str(group["completed"]), _percent(group["seat_found_rate"]),
                     preferred, _number(group["mean_navigation_time_s"], " s"),
+                    _number(group["mean_obstacles_touched"], "", 2),
                     _number(group["mean_collisions"], "", 2),
                     _number(group["mean_scan_time_s"], " s")))
     lines.extend(output.text_table(per))
@@ -288,8 +304,8 @@ def write_csv(data: dict[str, Any], path: Path) -> Path:
 
 
 def plot(data: dict[str, Any], out_dir: Path) -> list[Path]:
-    """Fig. 7 (mean contacts per scenario, per room and verbal condition) and the navigation
-    time per room, as PNG."""
+    """Fig. 7 (obstacles touched per scenario, per room and verbal condition), the contacts,
+    and the navigation time per room, as PNG."""
     from experiments.studies.plots import grouped_bars, per_group_points
 
     scenarios = [s for s in data["scenarios"] if s["status"] == "ok"]
@@ -302,9 +318,12 @@ def plot(data: dict[str, Any], out_dir: Path) -> list[Path]:
                         for room in rooms} for label, verbal in conditions.items()}
 
     return [
-        grouped_bars(values("collisions"), rooms, out_dir / "fig7_collisions.png",
-                     title="Contacts with obstacles per scenario (cf. the paper's Fig. 7)",
-                     ylabel="collisions (mean ± sd)"),
+        grouped_bars(values("obstacles_touched"), rooms, out_dir / "fig7_collisions.png",
+                     title="Obstacles touched per scenario (the paper's Fig. 7)",
+                     ylabel="obstacles touched (mean ± sd)"),
+        grouped_bars(values("collisions"), rooms, out_dir / "contacts.png",
+                     title="Contacts (cane and body) per scenario",
+                     ylabel="contacts (mean ± sd)"),
         per_group_points(values("navigation_time_s"), rooms, out_dir / "navigation_time.png",
                          title="Navigation time per room (paper: 45 s mean)",
                          ylabel="navigation time (s)",

@@ -16,6 +16,10 @@ Row format (one JSON object per line)::
 
 ``run`` (and any ``timing`` inside a result) is about the machine, not the trial: it is the
 only part that differs between two runs of one study.
+
+The local cluster's workers are spawned processes: a script that calls :func:`run_trials`
+needs the usual ``if __name__ == "__main__":`` guard, and its trial function must be
+importable (a module's function, or a ``functools.partial`` of one).
 """
 
 from __future__ import annotations

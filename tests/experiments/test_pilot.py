@@ -22,7 +22,7 @@ SMALL_CAMERA = {"sim": {"camera": {"width": 424, "height": 240}}}
 ISSUE_COLUMNS = {"user", "room", "verbal", "seed", "seat_found", "socially_preferred",
                  "navigation_time_s", "collisions", "scan_time_s"}
 SUMMARY_KEYS = {"seat_found_rate", "preferred_rate", "mean_navigation_time_s",
-                "mean_collisions"}
+                "mean_collisions", "mean_obstacles_touched"}
 
 
 def _config() -> SeatcaneConfig:
@@ -89,14 +89,16 @@ def test_small_pilot_table_json_csv_and_plots(small_pilot: StudyOutput) -> None:
         assert scenario.keys() >= ISSUE_COLUMNS
         assert scenario["status"] == "ok"
         assert isinstance(scenario["seat_found"], bool)
-        assert scenario["collisions"] >= 0 and scenario["scan_time_s"] > 0
+        assert 0 <= scenario["obstacles_touched"] <= scenario["collisions"]
+        assert scenario["body_contacts"] <= scenario["collisions"]
+        assert scenario["scan_time_s"] > 0
         if scenario["seat_found"]:
             # Timed from the end of the start sequence, within the 2.5 min cut-off.
             assert 0 < scenario["navigation_time_s"] < 150
     assert data["summary"].keys() >= SUMMARY_KEYS
     assert data["paper"] == {"seat_found_rate": 1.0, "preferred_rate": pytest.approx(0.8333,
                              abs=1e-4), "mean_navigation_time_s": 45.0,
-                             "mean_collisions": None}
+                             "mean_collisions": None, "mean_obstacles_touched": None}
     summary = data["summary"]
     found = [s["seat_found"] for s in data["scenarios"]]
     assert summary["seat_found_rate"] == pytest.approx(np.mean(found))
@@ -110,13 +112,13 @@ def test_small_pilot_table_json_csv_and_plots(small_pilot: StudyOutput) -> None:
         assert text in table, text
     names = {p.name for p in small_pilot.files}
     assert {"pilot.json", "pilot.csv", "results.jsonl", "study.yaml", "fig7_collisions.png",
-            "navigation_time.png"} <= names
+            "contacts.png", "navigation_time.png"} <= names
     folder = small_pilot.files[0].parent
     assert json.loads((folder / "pilot.json").read_text())["summary"] == summary
     with (folder / "pilot.csv").open() as source:
         rows = list(csv.DictReader(source))
     assert len(rows) == 6 and set(rows[0]) >= ISSUE_COLUMNS
-    for png in ("fig7_collisions.png", "navigation_time.png"):
+    for png in ("fig7_collisions.png", "contacts.png", "navigation_time.png"):
         assert (folder / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert (folder / png).stat().st_size > 10_000      # a drawn figure, not a blank
 
@@ -159,7 +161,8 @@ def test_summary_counts_failures_and_the_rooms_with_a_choice() -> None:
     def row(room: str, found: bool, preferred: bool, status: str = "ok") -> dict[str, Any]:
         result = None if status != "ok" else {
             "seat_found": found, "socially_preferred": preferred,
-            "navigation_time_s": 30.0 if found else None, "collisions": 1,
+            "navigation_time_s": 30.0 if found else None, "collisions": 3,
+            "obstacles_touched": 1, "body_contacts": 0,
             "scan_time_s": 12.0, "choice_of_seats": room != "room1", "final_state": "arrived"}
         return {"key": room, "seed": 1, "status": status, "result": result,
                 "params": {"room": room, "verbal": True, "user": 1, "order": 1},
@@ -172,6 +175,7 @@ def test_summary_counts_failures_and_the_rooms_with_a_choice() -> None:
     assert summary["seat_found_rate"] == pytest.approx(3 / 4)
     assert summary["preferred_rate"] == pytest.approx(1 / 3)    # room 1 does not count
     assert summary["mean_navigation_time_s"] == pytest.approx(30.0)
+    assert summary["mean_obstacles_touched"] == 1 and summary["mean_collisions"] == 3
     data = pilot.report(rows, {1: {"walking_speed_m_s": 0.6}})
     assert data["failed"][0]["key"] == "room2"
     assert "1 trial(s) failed" in pilot.table(data)

@@ -100,6 +100,20 @@ def test_retry_failed_reruns_only_the_failed(tmp_path: Path) -> None:
     assert len(read_rows(results)) == 3          # the failed row was replaced, not added
 
 
+def test_trials_go_to_an_existing_cluster_by_its_address(tmp_path: Path) -> None:
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        rows = run_trials(square, _trials(3), tmp_path / "r.jsonl",
+                          RunOptions(scheduler=cluster.scheduler_address))
+        assert [r["result"]["value"] for r in rows] == [0, 1, 4]
+        assert cluster.scheduler is not None
+        # The cluster ran them (and is left running: it is not the study's to close).
+        assert len(cluster.scheduler.workers) == 1
+    assert all(r["status"] == "ok" for r in rows)
+
+
 def test_bad_runs_are_refused_clearly(tmp_path: Path) -> None:
     results = tmp_path / "r.jsonl"
     run_trials(square, _trials(1), results, RunOptions(workers=1))

@@ -19,7 +19,7 @@ from sim.venues import parse_venue
 
 RUN_KEYS = {"venue", "seed", "goal", "expected_preferred", "socially_preferred", "seat_found",
             "reached", "navigation_time_s", "scan_time_s", "collisions", "verbal_overview",
-            "states", "slam", "timing_ms"}
+            "states", "slam", "timing_ms", "obstacles_touched", "contacts"}
 
 
 def _config(venue: str, seed: int = 0, **session: object) -> SeatcaneConfig:
@@ -47,6 +47,10 @@ def test_the_demo_finds_the_preferred_seat_and_reaches_it(room: str, seed: int,
                                "start sequence", "guiding", "arrived"]
     # The paper's pilot: 45 s on average, cut off at 2.5 min.
     assert 0 < report["navigation_time_s"] < 150
+    # Each touch is listed; Fig. 7's count is of the obstacles touched.
+    assert len(report["contacts"]) == report["collisions"]
+    assert report["obstacles_touched"] == len({c["object_id"] for c in report["contacts"]})
+    assert report["obstacles_touched"] <= report["collisions"]
     # The overview first (the paper's template), the arrival last.
     assert speaker.said[0].startswith("Chair found about") and "o'clock" in speaker.said[0]
     assert speaker.said[-1] == "You have reached the seat."
