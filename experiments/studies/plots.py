@@ -43,7 +43,9 @@ def grouped_bars(data: Grouped, groups: Sequence[str], path: Path, *, title: str
         sds = [np.std(per_group[g], ddof=1) if len(per_group[g]) > 1 else 0.0 for g in groups]
         axes.bar(x + (k - (len(data) - 1) / 2) * width, means, width, yerr=sds, capsize=3,
                  label=series)
-    axes.set_xticks(x, list(groups))
+    long = max((len(g) for g in groups), default=0) > 12
+    # Long names (venue specs) tilted so they do not run into each other.
+    axes.set_xticks(x, list(groups), rotation=20 if long else 0, ha="right" if long else "center")
     axes.set_ylabel(ylabel)
     axes.set_title(title)
     axes.set_ylim(bottom=0)

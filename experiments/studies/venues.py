@@ -49,9 +49,12 @@ def venue_trials(*, venues: Sequence[str] = DEFAULT_VENUES, seeds: int = DEFAULT
         if "seed=" in family:
             raise StudyError(f"{family}: give venues without a seed (the repeats set it)")
         for repeat in range(seeds):
+            # With and without loop closure share the seed: the same odometry, the same
+            # detections — a paired comparison.
+            paired = trial_seed(seed, f"{family}/r{repeat}")
             for closure in (True, False):
                 key = f"{family}/{'lc' if closure else 'no-lc'}/r{repeat}"
-                trials.append(Trial(STUDY, key, trial_seed(seed, key), {
+                trials.append(Trial(STUDY, key, paired, {
                     "venue": family, "loop_closure": closure, "repeat": repeat,
                     "yaw_bias_deg_s": yaw_bias_deg_s, "scale_sigma": scale_sigma}))
     return trials

@@ -83,6 +83,8 @@ def test_venue_study_with_and_without_loop_closure(tmp_path: Path) -> None:
         assert entry[side]["ate_rmse_m"] is not None and entry[side]["ate_rmse_m"] > 0
         assert entry[side]["keyframes"] > 50
     assert entry["without"]["loop_closures"] == 0
+    # Paired: the same walk and odometry with and without loop closure.
+    assert entry["with"]["odometry_ate_rmse_m"] == entry["without"]["odometry_ate_rmse_m"]
     assert entry["ate_ratio"] == pytest.approx(entry["with"]["ate_rmse_m"]
                                                / entry["without"]["ate_rmse_m"])
     curve = next(r for r in output.rows if r["params"]["loop_closure"])["result"]["timing"][
