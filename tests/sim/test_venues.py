@@ -303,6 +303,6 @@ def test_cafe_loop_walks_the_free_band_along_the_walls() -> None:
     for obj in venue.objects:
         if obj.parent is None:
             # Nobody stands on the route and no chair is in the way: 0.4 m leaves a walker's
-            # shoulder half-width (0.25 m) and the sweep of the cane's tip above a chair leg.
+            # shoulder half-width (0.25 m) with room to spare.
             assert obj.footprint().distance(route) > 0.4, obj.id
     assert not generate_from_spec("cafe:size=8,seed=1").route   # opt-in: scans stay scans
