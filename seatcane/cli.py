@@ -13,6 +13,7 @@ from typing import Annotated
 
 import typer
 
+from seatcane.cli_errors import fail as _fail
 from seatcane.cli_study import study_app
 from seatcane_common.errors import SeatcaneError
 
@@ -31,12 +32,6 @@ haptics_app = typer.Typer(no_args_is_help=True, help="The haptic device: ports, 
 app.add_typer(haptics_app, name="haptics")
 app.add_typer(study_app, name="study")
 
-USAGE_ERROR = 2
-
-
-def _fail(exc: Exception) -> typer.Exit:
-    typer.echo(f"error: {exc}", err=True)
-    return typer.Exit(USAGE_ERROR)
 
 
 @app.callback()

@@ -11,13 +11,12 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from experiments.studies import association, pilot, venues
+from seatcane.cli_errors import fail as _fail
 from seatcane_common.errors import SeatcaneError
 
 if TYPE_CHECKING:
     from experiments.studies.drive import StudyOutput
     from experiments.studies.runner import RunOptions, StudyProgress
-
-USAGE_ERROR = 2
 
 study_app = typer.Typer(no_args_is_help=True, help=(
     "Studies on Dask: the paper's pilot study, association accuracy, large venues."))
@@ -92,11 +91,6 @@ def _finish(output: StudyOutput) -> None:
     if failed:
         typer.echo(f"{failed} trial(s) failed: their errors and seeds are in the results; "
                    "--resume --retry-failed runs them again", err=True)
-
-
-def _fail(exc: Exception) -> typer.Exit:
-    typer.echo(f"error: {exc}", err=True)
-    return typer.Exit(USAGE_ERROR)
 
 
 @study_app.command("pilot")

@@ -140,16 +140,11 @@ def run_pilot_trial(config_data: dict[str, Any], trial: Trial) -> dict[str, Any]
     venue = load_venue(config.venue)
     report = run_simulated_session(config, venue=venue).report
     free = [s.id for s in venue.seats() if s.id not in venue.occupied_seats()]
-    guided = next((s["t"] for s in report["states"] if s["state"] == SessionState.GUIDING),
-                  None)
-    reached_t = report["navigation_time_s"] + _start_t(report) \
-        if report["navigation_time_s"] is not None else None
     found = bool(report["reached"])
     return {
         "seat_found": found,
         "socially_preferred": found and bool(report["socially_preferred"]),
-        "navigation_time_s": _round(reached_t - guided) if found and guided is not None
-        and reached_t is not None else None,
+        "navigation_time_s": _walking_time(report) if found else None,
         "collisions": int(report["collisions"]),
         "obstacles_touched": int(report["obstacles_touched"]),
         "body_contacts": sum(1 for c in report["contacts"] if c["part"] == "body"),
@@ -164,9 +159,16 @@ def run_pilot_trial(config_data: dict[str, Any], trial: Trial) -> dict[str, Any]
     }
 
 
-def _start_t(report: dict[str, Any]) -> float:
-    """When the start sequence began (the session's navigation clock)."""
-    return next(s["t"] for s in report["states"] if s["state"] == SessionState.START)
+def _walking_time(report: dict[str, Any]) -> float | None:
+    """The paper's navigation time: ``run.json``'s (from the start of the start sequence)
+    less the sequence itself (until guiding began)."""
+    first: dict[str, float] = {}
+    for entry in report["states"]:
+        first.setdefault(entry["state"], entry["t"])
+    if report["navigation_time_s"] is None or SessionState.GUIDING not in first:
+        return None
+    sequence = first[SessionState.GUIDING] - first[SessionState.START]
+    return _round(report["navigation_time_s"] - sequence)
 
 
 def _round(value: float | None) -> float | None:
@@ -174,10 +176,6 @@ def _round(value: float | None) -> float | None:
 
 
 # --- the summary ----------------------------------------------------------------------------
-def _rate(values: list[bool]) -> float | None:
-    return float(np.mean(values)) if values else None
-
-
 def summarise(rows: list[Row]) -> dict[str, Any]:
     """The paper's four figures over the trials that ran, and how many did not."""
     ok = [r for r in rows if r["status"] == "ok"]
@@ -188,9 +186,9 @@ def summarise(rows: list[Row]) -> dict[str, Any]:
         "trials": len(rows),
         "completed": len(ok),
         "failed": len(rows) - len(ok),
-        "seat_found_rate": _rate([r["seat_found"] for r in results]),
-        "preferred_rate": _rate([r["socially_preferred"] for r in choice]),
-        "preferred_rate_all_rooms": _rate([r["socially_preferred"] for r in results]),
+        "seat_found_rate": output.finite_mean([r["seat_found"] for r in results]),
+        "preferred_rate": output.finite_mean([r["socially_preferred"] for r in choice]),
+        "preferred_rate_all_rooms": output.finite_mean([r["socially_preferred"] for r in results]),
         "mean_navigation_time_s": output.finite_mean(times),
         "sd_navigation_time_s": float(np.std(times, ddof=1)) if len(times) > 1 else None,
         "max_navigation_time_s": max(times) if times else None,
@@ -198,7 +196,7 @@ def summarise(rows: list[Row]) -> dict[str, Any]:
         "mean_obstacles_touched": output.finite_mean([r["obstacles_touched"]
                                                       for r in results]),
         "mean_body_contacts": output.finite_mean([r["body_contacts"] for r in results]),
-        "zero_collision_rate": _rate([r["collisions"] == 0 for r in results]),
+        "zero_collision_rate": output.finite_mean([r["collisions"] == 0 for r in results]),
         "mean_scan_time_s": output.finite_mean([r["scan_time_s"] for r in results
                                    if r["scan_time_s"] is not None]),
         "timed_out": sum(1 for r in results if r["final_state"] == SessionState.TIMED_OUT),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -81,22 +81,20 @@ def per_group_points(data: Grouped, groups: Sequence[str], path: Path, *, title:
     return _save(figure, path)
 
 
-def curves(data: Curves, path: Path, *, title: str, xlabel: str, ylabel: str,
-           log_y: bool = False, spread: Mapping[str, Sequence[tuple[float, float, float]]]
-           | None = None) -> Path:
-    """One line per series (points sorted by x); ``spread`` adds a (x, low, high) band."""
-    figure = _figure()
-    axes = figure.add_subplot()
+def _lines(axes: Any, data: Curves) -> None:
+    """One line per series, its points sorted by x."""
     for k, (series, points) in enumerate(data.items()):
         ordered = sorted(points)
-        if not ordered:
-            continue
-        xs, ys = zip(*ordered, strict=True)
-        axes.plot(xs, ys, marker="o", markersize=4, color=f"C{k}", label=series)
-        if spread is not None and spread.get(series):
-            band = sorted(spread[series])
-            bx, low, high = zip(*band, strict=True)
-            axes.fill_between(bx, low, high, color=f"C{k}", alpha=0.15, linewidth=0)
+        if ordered:
+            xs, ys = zip(*ordered, strict=True)
+            axes.plot(xs, ys, marker="o", markersize=4, color=f"C{k}", label=series)
+
+
+def curves(data: Curves, path: Path, *, title: str, xlabel: str, ylabel: str,
+           log_y: bool = False) -> Path:
+    figure = _figure()
+    axes = figure.add_subplot()
+    _lines(axes, data)
     if log_y:
         axes.set_yscale("log")
     axes.set_xlabel(xlabel)
@@ -113,11 +111,7 @@ def panel_curves(panels: Mapping[str, Curves], path: Path, *, title: str, xlabel
     figure = _figure(3.2 * max(len(panels), 1), 3.4)
     axes_row = figure.subplots(1, max(len(panels), 1), sharey=True, squeeze=False)[0]
     for axes, (panel, data) in zip(axes_row, panels.items(), strict=False):
-        for k, (series, points) in enumerate(data.items()):
-            ordered = sorted(points)
-            if ordered:
-                xs, ys = zip(*ordered, strict=True)
-                axes.plot(xs, ys, marker="o", markersize=4, color=f"C{k}", label=series)
+        _lines(axes, data)
         axes.set_xlabel(xlabels.get(panel, panel))
         axes.grid(alpha=0.3)
     axes_row[0].set_ylabel(ylabel)

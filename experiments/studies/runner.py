@@ -99,7 +99,8 @@ def run_trials(function: TrialFunction, trials: list[Trial], results: Path,
     trial, in the order of ``trials``."""
     options = options or RunOptions()
     _check_unique(trials)
-    kept = _previous_rows(trials, results, options)
+    previous = _previous_rows(results, options)
+    kept = _kept_rows(trials, previous, options, results)
     todo = [t for t in trials if t.key not in kept]
     log.info("%d trials: %d from %s, %d to run", len(trials), len(kept), results, len(todo))
     rows: dict[str, Row] = dict(kept)
@@ -111,7 +112,8 @@ def run_trials(function: TrialFunction, trials: list[Trial], results: Path,
     if mode == "a":
         # Rewritten without the rows about to run again (failed ones, with retry_failed) and
         # without a last line an interruption cut short, which the new rows would follow.
-        _drop_rows(results, {t.key for t in todo})
+        rerun = {t.key for t in todo}
+        _rewrite(results, [r for r in previous if r["key"] not in rerun])
     with results.open(mode, encoding="utf-8") as sink:
         for row in _execute(function, todo, options):
             sink.write(json.dumps(row) + "\n")
@@ -180,17 +182,24 @@ def _check_unique(trials: Iterable[Trial]) -> None:
         seen.add(trial.key)
 
 
-def _previous_rows(trials: list[Trial], results: Path, options: RunOptions) -> dict[str, Row]:
+def _previous_rows(results: Path, options: RunOptions) -> list[Row]:
+    """The rows a resumed study starts from (none for a new or overwritten file)."""
     if not results.exists():
-        return {}
+        return []
     if not options.resume:
         if options.overwrite:
-            return {}
+            return []
         raise StudyError(f"{results} exists: resume it (--resume) or start afresh (--force)")
+    return read_rows(results)
+
+
+def _kept_rows(trials: list[Trial], previous: list[Row], options: RunOptions,
+               results: Path) -> dict[str, Row]:
+    """The previous rows of this design's trials that need not run again."""
     wanted = {t.key: t for t in trials}
     kept: dict[str, Row] = {}
     other = 0
-    for row in read_rows(results):
+    for row in previous:
         trial = wanted.get(row["key"])
         if trial is None:
             other += 1
@@ -209,9 +218,7 @@ def _previous_rows(trials: list[Trial], results: Path, options: RunOptions) -> d
     return kept
 
 
-def _drop_rows(results: Path, keys: set[str]) -> None:
-    """Drop the rows of trials about to be rerun (keep the rest, in their order)."""
-    rows = [r for r in read_rows(results) if r["key"] not in keys]
+def _rewrite(results: Path, rows: list[Row]) -> None:
     temporary = results.with_suffix(results.suffix + ".tmp")
     temporary.write_text("".join(json.dumps(r) + "\n" for r in rows), encoding="utf-8")
     temporary.replace(results)
