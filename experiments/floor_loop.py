@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from seatcane.slam_run import run_slam
+from seatcane.slam_run import run_slam_variants
 from sim.config import OdometryConfig
 from sim.venues import load_venue
 from slam.backend_config import BackendConfig, LoopClosureConfig, OdometryNoise
@@ -30,13 +30,11 @@ def main() -> None:
     noise = OdometryNoise(translation_sigma_per_m=0.04, yaw_sigma_rad_per_s=math.radians(0.5),
                           yaw_bias_sigma_rad_per_s=math.radians(args.yaw_bias_deg_s))
     for seed in (int(s) for s in args.seeds.split(",")):
-        ate = {}
-        for enabled in (True, False):
-            run = run_slam(venue, seed=seed, odometry=odometry,
-                           backend=BackendConfig(odometry=noise, loop_closure=LoopClosureConfig(
-                               enabled=enabled)))
-            ate[enabled] = float(run.ours["ate_rmse_m"])
-            odometry_ate = float(run.baseline_ekf["ate_rmse_m"])
+        runs = run_slam_variants(venue, {enabled: BackendConfig(
+            odometry=noise, loop_closure=LoopClosureConfig(enabled=enabled))
+            for enabled in (True, False)}, seed=seed, odometry=odometry)
+        ate = {enabled: float(run.ours["ate_rmse_m"]) for enabled, run in runs.items()}
+        odometry_ate = float(runs[True].baseline_ekf["ate_rmse_m"])
         print(f"seed {seed}: ATE {ate[True]:.3f} m with loop closure, {ate[False]:.3f} m "
               f"without (ratio {ate[True] / ate[False]:.2f}); odometry alone {odometry_ate:.3f} m")
 

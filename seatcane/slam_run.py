@@ -9,13 +9,14 @@ pose, and reach both backends as identical planar frames.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,6 +40,8 @@ from slam.metrics import AssociationScore, MappedObject, ate_rmse, score_associa
 from slam.object_slam import ObjectSlam, PlanarFrame
 from slam.place_recognition import level_cloud
 from slam.planar import PlanarObservation, Pose2, level, planar_pose
+
+VariantKey = TypeVar("VariantKey", bound=Hashable)
 
 
 @dataclass
@@ -66,6 +69,23 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
              walk_route: bool | None = None, backend: BackendConfig | None = None,
              detector: DetectorConfig | None = None, odometry: OdometryConfig | None = None,
              scan: ScanConfig | None = None, out_dir: Path | None = None) -> SlamRun:
+    """One backend configuration on one simulated walk of the venue."""
+    return run_slam_variants(venue, {"run": backend}, seed=seed, frame_rate_hz=frame_rate_hz,
+                             walk_route=walk_route, detector=detector, odometry=odometry,
+                             scan=scan, out_dirs={"run": out_dir} if out_dir else None)["run"]
+
+
+def run_slam_variants(venue: Venue, backends: Mapping[VariantKey, BackendConfig | None], *,
+                      seed: int = 0, frame_rate_hz: float = 10.0,
+                      walk_route: bool | None = None, detector: DetectorConfig | None = None,
+                      odometry: OdometryConfig | None = None, scan: ScanConfig | None = None,
+                      out_dirs: Mapping[VariantKey, Path] | None = None
+                      ) -> dict[VariantKey, SlamRun]:
+    """Several backend configurations on one simulated walk: every frame is rendered once
+    and reaches each of them (and an EKF baseline beside each) identically, so the runs
+    differ by their configuration alone — a paired comparison at the cost of one render."""
+    if not backends:
+        raise ValueError("run_slam_variants needs at least one backend configuration")
     rng = np.random.default_rng(seed)
     start = venue.start.sample(rng)
     mount = CaneMount()
@@ -85,12 +105,9 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
                                   mount)
     stream = OdometryStream(lambda t: (motion.pose(t), motion.cane(t)), simulator)
     T_world_venue = invert_transform(pose2_to_transform(*start))  # noqa: N806
-    slam = ObjectSlam(backend)
-    ekf = EkfObjectMap(seats_interchangeable=slam.config.association.seat_classes_interchangeable)
+    variants = {name: _Variant(ObjectSlam(config)) for name, config in backends.items()}
     truth_poses: list[tuple[float, Pose2]] = []
     odometry_poses: list[tuple[float, Pose2]] = []
-    step_times = []
-    steps: list[tuple[int, float, float]] = []
     times = np.arange(0.0, motion.duration, 1.0 / frame_rate_hz)
     for t in times:
         T_venue_camera = motion.camera_pose(float(t))  # noqa: N806
@@ -103,46 +120,73 @@ def run_slam(venue: Venue, *, seed: int = 0, frame_rate_hz: float = 10.0,
         planar = planar_observations(
             project_all(detections, image.depth, image.intrinsics, float(t)), T_world_camera)
         odometry_pose = planar_pose(T_world_camera)
-        frame = PlanarFrame(float(t), odometry_pose, planar,
-                            cloud=_cloud_maker(image.depth, image.intrinsics, T_world_camera,
-                                               odometry_pose[2], slam.config))
+        clouds = _CloudMaker(image.depth, image.intrinsics, T_world_camera, odometry_pose[2])
+        for variant in variants.values():
+            voxel_m = variant.slam.config.loop_closure.voxel_m
+            variant.step(PlanarFrame(float(t), odometry_pose, planar,
+                                     cloud=functools.partial(clouds.at, voxel_m)))
+        truth_poses.append((float(t), planar_pose(T_world_venue @ T_venue_camera)))
+        odometry_poses.append((float(t), odometry_pose))
+    runs = {name: variant.finish(venue, seed, start, len(times), T_world_venue, truth_poses,
+                                 odometry_poses)
+            for name, variant in variants.items()}
+    for name, out_dir in (out_dirs or {}).items():
+        slam = runs[name].slam
+        runs[name].files.extend([write_tum(slam.trajectory(), out_dir / "trajectory.tum"),
+                                 write_landmarks_json(slam, out_dir / "landmarks.json"),
+                                 slam.graph.write_g2o(out_dir / "graph.g2o")])
+    return runs
+
+
+class _Variant:
+    """One backend configuration of a run, with the EKF baseline fed the same frames."""
+
+    def __init__(self, slam: ObjectSlam) -> None:
+        self.slam = slam
+        self.ekf = EkfObjectMap(
+            seats_interchangeable=slam.config.association.seat_classes_interchangeable)
+        self.step_times: list[float] = []
+        self.steps: list[tuple[int, float, float]] = []
+
+    def step(self, frame: PlanarFrame) -> None:
+        slam = self.slam
         updates = slam.graph.updates
         begin = time.perf_counter()
         slam.step(frame)
-        step_times.append((time.perf_counter() - begin) * 1e3)
-        steps.append((slam.graph.keyframes, step_times[-1], slam.graph.last_update_ms
-                      if slam.graph.updates > updates else math.nan))
-        ekf.step(frame)
-        truth_poses.append((float(t), planar_pose(T_world_venue @ T_venue_camera)))
-        odometry_poses.append((float(t), frame.odometry))
-    slam.finish()
-    truth_xy, seats = venue_truth(venue, T_world_venue)
-    ours = score_slam(slam, venue, T_world_venue)
-    ekf_map = [MappedObject(o.mean, o.true_ids) for o in ekf.objects]
-    baseline = score_association(ekf_map, Counter(), truth_xy, seats,
-                                 slam.config.association.confirm_hits)
-    keyframe_truth = _at_times(truth_poses, slam.keyframe_times)
-    keyframe_odometry = _at_times(odometry_poses, slam.keyframe_times)
-    run = SlamRun(
-        venue.name, seed, start, len(times),
-        ours=_figures(ours, ate_rmse(slam.trajectory(), keyframe_truth),
-                      len(slam.live_landmarks())),
-        baseline_ekf=_figures(baseline, ate_rmse(keyframe_odometry, keyframe_truth),
-                              len(ekf_map)),
-        step_ms={"p50": float(np.median(step_times)),
-                 "p99": float(np.percentile(step_times, 99))},
-        slam=slam, steps=steps)
-    run.ours.update({"loop_closures": slam.stats.loop_closures,
-                     "place_matches": slam.stats.place_matches,
-                     "rejected_measurements": slam.stats.rejected,
-                     "merged_landmarks": slam.stats.merged,
-                     "expired_tentatives": slam.stats.expired,
-                     "keyframes": slam.stats.keyframes})
-    if out_dir is not None:
-        run.files.append(write_tum(slam.trajectory(), out_dir / "trajectory.tum"))
-        run.files.append(write_landmarks_json(slam, out_dir / "landmarks.json"))
-        run.files.append(slam.graph.write_g2o(out_dir / "graph.g2o"))
-    return run
+        self.step_times.append((time.perf_counter() - begin) * 1e3)
+        self.steps.append((slam.graph.keyframes, self.step_times[-1], slam.graph.last_update_ms
+                           if slam.graph.updates > updates else math.nan))
+        self.ekf.step(frame)
+
+    def finish(self, venue: Venue, seed: int, start: Pose2, frames: int,
+               T_world_venue: NDArray[np.float64],  # noqa: N803
+               truth_poses: list[tuple[float, Pose2]],
+               odometry_poses: list[tuple[float, Pose2]]) -> SlamRun:
+        slam = self.slam
+        slam.finish()
+        truth_xy, seats = venue_truth(venue, T_world_venue)
+        ours = score_slam(slam, venue, T_world_venue)
+        ekf_map = [MappedObject(o.mean, o.true_ids) for o in self.ekf.objects]
+        baseline = score_association(ekf_map, Counter(), truth_xy, seats,
+                                     slam.config.association.confirm_hits)
+        keyframe_truth = _at_times(truth_poses, slam.keyframe_times)
+        keyframe_odometry = _at_times(odometry_poses, slam.keyframe_times)
+        run = SlamRun(
+            venue.name, seed, start, frames,
+            ours=_figures(ours, ate_rmse(slam.trajectory(), keyframe_truth),
+                          len(slam.live_landmarks())),
+            baseline_ekf=_figures(baseline, ate_rmse(keyframe_odometry, keyframe_truth),
+                                  len(ekf_map)),
+            step_ms={"p50": float(np.median(self.step_times)),
+                     "p99": float(np.percentile(self.step_times, 99))},
+            slam=slam, steps=self.steps)
+        run.ours.update({"loop_closures": slam.stats.loop_closures,
+                         "place_matches": slam.stats.place_matches,
+                         "rejected_measurements": slam.stats.rejected,
+                         "merged_landmarks": slam.stats.merged,
+                         "expired_tentatives": slam.stats.expired,
+                         "keyframes": slam.stats.keyframes})
+        return run
 
 
 def planar_observations(observations: list[Observation], T_world_camera: NDArray[np.float64]  # noqa: N803
@@ -178,14 +222,24 @@ def score_slam(slam: ObjectSlam, venue: Venue, T_world_venue: NDArray[np.float64
                              slam.config.association.confirm_hits)
 
 
-def _cloud_maker(depth: NDArray[np.float32], intrinsics: PinholeLike,
-                 T_world_camera: NDArray[np.float64], yaw: float,  # noqa: N803
-                 config: BackendConfig) -> Callable[[], NDArray[np.float32]]:
-    def make() -> NDArray[np.float32]:
-        points = camera_frame_points(depth, intrinsics, stride=4)
-        return level_cloud(points, T_world_camera, yaw, config.loop_closure.voxel_m)
+class _CloudMaker:
+    """A frame's levelled keyframe cloud, made only when a backend keeps the frame as a
+    keyframe, once per voxel size however many backends ask."""
 
-    return make
+    def __init__(self, depth: NDArray[np.float32], intrinsics: PinholeLike,
+                 T_world_camera: NDArray[np.float64], yaw: float) -> None:  # noqa: N803
+        self._depth, self._intrinsics = depth, intrinsics
+        self._T_world_camera, self._yaw = T_world_camera, yaw
+        self._points: NDArray[np.float32] | None = None
+        self._clouds: dict[float, NDArray[np.float32]] = {}
+
+    def at(self, voxel_m: float) -> NDArray[np.float32]:
+        if voxel_m not in self._clouds:
+            if self._points is None:
+                self._points = camera_frame_points(self._depth, self._intrinsics, stride=4)
+            self._clouds[voxel_m] = level_cloud(self._points, self._T_world_camera, self._yaw,
+                                                voxel_m)
+        return self._clouds[voxel_m]
 
 
 def _at_times(poses: list[tuple[float, Pose2]], times: list[float]) -> list[tuple[float, Pose2]]:

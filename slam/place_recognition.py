@@ -3,9 +3,15 @@
 Each keyframe keeps a levelled, voxel-filtered cloud of what its camera saw (in its own floor
 frame: x forward, y left, z up; the floor itself cut away, so walls and furniture register).
 When the estimate brings the camera back near an old keyframe, the two clouds are registered:
-global registration (FPFH features, RANSAC) from the estimate's guess, refined by point-to-plane
-ICP, then verified (overlap and RMS) and checked against the guess; an accepted match is a
-planar relative pose for a robust between-factor.
+global registration (Open3D's FPFH features, mutual matches, a planar RANSAC of our own),
+refined by Open3D's point-to-plane ICP, then verified (overlap and RMS) and checked against the
+guess; an accepted match is a planar relative pose for a robust between-factor.
+
+Why our own RANSAC: Open3D's ``registration_ransac_based_on_feature_matching`` is not
+reproducible even when seeded (isl-org/Open3D#7475, open), so a walk's loop closures — and its
+ATE — changed from run to run (0.03 to 0.10 m on one floor). The clouds are level, so the motion
+has three degrees of freedom: two matches make a hypothesis (Open3D samples three for six), and
+a seeded NumPy generator makes the result the same in every run and on any thread count.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from seatcane_common.open3d_loader import o3d
 from slam.backend_config import LoopClosureConfig
@@ -26,6 +33,13 @@ FLOOR_CUT_M = 0.15
 CEILING_CUT_M = 2.0
 # A view with fewer points than this (a wall at arm's length) is not registered.
 MIN_POINTS = 50
+# Planar RANSAC: hypotheses drawn (Open3D's run drew up to 20 000 for six degrees of freedom;
+# two matches per hypothesis need far fewer for the same confidence), the matches a hypothesis
+# is built from no closer together than this many voxels (a short pair fixes the yaw poorly),
+# and how far their two lengths may differ (Open3D's edge-length checker at 0.9).
+RANSAC_HYPOTHESES = 4000
+MIN_PAIR_SPAN_VOXELS = 4.0
+EDGE_LENGTH_SIMILARITY = 0.9
 
 
 @dataclass(frozen=True)
@@ -43,7 +57,11 @@ def level_cloud(points_camera: NDArray[np.floating], T_world_camera: NDArray[np.
     height = level[:, 2] + float(T_world_camera[2, 3])
     keep = (height > FLOOR_CUT_M) & (height < CEILING_CUT_M)
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(level[keep]))
-    return np.asarray(cloud.voxel_down_sample(voxel_m).points, dtype=np.float32)
+    filtered = np.asarray(cloud.voxel_down_sample(voxel_m).points, dtype=np.float32)
+    # Open3D's voxel filter returns its points in no fixed order (a parallel hash map), and
+    # the order steers the normals' neighbours and RANSAC's samples: sorted, the same frame
+    # gives the same registration in every run.
+    return filtered[np.lexsort(filtered.T[::-1])]
 
 
 @dataclass(frozen=True)
@@ -74,21 +92,14 @@ def register(old: NDArray[np.float32] | PreparedCloud, new: NDArray[np.float32] 
     new = new if isinstance(new, PreparedCloud) else prepare(new, voxel)
     if old.points < MIN_POINTS or new.points < MIN_POINTS:
         return None
-    target, target_features = old.cloud, old.features
-    source, source_features = new.cloud, new.features
-    o3d.utility.random.seed(seed)
+    rng = np.random.default_rng(seed)
+    coarse = planar_ransac(np.asarray(new.cloud.points), np.asarray(old.cloud.points),
+                           _mutual_matches(np.asarray(new.features.data).T,
+                                           np.asarray(old.features.data).T),
+                           3 * voxel, MIN_PAIR_SPAN_VOXELS * voxel, rng)
     reg = o3d.pipelines.registration
-    # Few mutual correspondences is a normal outcome here (a poor match), not news: Open3D
-    # would print a warning for each.
-    with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
-        coarse = reg.registration_ransac_based_on_feature_matching(
-            source, target, source_features, target_features, True, 3 * voxel,
-            reg.TransformationEstimationPointToPoint(False), 3,
-            [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9),
-             reg.CorrespondenceCheckerBasedOnDistance(3 * voxel)],
-            reg.RANSACConvergenceCriteria(20000, 0.999))
-    start = coarse.transformation if coarse.fitness > 0 else _matrix(guess)
-    fine = reg.registration_icp(source, target, 2 * voxel, start,
+    start = _matrix(coarse if coarse is not None else guess)
+    fine = reg.registration_icp(new.cloud, old.cloud, 2 * voxel, start,
                                 reg.TransformationEstimationPointToPlane())
     if fine.fitness < config.min_fitness or fine.inlier_rmse > config.max_rmse_m:
         return None
@@ -105,3 +116,71 @@ def _matrix(pose: Pose2) -> NDArray[np.float64]:
     c, s = math.cos(pose[2]), math.sin(pose[2])
     return np.array([[c, -s, 0.0, pose[0]], [s, c, 0.0, pose[1]], [0.0, 0.0, 1.0, 0.0],
                      [0.0, 0.0, 0.0, 1.0]])
+
+
+def _mutual_matches(source: NDArray[np.float64], target: NDArray[np.float64]
+                    ) -> NDArray[np.intp]:
+    """(source, target) index pairs whose features are each other's nearest neighbours."""
+    if len(source) == 0 or len(target) == 0:
+        return np.empty((0, 2), dtype=np.intp)
+    to_target = cKDTree(target).query(source)[1]
+    to_source = cKDTree(source).query(target)[1]
+    mutual = np.flatnonzero(to_source[to_target] == np.arange(len(source)))
+    return np.column_stack([mutual, to_target[mutual]]).astype(np.intp)
+
+
+def planar_ransac(source: NDArray[np.float64], target: NDArray[np.float64],
+                  matches: NDArray[np.intp], inlier_m: float, min_span_m: float,
+                  rng: np.random.Generator, hypotheses: int = RANSAC_HYPOTHESES) -> Pose2 | None:
+    """The planar motion (x, y, yaw) taking source points onto their matched target points
+    that most matches agree with (within ``inlier_m``, height included), refitted to those
+    matches; None when no hypothesis gathers three."""
+    if len(matches) < 3:
+        return None
+    a, b = source[matches[:, 0]], target[matches[:, 1]]
+    first = rng.integers(len(matches), size=hypotheses)
+    second = rng.integers(len(matches), size=hypotheses)
+    span_a = a[second, :2] - a[first, :2]
+    span_b = b[second, :2] - b[first, :2]
+    length_a, length_b = np.hypot(*span_a.T), np.hypot(*span_b.T)
+    usable = (length_a >= min_span_m) & (np.minimum(length_a, length_b)
+                                         >= EDGE_LENGTH_SIMILARITY * np.maximum(length_a,
+                                                                                length_b))
+    if not usable.any():
+        return None
+    first, second = first[usable], second[usable]
+    yaw = (np.arctan2(span_b[usable, 1], span_b[usable, 0])
+           - np.arctan2(span_a[usable, 1], span_a[usable, 0]))
+    c, s = np.cos(yaw), np.sin(yaw)
+    # Each hypothesis's translation maps its pair's midpoint onto the target's.
+    mid_a = (a[first, :2] + a[second, :2]) / 2
+    mid_b = (b[first, :2] + b[second, :2]) / 2
+    tx = mid_b[:, 0] - (c * mid_a[:, 0] - s * mid_a[:, 1])
+    ty = mid_b[:, 1] - (s * mid_a[:, 0] + c * mid_a[:, 1])
+    dz2 = (b[:, 2] - a[:, 2]) ** 2
+    best_count, best = 0, -1
+    for chunk in range(0, len(yaw), 500):   # (hypotheses × matches) in bounded memory
+        part = slice(chunk, chunk + 500)
+        x = c[part, None] * a[None, :, 0] - s[part, None] * a[None, :, 1] + tx[part, None]
+        y = s[part, None] * a[None, :, 0] + c[part, None] * a[None, :, 1] + ty[part, None]
+        counts = ((x - b[None, :, 0]) ** 2 + (y - b[None, :, 1]) ** 2 + dz2[None, :]
+                  < inlier_m ** 2).sum(axis=1)
+        top = int(np.argmax(counts))
+        if counts[top] > best_count:
+            best_count, best = int(counts[top]), chunk + top
+    if best_count < 3:
+        return None
+    x = c[best] * a[:, 0] - s[best] * a[:, 1] + tx[best]
+    y = s[best] * a[:, 0] + c[best] * a[:, 1] + ty[best]
+    inliers = (x - b[:, 0]) ** 2 + (y - b[:, 1]) ** 2 + dz2 < inlier_m ** 2
+    return _fit_planar(a[inliers, :2], b[inliers, :2])
+
+
+def _fit_planar(a: NDArray[np.float64], b: NDArray[np.float64]) -> Pose2:
+    """The least-squares planar rigid motion taking points ``a`` onto ``b`` (2-D Kabsch)."""
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    da, db = a - ca, b - cb
+    yaw = math.atan2(float(np.sum(da[:, 0] * db[:, 1] - da[:, 1] * db[:, 0])),
+                     float(np.sum(da[:, 0] * db[:, 0] + da[:, 1] * db[:, 1])))
+    c, s = math.cos(yaw), math.sin(yaw)
+    return (float(cb[0] - (c * ca[0] - s * ca[1])), float(cb[1] - (s * ca[0] + c * ca[1])), yaw)

@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+import os
+
+# One OpenMP thread for Open3D, set before anything loads it. Results do not depend on it
+# (tests/slam/test_place_recognition.py checks that), but on a 2-core CI machine Open3D's
+# spinning OpenMP threads take the core the test's own process and GTSAM's threads need:
+# ~10-20 % of the suite's time. Dask's workers get the same from its nanny's defaults.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 from pathlib import Path
 
 import pytest

@@ -50,16 +50,18 @@ def _replaced(original: gtsam.NonlinearFactorGraph, corrupted: gtsam.NonlinearFa
     return out
 
 
-@pytest.mark.parametrize(("name", "rms_m", "worst_m"), [
-    # INTEL, a 1228-pose lab: 10 cm RMS, 50 cm worst keeps the map usable to walk.
-    ("INTEL", 0.10, 0.5),
+@pytest.mark.parametrize(("name", "rms_m", "worst_m", "against_plain"), [
+    # INTEL, a 1228-pose lab: 10 cm RMS, 50 cm worst keeps the map usable to walk. Here the
+    # same corrupted graph is also solved without kernels and gates, to show what they buy.
+    ("INTEL", 0.10, 0.5, True),
     # M3500, 3500 poses of a simulated Manhattan-world walk: the kernels alone end metres off
     # here (Cauchy 16.9 m RMS, GNC-TLS 28 m: the initial guess is too far for them); gated and
-    # pruned, it must stay as close as INTEL.
-    ("M3500", 0.10, 0.5),
+    # pruned, it must stay as close as INTEL. Its plain iSAM2 solve (~50 s, metres off) is
+    # left out: INTEL makes that point at a tenth of the cost.
+    ("M3500", 0.10, 0.5, False),
 ])
-def test_five_percent_wrong_loop_closures_stay_near_the_clean_map(name: str, rms_m: float,
-                                                                   worst_m: float) -> None:
+def test_five_percent_wrong_loop_closures_stay_near_the_clean_map(
+        name: str, rms_m: float, worst_m: float, against_plain: bool) -> None:
     graph, initial = _read_g2o(shared_data(f"posegraphs/{name}.g2o"))
     _prior(graph, initial)
     # The clean solution: the same cost (Cauchy kernels on the closures) without the wrong
@@ -72,22 +74,23 @@ def test_five_percent_wrong_loop_closures_stay_near_the_clean_map(name: str, rms
     solution = robust_solve(wrong, initial)
     rms = rms_position_difference(solution.values, clean)
     worst = max_position_difference(solution.values, clean)
-    plain, _ = incremental_solve(with_wrong_loop_closures(graph, initial, 0.05,
-                                                          np.random.default_rng(1),
-                                                          robust=False), initial)
-    plain_rms = rms_position_difference(plain, clean)
     wrong_kept = len(solution.kept & replaced)
     true_lost = solution.loops - len(replaced) - len(solution.kept - replaced)
     print(f"\n{name}, {len(replaced)} of {solution.loops} loop closures wrong: robust RMS "
           f"{rms:.3f} m, max {worst:.3f} m ({solution.gated_out} refused, {solution.pruned} "
-          f"removed after; {wrong_kept} wrong kept, {true_lost} true lost); without the "
-          f"kernel and the gates RMS {plain_rms:.2f} m")
+          f"removed after; {wrong_kept} wrong kept, {true_lost} true lost)")
     assert rms <= rms_m and worst <= worst_m
     assert wrong_kept == 0
     # A true closure may be refused when the estimate is poor at its arrival (INTEL's
     # nearly singular noise models make a few look impossible): at most 2 %.
     assert true_lost <= 0.02 * solution.loops
-    assert plain_rms > 10 * rms
+    if against_plain:
+        plain, _ = incremental_solve(with_wrong_loop_closures(graph, initial, 0.05,
+                                                              np.random.default_rng(1),
+                                                              robust=False), initial)
+        plain_rms = rms_position_difference(plain, clean)
+        print(f"without the kernel and the gates RMS {plain_rms:.2f} m")
+        assert plain_rms > 10 * rms
 
 
 @pytest.mark.parametrize(("text", "message"), [

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seatcane.slam_run import run_slam
+from seatcane.slam_run import run_slam, run_slam_variants
 from seatcane_common.transforms import between_pose2, compose_pose2
 from sim.venues import load_venue
 from slam.association import assign, compatible, mahalanobis2
@@ -253,9 +253,11 @@ def test_a_generated_floor_loop_with_a_drifting_odometry() -> None:
     whose heading drifts like RGB-D odometry without an IMU (yaw-rate bias σ 0.3°/s; scale
     σ 0.5 %, the depth being metric), the backend told so. Loop closure (map matching,
     merging, place recognition) against none; the SLAM issue asks for ≤ 0.3 × without.
-    Seeds 0, 1 give 0.22 and 0.27. (A scale error is another matter: a rectangle walked
-    with the wrong scale closes on itself, so no loop closure can see it — with scale σ 2 %
-    seeds 1 and 3 gain only 15 %; the issue's closing note has the figures.)"""
+    Seeds 0, 1 give 0.20 and 0.23 (`python -m experiments.floor_loop`), the same in every
+    run since the registration is reproducible (test_place_recognition). (A scale error is
+    another matter: a rectangle walked with the wrong scale closes on itself, so no loop
+    closure can see it — with scale σ 2 % seeds 1 and 3 gain only 15 %; the issue's closing
+    note has the figures.)"""
     from sim.config import OdometryConfig
     from slam.backend_config import BackendConfig, LoopClosureConfig, OdometryNoise
 
@@ -263,11 +265,10 @@ def test_a_generated_floor_loop_with_a_drifting_odometry() -> None:
     odometry = OdometryConfig(yaw_bias_sigma_deg_s=0.3, scale_error_sigma=0.005)
     noise = OdometryNoise(translation_sigma_per_m=0.04, yaw_sigma_rad_per_s=math.radians(0.5),
                           yaw_bias_sigma_rad_per_s=math.radians(0.3))
-    runs = {enabled: run_slam(venue, seed=0, odometry=odometry,
-                              backend=BackendConfig(odometry=noise,
-                                                    loop_closure=LoopClosureConfig(
-                                                        enabled=enabled)))
-            for enabled in (True, False)}
+    # One walk, both backends on its frames (rendered once).
+    runs = run_slam_variants(venue, {enabled: BackendConfig(
+        odometry=noise, loop_closure=LoopClosureConfig(enabled=enabled))
+        for enabled in (True, False)}, seed=0, odometry=odometry)
     with_lc, without_lc = runs[True].ours, runs[False].ours
     odometry_ate = float(runs[True].baseline_ekf["ate_rmse_m"])
     print(f"\nfloor loop: ATE {with_lc['ate_rmse_m']:.3f} m with loop closure "

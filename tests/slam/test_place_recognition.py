@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -47,3 +51,45 @@ def test_two_different_places_do_not_match() -> None:
     room, _ = _cloud("room2", (1.8, 1.0, math.pi / 2), seed=1)
     elsewhere, _ = _cloud("cafe:size=8,seed=2", (2.0, 2.0, 0.3), seed=3)
     assert register(room, elsewhere, (0.0, 0.0, 0.0), LoopClosureConfig()) is None
+
+
+def test_a_registration_is_the_same_in_every_run_and_on_any_thread_count(tmp_path: Path
+                                                                          ) -> None:
+    """Open3D's voxel filter returns its points in no fixed order and the order steers the
+    normals and RANSAC: unsorted, one floor walk gave ATEs from 0.03 to 0.10 m run to run.
+    The keyframe cloud is sorted, so the same frame is the same cloud, and a registration
+    repeats exactly — in this process (one OpenMP thread, see conftest) and in one with two."""
+    venue = load_venue("room2")
+    camera = SimCamera(VenueScene(venue), CameraConfig(render_color=False),
+                       np.random.default_rng(1))
+    pose = CaneMount().camera_pose((1.8, 1.0, math.pi / 2))
+    points = camera_frame_points(camera.render(pose).depth, camera.intrinsics,
+                                 stride=4)
+    yaw, voxel = planar_pose(pose)[2], LoopClosureConfig().voxel_m
+    shuffled = points[np.random.default_rng(0).permutation(len(points))]
+    assert np.array_equal(level_cloud(points, pose, yaw, voxel),
+                          level_cloud(shuffled, pose, yaw, voxel))
+
+    old, _ = _cloud("room2", (1.8, 1.0, math.pi / 2), seed=1)
+    new, _ = _cloud("room2", (2.4, 1.6, math.pi / 2 + 0.6), seed=2)   # a harder pair
+    guess = (0.5, -0.5, 0.5)
+    # Open3D's ICP sums in parallel, so the last bits vary (1e-15): equal to 1e-9.
+    matches = [register(old, new, guess, LoopClosureConfig(), seed=7) for _ in range(3)]
+    assert all(m is not None for m in matches)
+    figures = np.array([[*m.delta, m.fitness, m.rmse_m] for m in matches if m is not None])
+    assert np.allclose(figures, figures[0], rtol=0, atol=1e-9)
+    np.save(tmp_path / "old.npy", old)
+    np.save(tmp_path / "new.npy", new)
+    script = (
+        "import numpy as np, seatcane\n"
+        "from slam.backend_config import LoopClosureConfig\n"
+        "from slam.place_recognition import register\n"
+        "import sys; folder = sys.argv[1]\n"
+        "old, new = np.load(folder + '/old.npy'), np.load(folder + '/new.npy')\n"
+        f"m = register(old, new, {guess!r}, LoopClosureConfig(), seed=7)\n"
+        "print(*m.delta, m.fitness, m.rmse_m)\n")
+    threaded = subprocess.run([sys.executable, "-c", script, str(tmp_path)], capture_output=True,
+                              text=True, env={**os.environ, "OMP_NUM_THREADS": "2"}, check=True,
+                              timeout=120)
+    assert np.allclose([float(v) for v in threaded.stdout.split()], figures[0], rtol=0,
+                       atol=1e-9)
