@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import os
 
-# One OpenMP thread for Open3D, set before anything loads it. Results do not depend on it
-# (tests/slam/test_place_recognition.py checks that), but on a 2-core CI machine Open3D's
-# spinning OpenMP threads take the core the test's own process and GTSAM's threads need:
-# ~10-20 % of the suite's time. Dask's workers get the same from its nanny's defaults.
+# One OpenMP thread for Open3D, set before anything loads it. `make test` runs the suite on
+# one pytest-xdist worker per core, and each worker's OpenMP threads would otherwise contend
+# for the cores the other workers need. Results do not depend on it (test_place_recognition
+# checks a registration in a process with one thread against one with the default).
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from pathlib import Path

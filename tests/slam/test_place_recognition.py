@@ -58,7 +58,7 @@ def test_a_registration_is_the_same_in_every_run_and_on_any_thread_count(tmp_pat
     """Open3D's voxel filter returns its points in no fixed order and the order steers the
     normals and RANSAC: unsorted, one floor walk gave ATEs from 0.03 to 0.10 m run to run.
     The keyframe cloud is sorted, so the same frame is the same cloud, and a registration
-    repeats exactly — in this process (one OpenMP thread, see conftest) and in one with two."""
+    repeats — in this process (one OpenMP thread, see conftest) and in one with two."""
     venue = load_venue("room2")
     camera = SimCamera(VenueScene(venue), CameraConfig(render_color=False),
                        np.random.default_rng(1))
