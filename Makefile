@@ -41,9 +41,10 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
-# One pytest-xdist worker per core; a module's tests stay on one worker (its fixtures are
+# One pytest-xdist worker per logical CPU (psutil may count a 2-vCPU VM as one physical
+# core, which "auto" would take); a module's tests stay on one worker (its fixtures are
 # built once). PYTEST_WORKERS=0 runs them in this process.
-PYTEST_WORKERS ?= auto
+PYTEST_WORKERS ?= logical
 
 unit: $(STAMP)
 	$(BIN)/pytest -q -n $(PYTEST_WORKERS) --dist loadscope
