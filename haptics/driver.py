@@ -239,7 +239,7 @@ class HapticDriver:
                 self.stats.garbled += 1
         return replies
 
-    def _connect(self) -> None:
+    def _connect(self, *, reconnecting: bool = False) -> None:
         assert self.port is not None
         self._last_attempt = self.clock()
         try:
@@ -257,6 +257,8 @@ class HapticDriver:
                 self._close_port()
                 raise
             self._connected = True
+            if reconnecting:   # counted before the listener hears of it
+                self.stats.reconnects += 1
             self._refresh()  # restore the code in force before the cable was pulled
         logger.info("haptic device on %s, firmware %s", self.port, self.device_version)
         if self.on_connection_change is not None:
@@ -314,11 +316,9 @@ class HapticDriver:
                     continue
             if self.clock() - self._last_attempt >= self.config.reconnect_interval_s:
                 try:
-                    self._connect()
+                    self._connect(reconnecting=True)
                 except HapticsError as exc:
                     logger.debug("reconnect failed: %s", exc)
-                else:
-                    self.stats.reconnects += 1
 
 
 class NullHaptics:

@@ -71,12 +71,13 @@ def test_reconnect_after_unplug_restores_the_code(device: PtyHapticDevice) -> No
         assert wait_for(lambda: device.motors.right == 128)
         device.unplug()
         assert not device.motors.on  # the board lost power
-        assert wait_for(lambda: not driver.connected)
-        assert events == [True, False]
+        # The listener is told just after the state changes, on the driver's thread.
+        assert wait_for(lambda: events == [True, False])
+        assert not driver.connected
         device.replug()
         assert wait_for(lambda: driver.connected, timeout=3.0)
         assert wait_for(lambda: device.motors.right == 128)  # the code in force is restored
-        assert events == [True, False, True]
+        assert wait_for(lambda: events == [True, False, True])
         assert driver.stats.reconnects == 1 and driver.stats.disconnects == 1
 
 
