@@ -33,7 +33,6 @@ app.add_typer(haptics_app, name="haptics")
 app.add_typer(study_app, name="study")
 
 
-
 @app.callback()
 def _main(verbose: Annotated[bool, typer.Option("--verbose", "-v", help="Log progress.")]
           = False) -> None:

@@ -158,22 +158,24 @@ def planar_ransac(source: NDArray[np.float64], target: NDArray[np.float64],
     tx = mid_b[:, 0] - (c * mid_a[:, 0] - s * mid_a[:, 1])
     ty = mid_b[:, 1] - (s * mid_a[:, 0] + c * mid_a[:, 1])
     dz2 = (b[:, 2] - a[:, 2]) ** 2
+
+    def inliers(h: slice) -> NDArray[np.bool_]:
+        """Per hypothesis in ``h`` (a row each), the matches it maps within ``inlier_m``."""
+        ch, sh = c[h, None], s[h, None]
+        x = ch * a[:, 0] - sh * a[:, 1] + tx[h, None]
+        y = sh * a[:, 0] + ch * a[:, 1] + ty[h, None]
+        return np.asarray((x - b[:, 0]) ** 2 + (y - b[:, 1]) ** 2 + dz2 < inlier_m ** 2)
+
     best_count, best = 0, -1
     for chunk in range(0, len(yaw), 500):   # (hypotheses × matches) in bounded memory
-        part = slice(chunk, chunk + 500)
-        x = c[part, None] * a[None, :, 0] - s[part, None] * a[None, :, 1] + tx[part, None]
-        y = s[part, None] * a[None, :, 0] + c[part, None] * a[None, :, 1] + ty[part, None]
-        counts = ((x - b[None, :, 0]) ** 2 + (y - b[None, :, 1]) ** 2 + dz2[None, :]
-                  < inlier_m ** 2).sum(axis=1)
+        counts = inliers(slice(chunk, chunk + 500)).sum(axis=1)
         top = int(np.argmax(counts))
         if counts[top] > best_count:
             best_count, best = int(counts[top]), chunk + top
     if best_count < 3:
         return None
-    x = c[best] * a[:, 0] - s[best] * a[:, 1] + tx[best]
-    y = s[best] * a[:, 0] + c[best] * a[:, 1] + ty[best]
-    inliers = (x - b[:, 0]) ** 2 + (y - b[:, 1]) ** 2 + dz2 < inlier_m ** 2
-    return _fit_planar(a[inliers, :2], b[inliers, :2])
+    kept = inliers(slice(best, best + 1))[0]
+    return _fit_planar(a[kept, :2], b[kept, :2])
 
 
 def _fit_planar(a: NDArray[np.float64], b: NDArray[np.float64]) -> Pose2:
