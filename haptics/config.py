@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from haptics.firmware import canefw
+from seatcane_common.config_base import FrozenModel
 
 
-class CodeThresholds(BaseModel):
+class CodeThresholds(FrozenModel):
     """Bearing error → turn code.
 
     The paper gives the codes, not the thresholds; ours:
@@ -18,8 +19,6 @@ class CodeThresholds(BaseModel):
     * 5° of hysteresis: the bearing error jitters by a few degrees from pose noise and body
       sway as the user walks; without hysteresis the code flickers at a threshold.
     """
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     soft_deg: float = Field(15.0, gt=0, lt=180)
     hard_deg: float = Field(45.0, gt=0, lt=180)
@@ -34,10 +33,8 @@ class CodeThresholds(BaseModel):
         return self
 
 
-class HapticsConfig(BaseModel):
+class HapticsConfig(FrozenModel):
     """The haptic device, its driver and the codes."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     enabled: bool = True
     port: str | None = None          # None: find the Trinket M0 by its USB ids

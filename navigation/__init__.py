@@ -1,1 +1,2 @@
-"""Navigation: RRT* on the inflated grid, path pruning, guidance, the verbal overview."""
+"""Navigation: OMPL planning (BIT* by default) on the inflated grid, path pruning, guidance, the
+verbal overview."""

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
+
+from seatcane_common.config_base import FrozenModel
 
 
 class PlannerKind(StrEnum):
@@ -13,10 +15,8 @@ class PlannerKind(StrEnum):
     BIT_STAR = "bitstar"
 
 
-class NavConfig(BaseModel):
+class NavConfig(FrozenModel):
     """Configuration space, planner, approach point and guidance."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     # The user's body plus the cane's sweep: obstacles are inflated by this (m).
     body_radius_m: float = Field(0.35, gt=0.0, le=2.0)
@@ -28,8 +28,11 @@ class NavConfig(BaseModel):
     time_budget_s: float = Field(0.15, gt=0.0, le=30.0)
     max_iterations: int | None = Field(None, ge=1)  # with a seed: reproducible plans
     seed: int = 1
-    # The approach point: within this of the seat's edge, so the cane can touch the seat.
-    cane_reach_m: float = Field(0.6, gt=0.0)
+    # The approach point lies within this of the seat's edge, so that the cane, swept from
+    # there, touches the seat; guidance declares arrival within it. (The cane's full reach,
+    # hand to tip, is ``seatcane_common.cane.CaneGeometry.tip_reach_m``.)
+    seat_reach_m: float = Field(0.6, gt=0.0)
     waypoint_radius_m: float = Field(0.3, gt=0.0)   # a waypoint is reached within this
     off_path_m: float = Field(0.6, gt=0.0)          # farther off the path: replan
-    walking_speed_m_s: float = Field(0.7, gt=0.0)   # for the time to go
+    # The time to go assumes a guided gait (PERF.md 6a); the user's own speed is unknown.
+    assumed_walking_speed_m_s: float = Field(0.7, gt=0.0)

@@ -1,4 +1,4 @@
-"""Draw a plan over its grid, as in the paper's Fig. 3: the RRT* tree in white, the raw path in
+"""Draw a plan over its grid, as in the paper's Fig. 3: the planner's tree in white, the raw path in
 orange, the pruned path in cyan, the user's heading in magenta."""
 
 from __future__ import annotations

@@ -72,7 +72,7 @@ class Guidance:
             reached = True
         target = self.waypoints[self.index]
         arrived = float(np.linalg.norm(self.seat - position)) - self.seat_radius <= \
-            cfg.cane_reach_m
+            cfg.seat_reach_m
         remaining = float(np.linalg.norm(target - position)) + sum(
             float(np.linalg.norm(b - a))
             for a, b in zip(self.waypoints[self.index:-1], self.waypoints[self.index + 1:],
@@ -91,4 +91,4 @@ class Guidance:
                         strict=True)):
                 replan = ReplanReason.BLOCKED
         return GuidanceStep(self.index, target, bearing_error(pose, target), remaining,
-                            remaining / cfg.walking_speed_m_s, reached, arrived, replan)
+                            remaining / cfg.assumed_walking_speed_m_s, reached, arrived, replan)

@@ -1,8 +1,9 @@
-"""RRT* (OMPL) from the user to an approach point, in the configuration space.
+"""OMPL's asymptotically optimal planners (BIT* by default; the paper's RRT* and Informed
+RRT* one setting away) from the user to an approach point, in the configuration space.
 
 Before sampling, the start and the goal are checked, and whether they lie in one connected
 free region (a flood fill, exact and instant): a planner left to time out could not tell
-"no path exists" from "none found yet". The raw RRT* path is then pruned (the paper's rule).
+"no path exists" from "none found yet". The raw path is then pruned (the paper's rule).
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ class NoPathReason(StrEnum):
 class PlanResult:
     found: bool
     reason: NoPathReason | None = None
-    raw: list[Point] = field(default_factory=list)       # the RRT* path (Fig. 3 orange)
+    raw: list[Point] = field(default_factory=list)       # the planner's path (Fig. 3 orange)
     waypoints: list[Point] = field(default_factory=list)  # pruned (Fig. 3 cyan)
     tree: list[tuple[Point, Point]] = field(default_factory=list)  # Fig. 3's white tree
     plan_ms: float = 0.0

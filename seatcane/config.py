@@ -1,70 +1,52 @@
 """The root configuration: one typed model gathering every component's settings.
 
-Defaults live in the component models (``sim/config.py`` and, as they land, the other stages'
-``config.py``); this model only composes them, so each default is written once. Every run
-saves the resolved configuration beside its results.
+Defaults live in the component models (each stage's ``config.py``, the cane's mount in
+``seatcane_common/cane.py``); this model only composes them, so each default is written
+once. Every run saves the resolved configuration beside its results, and that file given
+back with ``--config`` reproduces the run.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from haptics.config import HapticsConfig
 from navigation.config import NavConfig
+from seatcane_common.cane import CaneGeometry
+from seatcane_common.config_base import FrozenModel
 from seatcane_common.errors import SeatcaneError
 from semantics.config import SemanticsConfig
-from sim.config import (
-    CameraConfig,
-    CaneConfig,
-    DetectorConfig,
-    ImuConfig,
-    OdometryConfig,
-    ScanConfig,
-    UserConfig,
-)
-from slam.config import GridConfig
+from slam.grid.config import GridConfig
+from slam.landmarks.config import SlamConfig
 from social.config import SocialConfig
+
+if TYPE_CHECKING:
+    from sim.config import SimConfig
 
 
 class ConfigError(SeatcaneError):
     """A configuration file is unreadable or holds invalid settings."""
 
 
-class SimSettings(BaseModel):
-    """The simulator's components."""
+class SessionConfig(FrozenModel):
+    """The session loop (``seatcane/session/``)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    camera: CameraConfig = Field(default_factory=CameraConfig)
-    cane: CaneConfig = Field(default_factory=CaneConfig)
-    scan: ScanConfig = Field(default_factory=ScanConfig)
-    odometry: OdometryConfig = Field(default_factory=OdometryConfig)
-    imu: ImuConfig = Field(default_factory=ImuConfig)
-    detector: DetectorConfig = Field(default_factory=DetectorConfig)
-    user: UserConfig = Field(default_factory=UserConfig)
-
-
-class SessionConfig(BaseModel):
-    """The session loop (``seatcane/session.py``)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    frame_rate_hz: float = Field(10.0, gt=0)        # camera frames the loop processes
     verbal_overview: bool = True                      # the paper's study: on and off
     speech: bool = True                               # speak (espeak-ng) or print only
     select_every_s: float = Field(1.0, gt=0)          # seat scoring while scanning
-    coverage_radius_m: float = Field(3.0, gt=0)       # for the explore/exploit policy
-    min_observations: int = Field(3, ge=1)            # a landmark counts once seen this often
     # A seat landmark's footprint: a chair's half-diagonal (0.32 m) plus its position's error
     # (~7 cm): the approach point must clear the whole chair, wherever it turns.
     seat_radius_m: float = Field(0.4, gt=0)
     # Unknown ground this close to where the camera has been is free: the user stood there.
     stood_radius_m: float = Field(0.6, gt=0)
-    taken_radius_m: float = Field(0.45, gt=0)         # a person this close: seat taken
+    # A person mapped this close to the goal while walking there: the seat is taken. Wider
+    # than the scorer's availability radius (``social.taken_radius_m``): a seated person's
+    # landmark sits in front of the seat's.
+    goal_taken_radius_m: float = Field(0.45, gt=0)
     navigation_timeout_s: float = Field(150.0, gt=0)  # the paper's 2.5 min cut-off
     start_snap_m: float = Field(0.6, gt=0)            # plan from the nearest free spot
     heading_window_s: float = Field(1.2, gt=0)        # over one sweep of the cane
@@ -75,27 +57,50 @@ class SessionConfig(BaseModel):
     tracking_jump_m: float = Field(0.5, gt=0)
     tracking_jump_rad: float = Field(1.0, gt=0)
     tracking_frozen_s: float = Field(1.5, gt=0)
+    # Keyframe clouds for place recognition are made from the session's frames (off: a
+    # room-sized session closes no loop, and a cloud costs milliseconds per keyframe).
+    place_recognition_clouds: bool = False
 
 
-class SeatcaneConfig(BaseModel):
+class RealSenseConfig(FrozenModel):
+    """The live source: a RealSense D4xx on the cane (``seatcane/sources/realsense.py``)."""
+
+    width: int = Field(848, ge=16)
+    height: int = Field(480, ge=16)
+    fps: int = Field(30, ge=1)
+    # The accelerometer is averaged over this many samples at start (the user holds still).
+    levelling_samples: int = Field(30, ge=1)
+    # The D455's BMI085 gyro: white noise about 0.014 °/s/√Hz; with its bias unmodelled, 0.1°
+    # per frame pair at 30 Hz is an honest σ for the heading increment.
+    gyro_yaw_sigma_deg: float = Field(0.1, gt=0)
+    # RGB-D odometry uses depth up to this range (the D455's error passes 8 cm beyond 4 m).
+    odometry_depth_max_m: float = Field(4.0, gt=0)
+
+
+class SeatcaneConfig(FrozenModel):
     """Everything a seatcane run can be told."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     venue: str = "room2"
     seed: int = 0
-    sim: SimSettings = Field(default_factory=SimSettings)
-    haptics: HapticsConfig = Field(default_factory=HapticsConfig)
+    cane: CaneGeometry = Field(default_factory=CaneGeometry)
+    # The simulated source's settings (``sim.config.SimConfig``), held as given: the product
+    # does not depend on the simulator, so a simulated run validates and completes them
+    # (``resolve_simulation``) and a live run keeps them as they are, unused.
+    sim: dict[str, Any] = Field(default_factory=dict)
+    semantics: SemanticsConfig = Field(default_factory=SemanticsConfig)
+    slam: SlamConfig = Field(default_factory=SlamConfig)
     grid: GridConfig = Field(default_factory=GridConfig)
     social: SocialConfig = Field(default_factory=SocialConfig)
     navigation: NavConfig = Field(default_factory=NavConfig)
+    haptics: HapticsConfig = Field(default_factory=HapticsConfig)
     session: SessionConfig = Field(default_factory=SessionConfig)
-    semantics: SemanticsConfig = Field(default_factory=SemanticsConfig)
+    realsense: RealSenseConfig = Field(default_factory=RealSenseConfig)
 
 
-def load_config(path: Path | None = None, overrides: dict[str, Any] | None = None
-                ) -> SeatcaneConfig:
-    """Read a YAML configuration (every key optional) and apply overrides on top."""
+def load_config(path: Path | None = None, overrides: dict[str, Any] | None = None, *,
+                simulated: bool = False) -> SeatcaneConfig:
+    """Read a YAML configuration (every key optional) and apply overrides on top; for a
+    simulated run (``simulated``), its ``sim`` section is validated and completed too."""
     data: dict[str, Any] = {}
     if path is not None:
         try:
@@ -110,10 +115,34 @@ def load_config(path: Path | None = None, overrides: dict[str, Any] | None = Non
     if overrides:
         data = {**data, **overrides}
     try:
-        return SeatcaneConfig.model_validate(data)
+        config = SeatcaneConfig.model_validate(data)
     except ValidationError as exc:
         where = f"{path}: " if path is not None else ""
         raise ConfigError(f"{where}invalid configuration:\n{exc}") from exc
+    return resolve_simulation(config, path) if simulated else config
+
+
+def simulation(config: SeatcaneConfig, path: Path | None = None) -> SimConfig:
+    """The configuration's ``sim`` section as the simulator's settings (validated)."""
+    from sim.config import SimConfig  # only a simulated run loads the simulator's settings
+
+    try:
+        return SimConfig.model_validate(config.sim)
+    except ValidationError as exc:
+        where = f"{path}: " if path is not None else ""
+        raise ConfigError(f"{where}invalid configuration of the simulator (sim):\n{exc}") \
+            from exc
+
+
+def with_simulation(config: SeatcaneConfig, sim: SimConfig) -> SeatcaneConfig:
+    """The configuration with these simulator settings, every default spelled out."""
+    return config.model_copy(update={"sim": sim.model_dump(mode="json")})
+
+
+def resolve_simulation(config: SeatcaneConfig, path: Path | None = None) -> SeatcaneConfig:
+    """The configuration with its ``sim`` section validated by the simulator and every
+    default spelled out (what a simulated run saves)."""
+    return with_simulation(config, simulation(config, path))
 
 
 def write_config(config: SeatcaneConfig, path: Path) -> None:

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from seatcane.recording import load_recording, output_record
 from seatcane.session import Session
+from seatcane.sources.recording import load_recording, output_record
 
 
 @dataclass

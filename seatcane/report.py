@@ -1,9 +1,9 @@
 """The run's top-down picture (``map.png``): what the system believed and what happened.
 
-The grid (free / occupied / unknown) with the plan as in the paper's Fig. 3 (RRT* tree white,
-unpruned path orange, pruned path cyan, the heading at the start magenta), the seats with
-their scores (the chosen one ringed in green), the walked trajectory (yellow) and the
-contacts (red crosses). Drawn in the session's world frame.
+The grid (free / occupied / unknown) with the plan as in the paper's Fig. 3 (the planner's
+tree white, unpruned path orange, pruned path cyan, the heading at the start magenta), the
+seats with their scores (the chosen one ringed in green), the walked trajectory (yellow) and
+the contacts (red crosses). Drawn in the session's world frame.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from navigation.planner import PlanResult
 
 if TYPE_CHECKING:
     from seatcane.session import Session
-    from seatcane.sim_source import SimSource
+    from seatcane.sources.sim import SimSource
 
 SCALE = 6   # pixels per grid cell
 
@@ -44,7 +44,7 @@ def save_run_png(session: Session, source: SimSource | None, path: Path) -> Path
 
     if source is not None:
         to_world = source.T_world_venue
-        walked = [(pose[0], pose[1]) for _, pose in source.truth]   # already in the world
+        walked = [(pose[0], pose[1]) for _, pose, _ in source.walk_poses]   # world frame
         for a, b in itertools.pairwise(walked):
             cv2.line(image, px(*a), px(*b), (0, 220, 255), 2, cv2.LINE_AA)
         if source.user is not None:

@@ -20,46 +20,11 @@ from enum import StrEnum
 import cv2
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field
 
 from seatcane_common.pinhole import PinholeLike
+from semantics.config import ProjectionConfig, RoleConfig
 from semantics.detector import Detection
-from semantics.roles import ClassRole, RoleConfig, role_of
-
-
-class ProjectionConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    max_range_m: float = Field(5.0, gt=0)      # beyond, the D455's depth error passes 12 cm
-    min_mask_pixels: int = Field(80, ge=1)
-    min_depth_pixels: int = Field(40, ge=1)
-    # Larger masks are sampled on a lattice (and thinned): 2,000 samples place an object as
-    # well as 3,000 (4.5 vs 4.3 cm median on the rooms) at two thirds of the time.
-    max_sample_pixels: int = Field(2000, ge=100)
-    min_depth_fraction: float = Field(0.1, ge=0, le=1)
-    # Depth noise model of the camera: σ = k·z² (the D455: 2 % at 4 m).
-    depth_noise_k: float = Field(0.005, ge=0)
-    # The depth histogram's bin: the larger of this and 3σ of the depth noise there.
-    mode_bin_m: float = Field(0.06, gt=0)
-    # The object's surface: the bins around the mode holding more than this share of its
-    # count (0: any sample continues the surface; an empty bin ends it).
-    mode_gap_share: float = Field(0.0, ge=0, lt=1)
-    # How far behind the nearest visible surface the centre lies, in footprint radii.
-    centre_offset: float = Field(1.0, ge=0)
-    # The centre is a model guess: its error grows with the object's depth (σ = share × half
-    # depth). 0.6 gives a mean NEES near 3 on the simulated rooms
-    # (tests/semantics/test_projection_accuracy.py measures it).
-    centre_sigma_share: float = Field(0.6, ge=0)
-    height_sigma_share: float = Field(0.25, ge=0)
-    border_margin_px: int = Field(2, ge=0)     # a mask this near the border is cut by it
-    # A mask cut only by the top border is kept: the camera on the cane looks down (25°),
-    # so beyond about 2 m everything above ~0.7 m is out of view — every person, standing or
-    # seated, would be dropped. What is cut off is the object's top; its floor position comes
-    # from the nearest surface and the horizontal spread, which the lower part still shows.
-    keep_cut_at_top: bool = True
-    occluded_quality: float = Field(0.25, gt=0, le=1)  # an occluded object: σ doubled
-    pixel_sigma_px: float = Field(1.0, ge=0)   # mask edges are uncertain by about a pixel
-    roles: RoleConfig = Field(default_factory=RoleConfig)
+from semantics.roles import ClassRole, role_of
 
 
 class DropReason(StrEnum):
@@ -123,10 +88,10 @@ def depth_mode(depths: NDArray[np.floating], bin_width: float, gap_share: float 
 
 
 def project(detection: Detection, depth: NDArray[np.floating], intrinsics: PinholeLike,
-            t: float = 0.0, detection_id: int = 0, config: ProjectionConfig | None = None
-            ) -> Observation | DropReason:
+            t: float = 0.0, detection_id: int = 0, config: ProjectionConfig | None = None,
+            roles: RoleConfig | None = None) -> Observation | DropReason:
     config = config or _DEFAULT_CONFIG
-    role = role_of(detection.cls, config.roles)
+    role = role_of(detection.cls, roles or _DEFAULT_ROLES)
     if role is None:
         return DropReason.IGNORED_CLASS
     height_px, width_px = depth.shape[:2]
@@ -236,10 +201,13 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
 
 def project_all(detections: list[Detection], depth: NDArray[np.floating],
                 intrinsics: PinholeLike, t: float = 0.0, config: ProjectionConfig | None = None,
-                stats: ProjectionStats | None = None) -> list[Observation]:
+                stats: ProjectionStats | None = None, roles: RoleConfig | None = None
+                ) -> list[Observation]:
+    """Every detection projected (``detection_id``: its index in ``detections``); those
+    dropped are counted in ``stats`` by reason."""
     observations = []
     for index, detection in enumerate(detections):
-        result = project(detection, depth, intrinsics, t, index, config)
+        result = project(detection, depth, intrinsics, t, index, config, roles)
         if isinstance(result, DropReason):
             if stats is not None:
                 stats.dropped[result] += 1
@@ -251,6 +219,7 @@ def project_all(detections: list[Detection], depth: NDArray[np.floating],
 
 
 _DEFAULT_CONFIG = ProjectionConfig()
+_DEFAULT_ROLES = RoleConfig()
 # The ring just outside a mask, two pixels wide, where an occluder would show.
 _RING_KERNEL = np.ones((5, 5), dtype=np.uint8)
 _LATTICE_RING_KERNEL = np.ones((3, 3), dtype=np.uint8)

@@ -1,11 +1,12 @@
-"""Class roles: what each detected class means for seat choice. Configurable; a class with no
-role is kept as a generic obstacle, never dropped."""
+"""Class roles: what each detected class means for seat choice — the one taxonomy every stage
+uses (the paper's: targets, humans, occupancy- and success-correlated classes). Configurable
+(``RoleConfig``); a class with no role is kept as a generic obstacle, never dropped."""
 
 from __future__ import annotations
 
 from enum import StrEnum
 
-from pydantic import BaseModel, ConfigDict, Field
+from semantics.config import RoleConfig
 
 
 class ClassRole(StrEnum):
@@ -14,18 +15,6 @@ class ClassRole(StrEnum):
     OCCUPIED = "occupied"   # belongings: a sign a seat near them has an owner
     SUCCESS = "success"     # where seats are chosen (tables)
     OBSTACLE = "obstacle"   # anything else: kept, to be walked around
-
-
-class RoleConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    seats: tuple[str, ...] = ("chair", "couch", "bench")
-    humans: tuple[str, ...] = ("person",)
-    occupied: tuple[str, ...] = ("backpack", "handbag", "suitcase", "laptop", "cell phone",
-                                 "cup", "book")
-    success: tuple[str, ...] = ("dining table",)
-    # Classes not worth mapping at all (the detector's sky, say); empty by default.
-    ignored: tuple[str, ...] = Field(default=())
 
 
 def role_of(cls: str, config: RoleConfig | None = None) -> ClassRole | None:

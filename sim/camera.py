@@ -8,16 +8,15 @@ depth edges and at random), a shaded colour image, and per-pixel instance and cl
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from seatcane_common.pinhole import camera_matrix, deproject
+from seatcane_common.pinhole import Intrinsics
 from sim.config import CameraConfig, RenderMode
 from sim.errors import SimError
-from sim.geometry import LABELS, VenueScene, incidence
+from sim.scene import LABELS, VenueScene, incidence
 
 # Bounding boxes closer to the camera plane than this (m) are clipped there before projection.
 _NEAR_PLANE_M = 0.01
@@ -25,7 +24,7 @@ _NEAR_PLANE_M = 0.01
 _BOX_MARGIN_PX = 2
 # Light levels of the shading table.
 _LIGHT_LEVELS = 256
-# The 12 edges of a box whose corners are listed x-major, then y, then z (geometry._aabb_corners).
+# The 12 edges of a box whose corners are listed x-major, then y, then z (scene._aabb_corners).
 _BOX_EDGES = np.array([(a, b) for a in range(8) for b in range(a + 1, 8)
                        if bin(a ^ b).count("1") == 1])
 
@@ -33,64 +32,6 @@ _BOX_EDGES = np.array([(a, b) for a in range(8) for b in range(a + 1, 8)
 # fresh normals costs about 4 ms here, a slice costs 0.2 ms, and frames still get noise that is
 # uncorrelated with the previous frame's (the offsets differ).
 _NOISE_BANK_FACTOR = 4
-
-
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics with the fields of pyrealsense2's ``rs.intrinsics``.
-
-    Pixel (u, v) = (column, row) has its centre at integer coordinates, as in librealsense's
-    ``rs2_project_point_to_pixel``.
-    """
-
-    width: int
-    height: int
-    fx: float
-    fy: float
-    ppx: float
-    ppy: float
-    model: str = "none"  # rs.distortion: the simulated image has no lens distortion
-    coeffs: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
-
-    @classmethod
-    def from_fov(cls, width: int, height: int, hfov_deg: float) -> Intrinsics:
-        focal = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
-        return cls(width, height, focal, focal, (width - 1) / 2.0, (height - 1) / 2.0)
-
-    @property
-    def K(self) -> NDArray[np.float64]:  # noqa: N802 - the usual name of the camera matrix
-        return camera_matrix(self)
-
-    @property
-    def hfov_deg(self) -> float:
-        return math.degrees(2 * math.atan(self.width / 2 / self.fx))
-
-    @property
-    def vfov_deg(self) -> float:
-        return math.degrees(2 * math.atan(self.height / 2 / self.fy))
-
-    def project(self, points: NDArray[np.floating]) -> NDArray[np.float64]:
-        """Camera-frame points (N×3, z forward) → pixel coordinates (N×2)."""
-        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        z = points[:, 2]
-        return np.stack([points[:, 0] / z * self.fx + self.ppx,
-                         points[:, 1] / z * self.fy + self.ppy], axis=1)
-
-    def deproject(self, pixels: NDArray[np.floating], depth: NDArray[np.floating]
-                  ) -> NDArray[np.float64]:
-        """Pixel coordinates (N×2) and z-depths (N) → camera-frame points (N×3)."""
-        pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
-        return deproject(self, pixels[:, 0], pixels[:, 1], np.asarray(depth).reshape(-1))
-
-    def pixel_rays(self) -> NDArray[np.float32]:
-        """Ray direction of every pixel in the camera frame, with z = 1 (H×W×3, float32)."""
-        u = (np.arange(self.width, dtype=np.float64) - self.ppx) / self.fx
-        v = (np.arange(self.height, dtype=np.float64) - self.ppy) / self.fy
-        rays = np.empty((self.height, self.width, 3), dtype=np.float32)
-        rays[:, :, 0] = u[None, :]
-        rays[:, :, 1] = v[:, None]
-        rays[:, :, 2] = 1.0
-        return rays
 
 
 @dataclass
@@ -101,7 +42,7 @@ class CameraImage:
     depth: NDArray[np.float32]          # H×W metres, 0 = invalid
     color: NDArray[np.uint8] | None     # H×W×3 RGB
     instance: NDArray[np.int32]         # H×W index into venue.objects, −1 = structure or miss
-    label: NDArray[np.int16]            # H×W index into sim.geometry.LABELS, −1 = miss
+    label: NDArray[np.int16]            # H×W index into sim.scene.LABELS, −1 = miss
     depth_true: NDArray[np.float32]     # H×W noise-free z-depth, inf on a miss
     T_venue_camera: NDArray[np.float64]  # 4×4, optical frame
     intrinsics: Intrinsics
@@ -303,4 +244,4 @@ def _depth_edges(z: NDArray[np.float32], fraction: float) -> NDArray[np.bool_]:
     return edges
 
 
-__all__ = ["LABELS", "CameraImage", "Intrinsics", "SimCamera"]
+__all__ = ["LABELS", "CameraImage", "SimCamera"]

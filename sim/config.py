@@ -1,19 +1,20 @@
 """Typed configuration of the simulator, every default in one place.
 
-Each model configures one component; the root ``seatcane.config.SeatcaneConfig`` gathers them
-so a run saves its whole configuration. Defaults are chosen to match the paper's hardware
-(RealSense D455 on the cane, T265 odometry) and published figures (shared/anchors/PERF.md).
+Each model configures one component and :class:`SimConfig` gathers them; the root
+``seatcane.config.SeatcaneConfig`` holds it, so a run saves its whole configuration. Where the
+camera sits on the cane is not here: ``seatcane_common.cane.CaneGeometry`` is shared with the
+session, which reads the user's body from the camera's pose. Defaults are chosen to match the
+paper's hardware (RealSense D455 on the cane, T265 odometry) and published figures
+(shared/anchors/PERF.md).
 """
 
 from __future__ import annotations
 
 from enum import StrEnum
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
-
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+from seatcane_common.config_base import FrozenModel as _Model
 
 
 class RenderMode(StrEnum):
@@ -48,26 +49,21 @@ class CameraConfig(_Model):
     edge_jump_fraction: float = Field(0.06, ge=0)
     edge_invalid_probability: float = Field(0.6, ge=0, le=1)
     dropout_fraction: float = Field(0.003, ge=0, le=1)  # fill rate ≥ 99 % on plain surfaces
-    render_color: bool = True
+    # Colour costs a third of a frame's rendering; the simulated detector reads the instance
+    # labels, so only ``sim render`` (and a real detector on simulated frames) asks for it.
+    render_color: bool = False
     renderer: RenderMode = RenderMode.HYBRID
 
 
-class CaneConfig(_Model):
-    """Where the camera sits on the cane and how the cane moves in the hand."""
+class CaneMotionConfig(_Model):
+    """How the cane moves in the hand (its mount: ``seatcane_common.cane.CaneGeometry``)."""
 
-    # The camera near the grip: hand height of an adult holding a long cane in front.
-    mount_forward_m: float = 0.30
-    mount_left_m: float = -0.12     # held in the right hand
-    mount_height_m: float = Field(0.85, gt=0.2, lt=2.0)
-    pitch_deg: float = Field(25.0, ge=-10, le=80)  # camera pitched down towards the floor
-    roll_deg: float = 0.0
     # The cane sweeps side to side while walking (two-point touch, about one arc per step).
     sweep_amplitude_deg: float = Field(22.0, ge=0, le=60)
     sweep_frequency_hz: float = Field(0.9, ge=0)
     # While turning in place the hand still wobbles a little.
     scan_wobble_deg: float = Field(3.0, ge=0)
     tilt_sway_deg: float = Field(2.5, ge=0)  # pitch/roll sway of the handle while walking
-    cane_reach_m: float = Field(1.1, gt=0)   # horizontal distance from the hand to the tip
 
 
 class ScanConfig(_Model):
@@ -146,3 +142,26 @@ class UserConfig(_Model):
     body_radius_m: float = Field(0.22, gt=0)
     contact_debounce_s: float = Field(0.7, ge=0)  # a contact held or repeated this soon is one
     step_s: float = Field(0.02, gt=0)             # integration step of the walk
+
+
+class RouteConfig(_Model):
+    """How a scripted walk along a venue's ``route`` goes (the generated floors' corridors)."""
+
+    speed_m_s: float = Field(0.8, gt=0)
+    turn_rate_deg_s: float = Field(60.0, gt=0)   # turning in place towards the next waypoint
+
+
+class SimConfig(_Model):
+    """The simulator's components, and how often a simulated walk delivers a frame."""
+
+    # Frames the simulated camera hands the loop per second. The D455 streams 30; the loop's
+    # figures do not change above 10 and simulation costs scale with it.
+    frame_rate_hz: float = Field(10.0, gt=0)
+    camera: CameraConfig = Field(default_factory=CameraConfig)
+    cane: CaneMotionConfig = Field(default_factory=CaneMotionConfig)
+    scan: ScanConfig = Field(default_factory=ScanConfig)
+    route: RouteConfig = Field(default_factory=RouteConfig)
+    odometry: OdometryConfig = Field(default_factory=OdometryConfig)
+    imu: ImuConfig = Field(default_factory=ImuConfig)
+    detector: DetectorConfig = Field(default_factory=DetectorConfig)
+    user: UserConfig = Field(default_factory=UserConfig)

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from seatcane_common.cane import CaneGeometry, hand_position
 from seatcane_common.transforms import R_BODY_OPTICAL, make_transform, rot_x, rot_y, rot_z
-from sim.config import CaneConfig, ScanConfig
+from sim.config import CaneMotionConfig, RouteConfig, ScanConfig
 
 Pose2 = tuple[float, float, float]
 
@@ -37,25 +38,22 @@ HELD_STILL = CaneState()
 class CaneMount:
     """Maps the user's floor pose and the cane's state to the camera pose."""
 
-    def __init__(self, config: CaneConfig | None = None) -> None:
-        self.config = config or CaneConfig()
+    def __init__(self, geometry: CaneGeometry | None = None,
+                 motion: CaneMotionConfig | None = None) -> None:
+        self.geometry = geometry or CaneGeometry()
+        self.motion = motion or CaneMotionConfig()
 
     def hand_position(self, user: Pose2) -> NDArray[np.float64]:
         """Where the camera (at the grip) is, in the venue frame."""
-        cfg = self.config
-        x, y, yaw = user
-        c, s = math.cos(yaw), math.sin(yaw)
-        return np.array([x + c * cfg.mount_forward_m - s * cfg.mount_left_m,
-                         y + s * cfg.mount_forward_m + c * cfg.mount_left_m,
-                         cfg.mount_height_m])
+        return hand_position(user, self.geometry)
 
     def camera_pose(self, user: Pose2, cane: CaneState = HELD_STILL) -> NDArray[np.float64]:
         """``T_venue_camera`` (optical frame) for a user pose and cane state."""
-        cfg = self.config
+        geometry = self.geometry
         rotation = (
             rot_z(user[2] + cane.sweep)
-            @ rot_y(math.radians(cfg.pitch_deg) + cane.pitch)
-            @ rot_x(math.radians(cfg.roll_deg) + cane.roll)
+            @ rot_y(math.radians(geometry.pitch_deg) + cane.pitch)
+            @ rot_x(math.radians(geometry.roll_deg) + cane.roll)
             @ R_BODY_OPTICAL
         )
         return make_transform(rotation, self.hand_position(user))
@@ -66,7 +64,7 @@ class CaneMount:
 
     def walking_cane(self, t: float, phase: float = 0.0) -> CaneState:
         """The cane's state at time t while walking: a side-to-side sweep, handle sway."""
-        cfg = self.config
+        cfg = self.motion
         omega = 2 * math.pi * cfg.sweep_frequency_hz
         sway = math.radians(cfg.tilt_sway_deg)
         return CaneState(
@@ -78,7 +76,7 @@ class CaneMount:
 
     def scanning_cane(self, t: float, phase: float = 0.0) -> CaneState:
         """The cane's state while the user turns in place: held forward, wobbling a little."""
-        wobble = math.radians(self.config.scan_wobble_deg)
+        wobble = math.radians(self.motion.scan_wobble_deg)
         return CaneState(
             sweep=wobble * math.sin(1.3 * t + phase),
             pitch=0.7 * wobble * math.sin(0.9 * t + 2.0 + phase),
@@ -89,7 +87,7 @@ class CaneMount:
         """Where the cane's tip touches the floor (venue frame)."""
         hand = self.hand_position(user)
         heading = user[2] + cane.sweep
-        reach = self.config.cane_reach_m
+        reach = self.geometry.tip_reach_m
         return (float(hand[0] + reach * math.cos(heading)),
                 float(hand[1] + reach * math.sin(heading)))
 
@@ -160,13 +158,15 @@ class RouteMotion:
 
     def __init__(self, start: Pose2, waypoints: list[tuple[float, float]],
                  mount: CaneMount | None = None, phase: float = 0.0,
-                 speed_m_s: float = 0.8, turn_rate_deg_s: float = 60.0) -> None:
+                 config: RouteConfig | None = None) -> None:
         self.mount = mount or CaneMount()
         self.phase = phase
+        config = config or RouteConfig()
+        speed_m_s = config.speed_m_s
         # Segments: (start time, duration, start pose, kind, amount).
         self._segments: list[tuple[float, float, Pose2, str, float]] = []
         t, pose = 0.0, start
-        turn_rate = math.radians(turn_rate_deg_s)
+        turn_rate = math.radians(config.turn_rate_deg_s)
         for wx, wy in waypoints:
             dx, dy = wx - pose[0], wy - pose[1]
             distance = math.hypot(dx, dy)

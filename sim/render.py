@@ -10,11 +10,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from seatcane_common.cane import CaneGeometry
 from sim.camera import CameraImage, SimCamera
-from sim.config import CameraConfig, CaneConfig
+from sim.config import CameraConfig
 from sim.errors import SimError
-from sim.geometry import LABELS, VenueScene
 from sim.kinematics import CaneMount
+from sim.scene import LABELS, VenueScene
 from sim.topdown import draw_plan
 from sim.venues.model import Venue
 
@@ -34,7 +35,7 @@ class RenderSummary:
 
 
 def render_venue(venue: Venue, out_dir: Path, *, seed: int = 0,
-                 camera: CameraConfig | None = None, cane: CaneConfig | None = None
+                 camera: CameraConfig | None = None, cane: CaneGeometry | None = None
                  ) -> tuple[RenderSummary, CameraImage]:
     """Render the view from the venue's start pose and write the four PNGs.
 
@@ -48,7 +49,7 @@ def render_venue(venue: Venue, out_dir: Path, *, seed: int = 0,
         raise SimError(f"cannot create output folder {out_dir}: {exc}") from exc
     rng = np.random.default_rng(seed)
     scene = VenueScene(venue)
-    sim_camera = SimCamera(scene, camera or CameraConfig(), rng)
+    sim_camera = SimCamera(scene, camera or CameraConfig(render_color=True), rng)
     mount = CaneMount(cane)
     image = sim_camera.render(mount.camera_pose(venue.start.pose))
     files = []

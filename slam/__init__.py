@@ -1,1 +1,4 @@
-"""The estimator: GTSAM factor graph of cane poses and object landmarks, and the occupancy grid."""
+"""The estimator, in four parts: the landmark factor graph of cane poses and objects
+(``slam.landmarks``), the occupancy grid from depth (``slam.grid``), RGB-D odometry for a
+camera without a tracking module (``slam.odometry``), and, apart from what runs on the cane,
+evaluation against ground truth (``slam.eval``) and public datasets (``slam.datasets``)."""

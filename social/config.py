@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
+
+from seatcane_common.config_base import FrozenModel
 
 
 class WindowMode(StrEnum):
@@ -19,10 +21,8 @@ class PolicyKind(StrEnum):
     COVERAGE = "coverage"  # also require the surroundings to have been seen
 
 
-class AnchorConfig(BaseModel):
+class AnchorConfig(FrozenModel):
     """Algorithm 1's parameters (the paper names them, not their values)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     n_rays: int = Field(72, ge=4)              # 5° apart
     window_size: int = Field(9, ge=1)          # 45°: a wall beside a chair fills a window
@@ -32,10 +32,8 @@ class AnchorConfig(BaseModel):
     window: WindowMode = WindowMode.PAPER
 
 
-class ProximityConfig(BaseModel):
+class ProximityConfig(FrozenModel):
     """Eq. 1 with Table I's constants."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     c_convenience: float = 1.0
     c_intimacy: float = -6.0
@@ -45,9 +43,19 @@ class ProximityConfig(BaseModel):
     min_distance_m: float = Field(0.3, gt=0)
 
 
-class SocialConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class CoverageConfig(FrozenModel):
+    """How much of the surroundings the scan has seen (``social.policy.coverage``)."""
 
+    radius_m: float = Field(3.0, gt=0)     # the surroundings: this far around the user
+    sectors: int = Field(72, ge=4)         # bearing sectors around the user (5° each)
+    # The share of a sector's samples that must be known for the sector to count as seen.
+    known_share: float = Field(0.5, gt=0, le=1)
+    # Sectors are sampled from this range out (the camera's blind zone, to ~0.6 m, is unknown
+    # in a real map and is outvoted by the rest of the sector).
+    min_range_m: float = Field(0.3, ge=0)
+
+
+class SocialConfig(FrozenModel):
     anchor: AnchorConfig = Field(default_factory=AnchorConfig)
     proximity: ProximityConfig = Field(default_factory=ProximityConfig)
     anchor_weight: float = Field(1.0, ge=0)     # the paper sums the two normalised scores 1:1
@@ -63,4 +71,4 @@ class SocialConfig(BaseModel):
     scan_timeout_s: float = Field(20.0, gt=0)   # user-selectable, as the paper suggests
     accept_score: float = 1.0                   # the paper's "satisfactory goal" threshold
     min_coverage: float = Field(0.9, ge=0, le=1)  # share of the 360° around the user seen
-    coverage_radius_m: float = Field(1.5, gt=0)
+    coverage: CoverageConfig = Field(default_factory=CoverageConfig)

@@ -11,26 +11,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
 from seatcane_common.grid import CellState, GridMap
-from social.config import PolicyKind, SocialConfig
+from social.config import CoverageConfig, PolicyKind, SocialConfig
 from social.scoring import Selection
 
-# Bearing sectors around the user, and the share of a sector's samples that must be known for
-# the sector to count as seen.
-COVERAGE_SECTORS = 72
-SECTOR_KNOWN_SHARE = 0.5
-# Sectors are sampled from this range out (the camera's blind zone, to ~0.6 m, is unknown in
-# a real map and is outvoted by the rest of the sector).
-COVERAGE_MIN_RANGE_M = 0.3
 
-
-def coverage(grid: GridMap, user: tuple[float, float, float], radius: float) -> float:
-    """Share of the bearing sectors around the user seen out to ``radius``."""
-    angles = 2 * math.pi * (np.arange(COVERAGE_SECTORS) + 0.5) / COVERAGE_SECTORS
-    ranges = np.arange(COVERAGE_MIN_RANGE_M, max(radius, COVERAGE_MIN_RANGE_M) + 1e-9,
+def coverage(grid: GridMap, user: tuple[float, float, float],
+             config: CoverageConfig | None = None) -> float:
+    """Share of the bearing sectors around the user seen out to ``config.radius_m``."""
+    config = config or CoverageConfig()
+    angles = 2 * math.pi * (np.arange(config.sectors) + 0.5) / config.sectors
+    ranges = np.arange(config.min_range_m, max(config.radius_m, config.min_range_m) + 1e-9,
                        grid.resolution)
     points = np.array(user[:2])[None, None, :] + ranges[None, :, None] * np.stack(
         [np.cos(angles), np.sin(angles)], axis=-1)[:, None, :]
@@ -38,14 +33,35 @@ def coverage(grid: GridMap, user: tuple[float, float, float], radius: float) -> 
     # A sector is seen when an obstacle was seen in it (what is behind a wall cannot be), or
     # when most of it is known.
     seen = (states == CellState.OCCUPIED).any(axis=1) | \
-        ((states != CellState.UNKNOWN).mean(axis=1) >= SECTOR_KNOWN_SHARE)
+        ((states != CellState.UNKNOWN).mean(axis=1) >= config.known_share)
     return float(np.mean(seen))
+
+
+class DecisionReason(StrEnum):
+    """Why the policy keeps scanning or goes."""
+
+    NO_SEAT_YET = "no seat yet"
+    TIMED_OUT_NO_SEAT = "time-out: no seat found"
+    GOOD_SEAT = "a seat passes the score threshold"
+    GOOD_SEAT_SURROUNDINGS_SEEN = "a good seat, and the surroundings seen"
+    TIMED_OUT_BEST_SO_FAR = "time-out: the best seat so far"
+    LOOKING_FOR_BETTER = "scanning for a better seat"
+    SURROUNDINGS_UNSEEN = "scanning: the surroundings not yet seen"
 
 
 @dataclass(frozen=True)
 class Decision:
     go: bool
-    reason: str
+    reason: DecisionReason
+    coverage: float          # the share of the surroundings seen when it was taken
+
+    @property
+    def timed_out(self) -> bool:
+        return self.reason in (DecisionReason.TIMED_OUT_NO_SEAT,
+                               DecisionReason.TIMED_OUT_BEST_SO_FAR)
+
+    def __str__(self) -> str:
+        return f"{self.reason.value} ({self.coverage:.0%} of the surroundings seen)"
 
 
 def decide(selection: Selection, elapsed_s: float, seen: float,
@@ -54,16 +70,18 @@ def decide(selection: Selection, elapsed_s: float, seen: float,
     config = config or SocialConfig()
     best = selection.ranking[0].score if selection.chosen is not None else None
     timed_out = elapsed_s >= config.scan_timeout_s
+    reason = DecisionReason
     if selection.chosen is None:
-        return Decision(False, "time-out: no seat found" if timed_out else "no seat yet")
+        return Decision(False, reason.TIMED_OUT_NO_SEAT if timed_out else reason.NO_SEAT_YET,
+                        seen)
     good = best is not None and best >= config.accept_score
     if config.policy is PolicyKind.PAPER:
         if good:
-            return Decision(True, "a seat passes the score threshold")
-        return Decision(timed_out, "time-out: the best seat so far" if timed_out
-                        else "scanning for a better seat")
+            return Decision(True, reason.GOOD_SEAT, seen)
+        return Decision(timed_out, reason.TIMED_OUT_BEST_SO_FAR if timed_out
+                        else reason.LOOKING_FOR_BETTER, seen)
     if good and seen >= config.min_coverage:
-        return Decision(True, f"a good seat, and {seen:.0%} of the surroundings seen")
+        return Decision(True, reason.GOOD_SEAT_SURROUNDINGS_SEEN, seen)
     if timed_out:
-        return Decision(True, "time-out: the best seat so far")
-    return Decision(False, f"scanning: {seen:.0%} of the surroundings seen")
+        return Decision(True, reason.TIMED_OUT_BEST_SO_FAR, seen)
+    return Decision(False, reason.SURROUNDINGS_UNSEEN, seen)

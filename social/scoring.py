@@ -24,30 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seatcane_common.grid import CellState, GridMap
+from semantics.roles import ClassRole, role_of
 from social.config import AnchorConfig, ProximityConfig, SocialConfig, WindowMode
-
-
-class Role(StrEnum):
-    SEAT = "seat"
-    HUMAN = "human"
-    OCCUPIED = "occupied"   # belongings: a sign the seat near them has an owner
-    SUCCESS = "success"     # tables: where seats are chosen
-    OBSTACLE = "obstacle"
-
-
-# The paper's classes by role (the semantics stage will own the configurable taxonomy).
-DEFAULT_ROLES: dict[str, Role] = {
-    "chair": Role.SEAT, "couch": Role.SEAT, "bench": Role.SEAT,
-    "person": Role.HUMAN,
-    "backpack": Role.OCCUPIED, "handbag": Role.OCCUPIED, "suitcase": Role.OCCUPIED,
-    "laptop": Role.OCCUPIED, "cell phone": Role.OCCUPIED, "cup": Role.OCCUPIED,
-    "book": Role.OCCUPIED,
-    "dining table": Role.SUCCESS,
-}
-
-
-def role_of(cls: str) -> Role:
-    return DEFAULT_ROLES.get(cls, Role.OBSTACLE)
 
 
 @dataclass(frozen=True)
@@ -60,11 +38,13 @@ class MapObject:
     yaw: float | None = None                    # the direction a seat faces, if known
     covariance: NDArray[np.float64] | None = None  # 2×2 position covariance (m²)
     observations: int = 1_000_000               # ground truth: seen "always"
-    role: Role | None = None
+    role: ClassRole | None = None               # None: the default taxonomy's for its class
 
     @property
-    def kind(self) -> Role:
-        return self.role if self.role is not None else role_of(self.cls)
+    def kind(self) -> ClassRole:
+        if self.role is not None:
+            return self.role
+        return role_of(self.cls) or ClassRole.OBSTACLE
 
 
 # --- anchor score (Algorithm 1) -------------------------------------------------------------
@@ -184,10 +164,10 @@ def availability(seat: MapObject, objects: Sequence[MapObject],
     config = config or SocialConfig()
     here = np.array(seat.position)
     for obj in objects:
-        if obj.id == seat.id or obj.kind not in (Role.HUMAN, Role.OCCUPIED):
+        if obj.id == seat.id or obj.kind not in (ClassRole.HUMAN, ClassRole.OCCUPIED):
             continue
         if np.linalg.norm(np.array(obj.position) - here) <= config.taken_radius_m:
-            return Verdict.TAKEN_BY_PERSON if obj.kind is Role.HUMAN else \
+            return Verdict.TAKEN_BY_PERSON if obj.kind is ClassRole.HUMAN else \
                 Verdict.TAKEN_BY_BELONGING
     if seat.observations < config.min_observations:
         return Verdict.TOO_FEW_SIGHTINGS
@@ -237,7 +217,7 @@ def _without_people(grid: GridMap, objects: Sequence[MapObject], config: SocialC
     """The grid with the mapped people's cells cleared, for the anchor rays: a stranger is a
     reason not to sit there (the intimacy term), never an anchor that gives privacy, as a
     wall or a table does. (Beyond the paper, whose anchor rays see people as obstacles.)"""
-    people = [obj.position for obj in objects if obj.kind is Role.HUMAN]
+    people = [obj.position for obj in objects if obj.kind is ClassRole.HUMAN]
     if not people:
         return grid
     states = grid.states.copy()
@@ -261,7 +241,7 @@ def score_seats(grid: GridMap, objects: Sequence[MapObject], user: tuple[float, 
                 config: SocialConfig | None = None) -> Selection:
     """Score every seat of the map and choose the best available one."""
     config = config or SocialConfig()
-    seats = [obj for obj in objects if obj.kind is Role.SEAT]
+    seats = [obj for obj in objects if obj.kind is ClassRole.SEAT]
     if not seats:
         return Selection(None, [], "no seat in the map")
     positions = np.array([seat.position for seat in seats])
@@ -271,13 +251,13 @@ def score_seats(grid: GridMap, objects: Sequence[MapObject], user: tuple[float, 
                              config.anchor.window)
     anchors = shares(counters)
 
-    def of(role: Role) -> NDArray[np.float64]:
+    def of(role: ClassRole) -> NDArray[np.float64]:
         points = [obj.position for obj in objects if obj.kind is role]
         return np.array(points, dtype=np.float64).reshape(-1, 2)
 
-    humans, belongings, tables = of(Role.HUMAN), of(Role.OCCUPIED), of(Role.SUCCESS)
+    humans, belongings, tables = of(ClassRole.HUMAN), of(ClassRole.OCCUPIED), of(ClassRole.SUCCESS)
     user_xy = np.array(user[:2])
-    sitters = [obj for obj in objects if obj.kind in (Role.HUMAN, Role.OCCUPIED)]
+    sitters = [obj for obj in objects if obj.kind in (ClassRole.HUMAN, ClassRole.OCCUPIED)]
     verdicts = [availability(seat, _near(seat, sitters, config.taken_radius_m), config)
                 for seat in seats]
     terms = [proximity(np.array(seat.position), user_xy, humans, belongings, tables,

@@ -17,13 +17,13 @@ import numpy as np
 
 from experiments.bench.pinning import pin_to_one_core
 from sim.camera import SimCamera
-from sim.geometry import VenueScene
 from sim.groundtruth import rasterize_venue
 from sim.kinematics import ScanMotion
+from sim.scene import VenueScene
 from sim.venues import load_venue
-from slam.config import GridConfig
-from slam.grid_metrics import grid_metrics
-from slam.mapping import GridMapper
+from slam.eval.grid_metrics import grid_metrics
+from slam.grid.config import GridConfig
+from slam.grid.mapping import GridMapper
 
 
 def main() -> None:

@@ -45,7 +45,7 @@ def _scenarios() -> list[tuple[str, Venue, np.ndarray, np.ndarray]]:
         seat = venue.object(venue.expected_preferred[0])
         start = np.array(venue.start.pose[:2])
         goal = approach_candidates(cspace, np.array(seat.position), seat.footprint_radius(),
-                                   start, config.cane_reach_m, seat.yaw)[0]
+                                   start, config.seat_reach_m, seat.yaw)[0]
         out.append((name, venue, start, goal))
     out.append(("course", parse_venue(COURSE), np.array([1.0, 0.8]), np.array([1.0, 5.2])))
     cafe = generate_from_spec("cafe:size=100,seed=1")
@@ -56,7 +56,7 @@ def _scenarios() -> list[tuple[str, Venue, np.ndarray, np.ndarray]]:
         if seat.id in cafe.occupied_seats():
             continue
         candidates = approach_candidates(cspace, np.array(seat.position),
-                                         seat.footprint_radius(), start, config.cane_reach_m,
+                                         seat.footprint_radius(), start, config.seat_reach_m,
                                          seat.yaw)
         if candidates and (best is None or
                            np.linalg.norm(candidates[0] - start) > best[0]):

@@ -18,8 +18,8 @@ import numpy as np
 from experiments.bench.pinning import pin_to_one_core
 from sim.camera import SimCamera
 from sim.config import CameraConfig, RenderMode
-from sim.geometry import VenueScene
 from sim.kinematics import ScanMotion
+from sim.scene import VenueScene
 from sim.venues import load_venue
 
 

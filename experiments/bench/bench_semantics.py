@@ -20,8 +20,8 @@ from semantics.opencv_backend import OpenCvYoloxDetector
 from semantics.projection import project_all
 from sim.camera import SimCamera
 from sim.detector import SimulatedDetector
-from sim.geometry import VenueScene
 from sim.kinematics import CaneMount
+from sim.scene import VenueScene
 from sim.venues import load_venue
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "detector"

@@ -18,12 +18,13 @@ from collections import defaultdict
 
 import numpy as np
 
-import slam.object_slam as object_slam
+import slam.landmarks.object_slam as object_slam
 from experiments.bench.pinning import pin_to_one_core
 from seatcane.config import load_config
+from seatcane.runners.sim_session import run_simulated_session
 from seatcane.session import Session
-from seatcane.session_run import run_simulated_session
 from seatcane.speech import TextSpeaker
+from slam.landmarks.planar import PlanarFrame
 
 
 def main() -> None:
@@ -47,7 +48,7 @@ def main() -> None:
 
     original_slam = object_slam.ObjectSlam.step
 
-    def slam_step(self: object_slam.ObjectSlam, frame: object_slam.PlanarFrame) -> None:
+    def slam_step(self: object_slam.ObjectSlam, frame: PlanarFrame) -> None:
         begin = time.perf_counter()
         original_slam(self, frame)
         slam_ms.append((time.perf_counter() - begin) * 1e3)

@@ -20,9 +20,9 @@ import numpy as np
 
 from experiments.bench.pinning import pin_to_one_core
 from seatcane_common.transforms import between_pose2, compose_pose2
-from slam.backend_config import BackendConfig, OdometryNoise
-from slam.object_slam import ObjectSlam, PlanarFrame
-from slam.planar import PlanarObservation
+from slam.landmarks.config import OdometryNoise, SlamConfig
+from slam.landmarks.object_slam import ObjectSlam
+from slam.landmarks.planar import PlanarFrame, PlanarObservation
 
 SIGMA_M = 0.05
 A_M, B_M = 80.0, 50.0   # the walkway's half axes: one lap ≈ 414 m
@@ -41,7 +41,7 @@ def main() -> None:
                               (B_M + radius) * np.sin(angles)])
     # The odometry here has no heading-rate bias (and the time stamps, 3 s apart, would make
     # a modelled one look enormous).
-    slam = ObjectSlam(BackendConfig(odometry=OdometryNoise(yaw_bias_sigma_rad_per_s=0.0)))
+    slam = ObjectSlam(SlamConfig(odometry=OdometryNoise(yaw_bias_sigma_rad_per_s=0.0)))
     truth = (A_M, 0.0, math.pi / 2)
     odometry = truth
     times, isam_times = [], []
@@ -55,12 +55,12 @@ def main() -> None:
         noisy = (step[0] * (1 + rng.normal(0, 0.01)), step[1] + rng.normal(0, 0.005),
                  step[2] + rng.normal(0, 0.003))
         odometry, truth = compose_pose2(odometry, noisy), new_truth
-        observations = []
+        observations: list[PlanarObservation] = []
         for index in np.flatnonzero(np.hypot(*(chairs - np.array(truth[:2])).T) < 4.0):
             local = between_pose2(truth, (float(chairs[index, 0]), float(chairs[index, 1]), 0.0))
             xy = np.array(local[:2]) + rng.normal(0, SIGMA_M, 2)
             observations.append(PlanarObservation("chair", xy, np.eye(2) * SIGMA_M**2, "seat",
-                                                  true_object_id=str(index)))
+                                                  observation_id=len(observations)))
         # One keyframe per step: the time jumps past the keyframe interval.
         frame = PlanarFrame(3.0 * k, odometry, observations)
         begin = time.perf_counter()

@@ -18,7 +18,7 @@ identical planar frames (``seatcane.slam_run.run_slam``).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from experiments.studies import output
+from experiments.studies.config import AssociationDesign
 from experiments.studies.runner import Row, StudyError, Trial, trial_seed
 from sim.config import OdometryConfig
 
@@ -39,38 +40,39 @@ class Knob(StrEnum):
     DRIFT = "drift"
 
 
-DEFAULT_VALUES: dict[Knob, tuple[float, ...]] = {
-    Knob.MISS_RATE: (0.0, 0.1, 0.2, 0.35, 0.5),
-    Knob.FALSE_POSITIVE_RATE: (0.0, 0.2, 0.5, 1.0, 2.0),
-    Knob.CELL: (4.0, 3.2, 2.6, 2.3),
-    Knob.DRIFT: (0.5, 1.0, 2.0, 4.0, 8.0),
-}
 KNOB_LABELS = {Knob.MISS_RATE: "detector miss rate",
                Knob.FALSE_POSITIVE_RATE: "false positives per frame",
                Knob.CELL: "seats per m² (café table spacing)",
                Knob.DRIFT: "odometry drift (× the T265-like default)"}
-# The figures each backend is scored on (seatcane.slam_run._figures).
+# The figures each backend is scored on (seatcane.runners.slam_walk.figures).
 METRICS = ("association_precision", "association_recall", "duplicate_landmarks",
            "missed_landmarks", "landmark_rmse_m", "seat_rmse_m")
-DEFAULT_SEEDS = 3      # café layouts per knob value
-DEFAULT_TABLES = 6
 BACKENDS = {"ours": "factor graph (ours)", "baseline_ekf": "EKF baseline (paper)"}
 CSV_COLUMNS = ("key", "knob", "value", "repeat", "seed", "status", "seats_per_m2",
                *(f"{b}_{m}" for b in BACKENDS for m in METRICS), "error")
 
 
-def association_trials(*, knobs: Mapping[Knob, Sequence[float]] | None = None,
-                       seeds: int = DEFAULT_SEEDS, tables: int = DEFAULT_TABLES,
-                       walk: bool = True, seed: int = 0
+def knobs_of(design: AssociationDesign) -> dict[Knob, tuple[float, ...]]:
+    """The design's knobs, each named as a :class:`Knob` (an unknown name is an error)."""
+    knobs = {}
+    for name, values in design.knobs.items():
+        try:
+            knobs[Knob(name)] = tuple(values)
+        except ValueError:
+            raise StudyError(f"unknown knob {name!r} (knobs: "
+                             f"{', '.join(k.value for k in Knob)})") from None
+    return knobs
+
+
+def association_trials(design: AssociationDesign | None = None, seed: int = 0
                        ) -> list[Trial]:
     """The sweep's design: a trial per knob × value × repeat."""
-    if seeds < 1 or tables < 1:
-        raise StudyError("an association sweep needs at least one seed and one table")
-    knobs = knobs or DEFAULT_VALUES
+    design = design or AssociationDesign()
+    tables, walk = design.tables, design.walk
     trials = []
-    for knob, values in knobs.items():
+    for knob, values in knobs_of(design).items():
         for value in values:
-            for repeat in range(seeds):
+            for repeat in range(design.seeds):
                 key = f"{Knob(knob).value}={value:g}/cafe{tables}{'-walk' if walk else ''}" \
                       f"/r{repeat}"
                 trials.append(Trial(STUDY, key, trial_seed(seed, key), {
@@ -89,8 +91,9 @@ def venue_spec(params: Mapping[str, Any]) -> str:
 
 def run_association_trial(trial: Trial) -> dict[str, Any]:
     """One café, both backends, on a worker."""
-    from seatcane.slam_run import run_slam
-    from sim.config import DetectorConfig
+    from seatcane.config import SeatcaneConfig, with_simulation
+    from seatcane.runners.slam_walk import run_slam
+    from sim.config import DetectorConfig, SimConfig
     from sim.venues import load_venue
 
     p = trial.params
@@ -104,8 +107,9 @@ def run_association_trial(trial: Trial) -> dict[str, Any]:
     elif knob is Knob.DRIFT:
         odometry = scaled_odometry(odometry, value)
     venue = load_venue(venue_spec(p))
-    run = run_slam(venue, seed=trial.seed, detector=detector, odometry=odometry,
-                   walk_route=bool(p["walk"]))
+    config = with_simulation(SeatcaneConfig(seed=trial.seed),
+                             SimConfig(detector=detector, odometry=odometry))
+    run = run_slam(venue, config, walk_route=bool(p["walk"]))
     return {"venue": venue.name, "seats": len(venue.seats()),
             "seats_per_m2": round(len(venue.seats()) / venue.outline().area, 4),
             "frames": run.frames, "ours": run.ours, "baseline_ekf": run.baseline_ekf,

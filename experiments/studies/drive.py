@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 import json
 import logging
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,6 +20,7 @@ from typing import Any
 import yaml
 
 from experiments.studies import association, pilot, venues
+from experiments.studies.config import AssociationDesign, PilotDesign, VenueDesign
 from experiments.studies.runner import (
     Row,
     RunOptions,
@@ -27,7 +28,7 @@ from experiments.studies.runner import (
     StudyProgress,
     run_trials,
 )
-from seatcane.config import SeatcaneConfig
+from seatcane.config import SeatcaneConfig, resolve_simulation
 
 log = logging.getLogger(__name__)
 
@@ -55,19 +56,16 @@ def _write_design(settings: Mapping[str, Any], out_dir: Path) -> Path:
     return path
 
 
-def run_pilot_study(config: SeatcaneConfig, out_dir: Path, *,
-                    users: int = pilot.DEFAULT_USERS, seeds: int = pilot.DEFAULT_SEEDS,
-                    seed: int = 0, rooms: Sequence[str] = pilot.ROOMS,
+def run_pilot_study(config: SeatcaneConfig, out_dir: Path,
+                    design: PilotDesign | None = None, *, seed: int = 0,
                     json_path: Path | None = None, options: RunOptions | None = None,
                     progress: Callable[[StudyProgress], None] | None = None) -> StudyOutput:
-    unknown = sorted(set(rooms) - set(pilot.ROOMS))
-    if unknown:
-        raise StudyError(f"the pilot's rooms are {', '.join(pilot.ROOMS)}: not {unknown}")
-    trials = pilot.pilot_trials(config, users=users, seeds=seeds, seed=seed, rooms=rooms)
+    design = design or PilotDesign()
+    config = resolve_simulation(config)
+    trials = pilot.pilot_trials(config, design, seed)
     function = functools.partial(pilot.run_pilot_trial, config.model_dump(mode="json"))
     rows = run_trials(function, trials, out_dir / RESULTS_FILE, options, progress)
-    files = [_write_design({"study": pilot.STUDY, "users": users, "seeds": seeds,
-                            "seed": seed, "rooms": list(rooms),
+    files = [_write_design({"study": pilot.STUDY, "seed": seed, **design.model_dump(mode="json"),
                             "config": config.model_dump(mode="json")}, out_dir)]
     data = pilot.report(rows, pilot.participants_of(trials))
     files.append(out_dir / RESULTS_FILE)
@@ -77,21 +75,17 @@ def run_pilot_study(config: SeatcaneConfig, out_dir: Path, *,
     return StudyOutput(data, pilot.table(data), rows, files)
 
 
-def run_association_study(out_dir: Path, *, knobs: Mapping[association.Knob, Sequence[float]]
-                          | None = None, seeds: int = association.DEFAULT_SEEDS,
-                          tables: int = association.DEFAULT_TABLES, walk: bool = True,
+def run_association_study(out_dir: Path, design: AssociationDesign | None = None, *,
                           seed: int = 0, json_path: Path | None = None,
                           options: RunOptions | None = None,
                           progress: Callable[[StudyProgress], None] | None = None
                           ) -> StudyOutput:
-    knobs = knobs or association.DEFAULT_VALUES
-    trials = association.association_trials(knobs=knobs, seeds=seeds, tables=tables,
-                                            walk=walk, seed=seed)
+    design = design or AssociationDesign()
+    trials = association.association_trials(design, seed)
     rows = run_trials(association.run_association_trial, trials, out_dir / RESULTS_FILE,
                       options, progress)
-    files = [_write_design({"study": association.STUDY, "seeds": seeds, "tables": tables,
-                            "walk": walk, "seed": seed,
-                            "knobs": {str(k): list(v) for k, v in knobs.items()}}, out_dir)]
+    files = [_write_design({"study": association.STUDY, "seed": seed,
+                            **design.model_dump(mode="json")}, out_dir)]
     data = association.report(rows)
     files.append(out_dir / RESULTS_FILE)
     files.append(_write_json(data, json_path or out_dir / "association.json"))
@@ -100,21 +94,17 @@ def run_association_study(out_dir: Path, *, knobs: Mapping[association.Knob, Seq
     return StudyOutput(data, association.table(data), rows, files)
 
 
-def run_venue_study(out_dir: Path, *, venue_families: Sequence[str] = venues.DEFAULT_VENUES,
-                    seeds: int = venues.DEFAULT_SEEDS, seed: int = 0,
-                    yaw_bias_deg_s: float = venues.DEFAULT_YAW_BIAS_DEG_S,
-                    scale_sigma: float = venues.DEFAULT_SCALE_SIGMA,
+def run_venue_study(out_dir: Path, design: VenueDesign | None = None, *, seed: int = 0,
                     json_path: Path | None = None, options: RunOptions | None = None,
                     progress: Callable[[StudyProgress], None] | None = None) -> StudyOutput:
-    for family in venue_families:   # a bad venue fails here, not in every trial
+    design = design or VenueDesign()
+    for family in design.venues:   # a bad venue fails here, not in every trial
         _check_walkable(venues.venue_spec({"venue": family, "repeat": 0}))
-    trials = venues.venue_trials(venues=venue_families, seeds=seeds, seed=seed,
-                                 yaw_bias_deg_s=yaw_bias_deg_s, scale_sigma=scale_sigma)
+    trials = venues.venue_trials(design, seed)
     rows = run_trials(venues.run_venue_trial, trials, out_dir / RESULTS_FILE, options,
                       progress)
-    files = [_write_design({"study": venues.STUDY, "venues": list(venue_families),
-                            "seeds": seeds, "seed": seed, "yaw_bias_deg_s": yaw_bias_deg_s,
-                            "scale_sigma": scale_sigma}, out_dir)]
+    files = [_write_design({"study": venues.STUDY, "seed": seed,
+                            **design.model_dump(mode="json")}, out_dir)]
     data = venues.report(rows)
     files.append(out_dir / RESULTS_FILE)
     files.append(_write_json(data, json_path or out_dir / "venues.json"))

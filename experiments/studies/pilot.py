@@ -5,7 +5,8 @@ overview on and off — in a random order, each starting in the grey start area 
 orientation, scanning by turning in place, then walking by the haptic codes, with a 2.5 min
 cut-off. Each participant has their own walking speed, turning speed (when told to turn, and
 while scanning), reaction delay to a new code and veer (heading noise), drawn once per
-participant from the ranges below. ``seeds`` > 1 repeats each scenario with other noise.
+participant from the design's ranges (``experiments.studies.config.ParticipantRanges``).
+``seeds`` > 1 repeats each scenario with other noise.
 
 What is measured, as the paper measures it:
 
@@ -29,30 +30,18 @@ walk, so on/off differ by their noise only. The paper saw its users do better wi
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from experiments.studies import output
+from experiments.studies.config import PAPER_ROOMS, ParticipantRanges, PilotDesign
 from experiments.studies.runner import Row, StudyError, Trial, config_digest, trial_seed
-from seatcane.config import SeatcaneConfig
+from seatcane.config import SeatcaneConfig, resolve_simulation
 from seatcane.session import SessionState
 
 STUDY = "pilot"
-ROOMS = ("room1", "room2", "room3")
-DEFAULT_USERS = 6      # the paper's n
-DEFAULT_SEEDS = 1      # each scenario once, as in the paper
-
-# Per-participant ranges (uniform). Blindfolded novices walk slower than the 0.7 m/s of a
-# guided gait (PERF.md 6a); reactions to a tactile cue take 0.2–1 s (6d); the veer brackets
-# the simulator's default 4°/√s; the scan turn brackets the 30°/s the default scan assumes.
-WALKING_SPEED_M_S = (0.45, 0.85)
-TURN_RATE_DEG_S = (40.0, 80.0)
-REACTION_DELAY_S = (0.3, 1.0)
-HEADING_NOISE_DEG_PER_SQRT_S = (2.0, 6.0)
-SCAN_TURN_RATE_DEG_S = (20.0, 40.0)
 
 # The paper's figures (Sec. VI-C): n = 6 participants × 6 scenarios. Fig. 7 plots the mean
 # contacts per scenario without printing them ("often ... not a single collision").
@@ -72,38 +61,44 @@ SCENARIO_COLUMNS = ("key", "user", "room", "verbal", "order", "seed", "status",
                     "final_state", "error")
 
 
-def draw_participant(rng: np.random.Generator) -> dict[str, float]:
+def draw_participant(rng: np.random.Generator, ranges: ParticipantRanges | None = None
+                     ) -> dict[str, float]:
     """One simulated participant's abilities."""
+    ranges = ranges or ParticipantRanges()
+
     def uniform(bounds: tuple[float, float]) -> float:
         return round(float(rng.uniform(*bounds)), 3)
 
-    return {"walking_speed_m_s": uniform(WALKING_SPEED_M_S),
-            "turn_rate_deg_s": uniform(TURN_RATE_DEG_S),
-            "reaction_delay_s": uniform(REACTION_DELAY_S),
-            "heading_noise_deg_per_sqrt_s": uniform(HEADING_NOISE_DEG_PER_SQRT_S),
-            "scan_turn_rate_deg_s": uniform(SCAN_TURN_RATE_DEG_S)}
+    return {"walking_speed_m_s": uniform(ranges.walking_speed_m_s),
+            "turn_rate_deg_s": uniform(ranges.turn_rate_deg_s),
+            "reaction_delay_s": uniform(ranges.reaction_delay_s),
+            "heading_noise_deg_per_sqrt_s": uniform(ranges.heading_noise_deg_per_sqrt_s),
+            "scan_turn_rate_deg_s": uniform(ranges.scan_turn_rate_deg_s)}
 
 
-def pilot_trials(config: SeatcaneConfig, *, users: int = DEFAULT_USERS,
-                 seeds: int = DEFAULT_SEEDS, seed: int = 0,
-                 rooms: Sequence[str] = ROOMS) -> list[Trial]:
+def pilot_trials(config: SeatcaneConfig, design: PilotDesign | None = None, seed: int = 0
+                 ) -> list[Trial]:
     """The study's design: a trial per participant × room × verbal condition × repeat. Keys and
     seeds do not depend on which rooms or how many participants are asked for, so a smaller
     study's trials are the same trials as a larger one's."""
-    if users < 1 or seeds < 1:
-        raise StudyError("a pilot study needs at least one user and one seed")
-    digest = config_digest(config.model_dump(mode="json"))
+    design = design or PilotDesign()
+    unknown = sorted(set(design.rooms) - set(PAPER_ROOMS))
+    if unknown:
+        raise StudyError(f"the pilot's rooms are {', '.join(PAPER_ROOMS)}: not {unknown}")
+    rooms = design.rooms
+    digest = config_digest(resolve_simulation(config).model_dump(mode="json"))
     trials = []
-    for user in range(1, users + 1):
-        participant = draw_participant(np.random.default_rng(trial_seed(seed, f"u{user:02d}")))
-        scenarios = [(room, verbal) for room in ROOMS for verbal in (True, False)]
+    for user in range(1, design.users + 1):
+        participant = draw_participant(np.random.default_rng(trial_seed(seed, f"u{user:02d}")),
+                                       design.participants)
+        scenarios = [(room, verbal) for room in PAPER_ROOMS for verbal in (True, False)]
         order_rng = np.random.default_rng(trial_seed(seed, f"u{user:02d}/order"))
         order = {s: k + 1 for k, s in enumerate(
             scenarios[i] for i in order_rng.permutation(len(scenarios)))}
         for room, verbal in sorted(scenarios, key=order.__getitem__):
             if room not in rooms:
                 continue
-            for repeat in range(seeds):
+            for repeat in range(design.seeds):
                 key = f"u{user:02d}/{room}/{'verbal' if verbal else 'silent'}/r{repeat}"
                 trials.append(Trial(STUDY, key, trial_seed(seed, key), {
                     "user": user, "room": room, "verbal": verbal, "order": order[room, verbal],
@@ -115,7 +110,7 @@ def trial_config(config: SeatcaneConfig, trial: Trial) -> SeatcaneConfig:
     """The session's configuration for one trial."""
     p = trial.params
     person = p["participant"]
-    data = config.model_dump(mode="json")
+    data = resolve_simulation(config).model_dump(mode="json")
     data["venue"] = p["room"]
     data["seed"] = trial.seed
     data["session"].update(verbal_overview=p["verbal"], speech=False)
@@ -133,7 +128,7 @@ def trial_config(config: SeatcaneConfig, trial: Trial) -> SeatcaneConfig:
 def run_pilot_trial(config_data: dict[str, Any], trial: Trial) -> dict[str, Any]:
     """One scenario (on a worker): the session on the simulated room, walked by the trial's
     participant."""
-    from seatcane.session_run import run_simulated_session
+    from seatcane.runners.sim_session import run_simulated_session
     from sim.venues import load_venue
 
     config = trial_config(SeatcaneConfig.model_validate(config_data), trial)

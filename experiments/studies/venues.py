@@ -3,9 +3,9 @@ the walls), with and without loop closure — ATE, landmark RMSE, and the step t
 graph grows.
 
 The odometry is the drifting one that loop closure is for: RGB-D odometry without an IMU,
-whose heading wanders (a yaw-rate bias of ``yaw_bias_deg_s``, σ) with a small scale error, and
-the backend is told so (as ``experiments/floor_loop.py``). Each trial scans at the start, then
-walks the venue's loop once; the odometry ATE is the same walk's dead reckoning.
+whose heading wanders with a small scale error, the backend told so — the design's
+``RgbdOdometryProfile``, as ``experiments/floor_loop.py`` walks it. Each trial scans at the
+start, then walks the venue's loop once; the odometry ATE is the same walk's dead reckoning.
 """
 
 from __future__ import annotations
@@ -19,36 +19,24 @@ from typing import Any
 import numpy as np
 
 from experiments.studies import output
+from experiments.studies.config import RgbdOdometryProfile, VenueDesign
 from experiments.studies.runner import Row, StudyError, Trial, trial_seed
 
 STUDY = "venues"
-DEFAULT_VENUES = ("floor:size=2", "floor:size=3", "floor:size=4", "cafe:size=8,loop=1",
-                  "cafe:size=16,loop=1")
-DEFAULT_SEEDS = 2      # layouts per venue
-DEFAULT_YAW_BIAS_DEG_S = 0.3
-DEFAULT_SCALE_SIGMA = 0.005
-# The backend's odometry model for that drift (floor_loop's): 4 % of distance, 0.5°/√s.
-BACKEND_TRANSLATION_SIGMA_PER_M = 0.04
-BACKEND_YAW_SIGMA_DEG_PER_SQRT_S = 0.5
-KEYFRAME_BIN = 25      # the step time's curve: the median over this many keyframes
 CSV_COLUMNS = ("key", "venue", "loop_closure", "repeat", "seed", "status", "keyframes",
                "ate_rmse_m", "odometry_ate_rmse_m", "landmark_rmse_m", "seat_rmse_m",
                "loop_closures", "association_precision", "duplicate_landmarks", "step_p50_ms",
                "step_p99_ms", "error")
 
 
-def venue_trials(*, venues: Sequence[str] = DEFAULT_VENUES, seeds: int = DEFAULT_SEEDS,
-                 seed: int = 0,
-                 yaw_bias_deg_s: float = DEFAULT_YAW_BIAS_DEG_S,
-                 scale_sigma: float = DEFAULT_SCALE_SIGMA) -> list[Trial]:
+def venue_trials(design: VenueDesign | None = None, seed: int = 0) -> list[Trial]:
     """A trial per venue × loop closure on/off × repeat (the repeat is the layout's seed)."""
-    if seeds < 1:
-        raise StudyError("a venue study needs at least one seed")
+    design = design or VenueDesign()
     trials = []
-    for family in venues:
+    for family in design.venues:
         if "seed=" in family:
             raise StudyError(f"{family}: give venues without a seed (the repeats set it)")
-        for repeat in range(seeds):
+        for repeat in range(design.seeds):
             # With and without loop closure share the seed: the same odometry, the same
             # detections — a paired comparison.
             paired = trial_seed(seed, f"{family}/r{repeat}")
@@ -56,7 +44,8 @@ def venue_trials(*, venues: Sequence[str] = DEFAULT_VENUES, seeds: int = DEFAULT
                 key = f"{family}/{'lc' if closure else 'no-lc'}/r{repeat}"
                 trials.append(Trial(STUDY, key, paired, {
                     "venue": family, "loop_closure": closure, "repeat": repeat,
-                    "yaw_bias_deg_s": yaw_bias_deg_s, "scale_sigma": scale_sigma}))
+                    "odometry": design.odometry.model_dump(),
+                    "keyframe_bin": design.keyframe_bin}))
     return trials
 
 
@@ -68,29 +57,28 @@ def venue_spec(params: Mapping[str, Any]) -> str:
 
 def run_venue_trial(trial: Trial) -> dict[str, Any]:
     """One venue walked once, on a worker."""
-    from seatcane.slam_run import run_slam
-    from sim.config import OdometryConfig
+    from seatcane.config import SeatcaneConfig, with_simulation
+    from seatcane.runners.slam_walk import run_slam
+    from sim.config import SimConfig
     from sim.venues import load_venue
-    from slam.backend_config import BackendConfig, LoopClosureConfig, OdometryNoise
+    from slam.landmarks.config import LoopClosureConfig, SlamConfig
 
     p = trial.params
     venue = load_venue(venue_spec(p))
     if not venue.route:
         raise StudyError(f"{venue.name} has no walking route: a venue study walks a loop "
                          "(a café needs loop=1)")
-    odometry = OdometryConfig(yaw_bias_sigma_deg_s=p["yaw_bias_deg_s"],
-                              scale_error_sigma=p["scale_sigma"])
-    noise = OdometryNoise(translation_sigma_per_m=BACKEND_TRANSLATION_SIGMA_PER_M,
-                          yaw_sigma_rad_per_s=math.radians(BACKEND_YAW_SIGMA_DEG_PER_SQRT_S),
-                          yaw_bias_sigma_rad_per_s=math.radians(p["yaw_bias_deg_s"]))
-    backend = BackendConfig(odometry=noise,
-                            loop_closure=LoopClosureConfig(enabled=bool(p["loop_closure"])))
-    run = run_slam(venue, seed=trial.seed, odometry=odometry, backend=backend, walk_route=True)
+    profile = RgbdOdometryProfile.model_validate(p["odometry"])
+    backend = SlamConfig(odometry=profile.backend(),
+                         loop_closure=LoopClosureConfig(enabled=bool(p["loop_closure"])))
+    config = with_simulation(SeatcaneConfig(seed=trial.seed, slam=backend),
+                             SimConfig(odometry=profile.simulated()))
+    run = run_slam(venue, config, walk_route=True)
     ours = run.ours
     return {"venue": venue.name, "seats": len(venue.seats()),
             "route_m": round(_length(venue.route), 2), "frames": run.frames,
             "keyframes": int(ours["keyframes"]), "ate_rmse_m": ours["ate_rmse_m"],
-            "odometry_ate_rmse_m": run.baseline_ekf["ate_rmse_m"],
+            "odometry_ate_rmse_m": run.odometry_ate_rmse_m,
             "landmark_rmse_m": ours["landmark_rmse_m"], "seat_rmse_m": ours["seat_rmse_m"],
             "loop_closures": int(ours["loop_closures"]),
             "place_matches": int(ours["place_matches"]),
@@ -98,10 +86,11 @@ def run_venue_trial(trial: Trial) -> dict[str, Any]:
             "association_recall": ours["association_recall"],
             "duplicate_landmarks": int(ours["duplicate_landmarks"]),
             "landmarks": int(ours["landmarks"]),
-            "timing": {"step_ms": run.step_ms, "by_keyframes": step_curve(run.steps)}}
+            "timing": {"step_ms": run.step_ms,
+                       "by_keyframes": step_curve(run.steps, int(p["keyframe_bin"]))}}
 
 
-def step_curve(steps: Sequence[tuple[int, float, float]], bin_size: int = KEYFRAME_BIN
+def step_curve(steps: Sequence[tuple[int, float, float]], bin_size: int
                ) -> list[list[float | None]]:
     """[keyframes, median step ms, p95 step ms, median iSAM2 ms] per bin of keyframes."""
     bins: dict[int, list[tuple[float, float]]] = {}

@@ -14,7 +14,7 @@ from enum import Enum
 
 
 class Shape(Enum):
-    """How the geometry builder draws a class (see ``sim/geometry.py``)."""
+    """How the geometry builder draws a class (see ``sim/scene.py``)."""
 
     CHAIR = "chair"
     COUCH = "couch"

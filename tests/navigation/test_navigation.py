@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from seatcane.nav_run import plan_in_venue
 
 from navigation.config import NavConfig, PlannerKind
 from navigation.cspace import ConfigurationSpace
@@ -16,7 +17,6 @@ from navigation.overview import clock_hour, overview_sentence
 from navigation.planner import NoPathReason, plan_path
 from navigation.prune import path_length, prune_path
 from navigation.shortest import shortest_path
-from seatcane.nav_run import plan_in_venue
 from seatcane_common.grid import CellState, GridMap
 from sim.groundtruth import rasterize_venue
 from sim.venues import Venue, load_venue, parse_venue

@@ -167,7 +167,7 @@ def test_haptics_commands() -> None:
 def test_slam_grid_writes_the_map_and_metrics(tmp_path: Path) -> None:
     import json
 
-    from slam.map_io import load_ros_map
+    from slam.grid.map_io import load_ros_map
 
     out = tmp_path / "metrics.json"
     result = runner.invoke(app, ["slam", "grid", "--venue", "room1", "--map-out",
@@ -201,7 +201,7 @@ def test_nav_plan_cli(tmp_path: Path) -> None:
     assert goal.exit_code == 0 and "overview" in goal.output
     from sim.groundtruth import rasterize_venue
     from sim.venues import load_venue
-    from slam.map_io import save_ros_map
+    from slam.grid.map_io import save_ros_map
 
     save_ros_map(rasterize_venue(load_venue("room2")), tmp_path / "map")
     on_map = runner.invoke(app, ["nav", "plan", "--map", str(tmp_path / "map" / "map.yaml"),

@@ -7,15 +7,15 @@ import json
 from pathlib import Path
 
 import pytest
+from seatcane.recording import load_recording
+from seatcane.session_run import run_simulated_session
+from seatcane.tum_source import RecordingError
 from typer.testing import CliRunner
 
 from seatcane.cli import app
 from seatcane.config import load_config
-from seatcane.recording import load_recording
 from seatcane.replay import replay
-from seatcane.session_run import run_simulated_session
 from seatcane.speech import TextSpeaker
-from seatcane.tum_source import RecordingError
 
 
 @pytest.fixture(scope="module")

@@ -11,11 +11,13 @@ import cv2
 import pytest
 
 from seatcane.config import SeatcaneConfig, load_config
+from seatcane.run import Progress
+from seatcane.runners.sim_session import run_simulated_session
 from seatcane.session import SessionState
-from seatcane.session_run import run_simulated_session
-from seatcane.sim_source import SimEvents
+from seatcane.sources.sim import SimEvents
 from seatcane.speech import TextSpeaker
 from sim.venues import parse_venue
+from slam.eval.truth import landmark_owner
 
 RUN_KEYS = {"venue", "seed", "goal", "expected_preferred", "socially_preferred", "seat_found",
             "reached", "navigation_time_s", "scan_time_s", "collisions", "verbal_overview",
@@ -91,11 +93,13 @@ def test_a_person_sitting_down_on_the_goal_sends_the_user_to_the_next_seat() -> 
     report = run.report
     states = _states(report)
     assert "seat taken" in states
-    goals = run.session.log.goals
-    assert len(goals) == 2 and goals[0].true_object_id == "c1"
-    assert goals[1].true_object_id not in (None, "c1")
+    # Which venue object each goal landmark is: joined through its observations' truth.
+    goals = [landmark_owner(run.session.slam, run.source.truth, goal.landmark_id)
+             for goal in run.session.log.goals]
+    assert len(goals) == 2 and goals[0] == "c1"
+    assert goals[1] not in (None, "c1")
     assert any("Someone sat down" in s for s in speaker.said)
-    assert report["reached"] and report["goal"]["matched_object_id"] == goals[1].true_object_id
+    assert report["reached"] and report["goal"]["matched_object_id"] == goals[1]
 
 
 def test_an_odometry_jump_stops_the_motors_and_asks_for_a_rescan() -> None:
@@ -128,7 +132,6 @@ def test_the_pty_device_unplugged_mid_guidance_pauses_and_resumes(tmp_path: Path
     from haptics.config import HapticsConfig
     from haptics.driver import HapticDriver
     from haptics.simdevice import PtyHapticDevice
-    from seatcane.session_run import Progress
 
     speaker = TextSpeaker()
     marks: dict[str, float] = {}

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from seatcane.tum_source import RecordingError, load_tum_folder
+
 from tests.conftest import shared_data
 
 

@@ -12,10 +12,10 @@ import cv2
 import numpy as np
 import psutil
 import pytest
+from seatcane.session_run import run_simulated_session
 
 from seatcane.config import load_config
 from seatcane.session import Session
-from seatcane.session_run import run_simulated_session
 from seatcane.speech import TextSpeaker
 from seatcane.viewer import Viewer
 

@@ -9,8 +9,8 @@ from semantics.detector import Detection
 from semantics.projection import ProjectionStats, project_all
 from sim.camera import SimCamera
 from sim.detector import SimulatedDetector
-from sim.geometry import VenueScene
 from sim.kinematics import ScanMotion
+from sim.scene import VenueScene
 from sim.venues import load_venue
 
 

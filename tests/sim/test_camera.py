@@ -10,7 +10,7 @@ import pytest
 from seatcane_common.transforms import R_BODY_OPTICAL, make_transform, rot_y, rot_z
 from sim.camera import Intrinsics, SimCamera
 from sim.config import CameraConfig
-from sim.geometry import LABELS, VenueScene
+from sim.scene import LABELS, VenueScene
 from sim.venues import Venue, parse_venue
 
 

@@ -11,7 +11,7 @@ from seatcane_common.transforms import R_BODY_OPTICAL, make_transform, rot_y, ro
 from sim.camera import CameraImage, SimCamera
 from sim.config import CameraConfig, DetectorConfig
 from sim.detector import SimulatedDetector
-from sim.geometry import VenueScene
+from sim.scene import VenueScene
 from sim.venues import Venue, parse_venue
 
 FRAMES = 600

@@ -11,7 +11,8 @@ import pytest
 from typer.testing import CliRunner
 
 from seatcane.cli import app
-from slam.dataset_run import (
+from slam.datasets.loaders import load_landmark_dataset
+from slam.datasets.pose_graph import (
     _prior,
     _read_g2o,
     batch_solve,
@@ -22,7 +23,6 @@ from slam.dataset_run import (
     run_pose_graph,
     with_wrong_loop_closures,
 )
-from slam.datasets import load_landmark_dataset
 from slam.errors import DatasetError
 from tests.conftest import shared_data
 
@@ -106,7 +106,7 @@ def test_five_percent_wrong_loop_closures_stay_near_the_clean_map(
 def test_broken_dataset_files_are_clear_errors(tmp_path: Path, text: str, message: str) -> None:
     path = tmp_path / "bad.txt"
     path.write_text(text)
-    from slam.dataset_run import run_dataset
+    from slam.datasets.run import run_dataset
 
     with pytest.raises(DatasetError, match=message):
         run_dataset(path)
@@ -133,7 +133,7 @@ def test_victoria_park_association_against_the_files() -> None:
     stripped; our association must recover the file's. (The file's odometry covariance is
     scaled by 100: see ODOMETRY_COVARIANCE_SCALE.) Today: ARI 0.90, pairwise precision 0.95,
     recall 0.86, 187 landmarks for 151; the thresholds leave a little room below that."""
-    from slam.dataset_run import associate_landmark_dataset
+    from slam.datasets.landmark_run import associate_landmark_dataset
 
     report = associate_landmark_dataset(
         load_landmark_dataset(shared_data("gtsam/victoria_park.txt")))

@@ -7,19 +7,19 @@ import math
 
 import numpy as np
 import pytest
-
 from seatcane.grid_run import run_grid_scan
+
 from seatcane_common.grid import CellState
 from seatcane_common.transforms import R_BODY_OPTICAL, make_transform, rot_y, rot_z
 from sim.camera import SimCamera
 from sim.config import CameraConfig, CaneConfig
-from sim.geometry import VenueScene
 from sim.kinematics import ScanMotion
+from sim.scene import VenueScene
 from sim.venues import Venue, load_venue, parse_venue
-from slam.config import FloorMode, GridConfig
-from slam.mapping import GridMapper
+from slam.grid.config import FloorMode, GridConfig
+from slam.grid.mapping import GridMapper
 
-# The acceptance of the grid issue, measured by slam.grid_metrics (seen region = cells the grid
+# The acceptance of the grid issue, measured by slam.eval.grid_metrics (seen region = cells the grid
 # knows inside the venue; IoU with one cell of tolerance, the quantisation of both maps).
 MIN_IOU = 0.8
 MIN_FREE_PRECISION = 0.99

@@ -11,30 +11,42 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from seatcane.slam_run import run_slam, run_slam_variants
+
 from seatcane_common.transforms import between_pose2, compose_pose2
 from sim.venues import load_venue
-from slam.association import assign, compatible, mahalanobis2
-from slam.map_output import snapshot, write_landmarks_json, write_tum
-from slam.metrics import MappedObject, pairwise_agreement, score_association
-from slam.object_slam import ObjectSlam, PlanarFrame
-from slam.planar import PlanarObservation
+from slam.eval.metrics import MappedObject, pairwise_agreement, score_association
+from slam.eval.truth import landmark_owner, landmark_sources
+from slam.landmarks.association import assign, compatible, mahalanobis2
+from slam.landmarks.map_output import write_landmarks_json, write_tum
+from slam.landmarks.object_slam import ObjectSlam
+from slam.landmarks.planar import PlanarFrame, PlanarObservation
 
 SIGMA = 0.05  # m: the simulated observations below
 
 
-def _seen(world: dict[str, tuple[float, float]], pose: tuple[float, float, float],
-          rng: np.random.Generator, extra: list[PlanarObservation] | None = None
-          ) -> list[PlanarObservation]:
-    """What a pose sees of point objects, in its level frame, with σ = 5 cm."""
-    out = []
-    for name, (x, y) in world.items():
-        local = between_pose2(pose, (x, y, 0.0))
-        xy = np.array(local[:2]) + rng.normal(0.0, SIGMA, 2)
-        out.append(PlanarObservation("chair", xy, np.eye(2) * SIGMA**2, "seat",
-                                     true_object_id=name))
-    return out + (extra or [])
+class Sightings:
+    """What a pose sees of point objects, in its level frame, with σ = 5 cm; each
+    observation tagged with an id whose true object ``truth`` keeps (as a simulated run
+    does: the backend never sees it)."""
+
+    def __init__(self) -> None:
+        self.truth: dict[int, str | None] = {}
+
+    def __call__(self, world: dict[str, tuple[float, float]], pose: tuple[float, float, float],
+                 rng: np.random.Generator, extra: list[PlanarObservation] | None = None
+                 ) -> list[PlanarObservation]:
+        out = []
+        for name, (x, y) in world.items():
+            local = between_pose2(pose, (x, y, 0.0))
+            xy = np.array(local[:2]) + rng.normal(0.0, SIGMA, 2)
+            out.append(PlanarObservation("chair", xy, np.eye(2) * SIGMA**2, "seat",
+                                         observation_id=self.tag(name)))
+        return out + (extra or [])
+
+    def tag(self, name: str | None) -> int:
+        self.truth[len(self.truth)] = name
+        return len(self.truth) - 1
 
 
 def test_assignment_is_joint_and_gated() -> None:
@@ -51,36 +63,39 @@ def test_assignment_is_joint_and_gated() -> None:
 
 def test_false_detections_expire_and_chairs_are_kept_apart() -> None:
     rng = np.random.default_rng(4)
+    seen = Sightings()
     # Two chairs 0.6 m apart (a table's pair) and one false detection seen only once.
     world = {"a": (2.0, 0.3), "b": (2.0, -0.3)}
     slam = ObjectSlam()
     for k in range(40):
         pose = (0.0, 0.0, math.radians(2.0 * k) - 0.4)
-        fake = [PlanarObservation("chair", np.array([1.0, 1.0]), np.eye(2) * SIGMA**2, "seat")] \
-            if k == 3 else []
-        slam.step(PlanarFrame(0.1 * k, pose, _seen(world, pose, rng, fake)))
+        fake = [PlanarObservation("chair", np.array([1.0, 1.0]), np.eye(2) * SIGMA**2, "seat",
+                                  observation_id=seen.tag(None))] if k == 3 else []
+        slam.step(PlanarFrame(0.1 * k, pose, seen(world, pose, rng, fake)))
     slam.finish()
     live = slam.live_landmarks()
     assert len(live) == 2 and slam.stats.expired == 1
-    owners = sorted(lm.true_ids.most_common(1)[0][0] or "" for lm in live)
+    sources = landmark_sources(slam, seen.truth)
+    owners = sorted(sources[lm.id].most_common(1)[0][0] or "" for lm in live)
     assert owners == ["a", "b"]
     for lm in live:
-        assert len(lm.true_ids) == 1   # not one observation of the other chair
+        assert len(sources[lm.id]) == 1   # not one observation of the other chair
 
 
 def test_a_wrong_association_is_removed() -> None:
     rng = np.random.default_rng(5)
+    seen = Sightings()
     world = {"a": (2.0, 0.0)}
     slam = ObjectSlam()
     for k in range(20):
         pose = (0.0, 0.0, 0.0)
-        slam.step(PlanarFrame(0.1 * k, pose, _seen(world, pose, rng)))
+        slam.step(PlanarFrame(0.1 * k, pose, seen(world, pose, rng)))
     landmark = slam.live_landmarks()[0]
     # Force a measurement 1.5 m off into the graph, as a mistaken association would.
-    from slam.graph import MeasurementRecord
+    from slam.landmarks.graph import MeasurementRecord
 
     wrong = MeasurementRecord(0, landmark.id, np.array([2.0, 1.5]), np.eye(2) * SIGMA**2,
-                              true_object_id="elsewhere")
+                              observation_id=seen.tag("elsewhere"))
     slam.graph.add_measurement(wrong)
     slam.graph.update()
     slam.finish()
@@ -90,22 +105,24 @@ def test_a_wrong_association_is_removed() -> None:
 
 def test_two_landmarks_of_one_object_are_merged() -> None:
     rng = np.random.default_rng(6)
+    seen = Sightings()
     slam = ObjectSlam()
     # The chair is seen, then lost long enough that the odometry's error would split it;
     # here a second landmark is started by hand to stand for that split.
     world = {"a": (2.0, 0.0)}
     for k in range(10):
-        slam.step(PlanarFrame(0.1 * k, (0.0, 0.0, 0.0), _seen(world, (0.0, 0.0, 0.0), rng)))
+        slam.step(PlanarFrame(0.1 * k, (0.0, 0.0, 0.0), seen(world, (0.0, 0.0, 0.0), rng)))
     first = slam.live_landmarks()[0]
     second_track_mean = first.mean + np.array([0.05, 0.0])
     slam.graph.add_landmark(99, second_track_mean)
-    from slam.graph import MeasurementRecord
-    from slam.object_slam import Landmark
+    from slam.landmarks.graph import MeasurementRecord
+    from slam.landmarks.landmark_map import Landmark
 
     for _ in range(3):
         slam.graph.add_measurement(MeasurementRecord(0, 99, np.array([2.03, 0.01]),
-                                                     np.eye(2) * SIGMA**2, true_object_id="a"))
-    slam.landmarks[99] = Landmark(99, "seat", Counter({"chair": 3}), {1000}, Counter({"a": 3}),
+                                                     np.eye(2) * SIGMA**2,
+                                                     observation_id=seen.tag("a")))
+    slam.landmarks[99] = Landmark(99, "seat", Counter({"chair": 3}), {1000},
                                   second_track_mean, np.eye(2) * 0.01, -10)
     slam.graph.update()
     slam.finish()
@@ -115,12 +132,13 @@ def test_two_landmarks_of_one_object_are_merged() -> None:
 
 def test_outputs_are_written(tmp_path: Path) -> None:
     rng = np.random.default_rng(7)
+    seen = Sightings()
     slam = ObjectSlam()
     world = {"a": (2.0, 0.5), "b": (1.0, -1.0)}
     pose = (0.0, 0.0, 0.0)
     for k in range(30):
         pose = compose_pose2(pose, (0.05, 0.0, 0.01))
-        slam.step(PlanarFrame(0.1 * k, pose, _seen(world, pose, rng)))
+        slam.step(PlanarFrame(0.1 * k, pose, seen(world, pose, rng)))
     slam.finish()
     tum = write_tum(slam.trajectory(), tmp_path / "t.tum").read_text().splitlines()
     assert len(tum) == slam.stats.keyframes and len(tum[0].split()) == 8
@@ -130,7 +148,7 @@ def test_outputs_are_written(tmp_path: Path) -> None:
                for lm in data["landmarks"])
     g2o = slam.graph.write_g2o(tmp_path / "g.g2o").read_text()
     assert "VERTEX_SE2" in g2o and "EDGE_SE2" in g2o
-    assert len(snapshot(slam).landmarks) == 2
+    assert len(data["landmarks"]) == len(slam.live_landmarks()) == 2
 
 
 def test_pairwise_agreement() -> None:
@@ -198,9 +216,10 @@ def _loop_walk(loop_closure: bool, seed: int = 3) -> tuple[float, int, ObjectSla
     """A 12 × 8 m rectangle walked twice at 0.4 m per keyframe past 40 irregularly placed
     chairs, with an odometry heading bias of 0.5° per metre (the loop does not close by
     itself). Returns the keyframe ATE, the duplicate landmarks and the backend."""
-    from slam.backend_config import BackendConfig, LoopClosureConfig
+    from slam.landmarks.config import LoopClosureConfig, SlamConfig
 
     rng = np.random.default_rng(seed)
+    seen = Sightings()
     corners = [(0.0, 0.0), (12.0, 0.0), (12.0, 8.0), (0.0, 8.0)]
     path = 2 * _rectangle(corners, 0.4)
     side = rng.uniform(-1.5, 1.5, 40)
@@ -213,7 +232,7 @@ def _loop_walk(loop_closure: bool, seed: int = 3) -> tuple[float, int, ObjectSla
         nx, ny = -(y1 - y0) / math.hypot(x1 - x0, y1 - y0), (x1 - x0) / math.hypot(x1 - x0,
                                                                                      y1 - y0)
         chairs.append((x0 + u * (x1 - x0) + s * nx, y0 + u * (y1 - y0) + s * ny))
-    config = BackendConfig(loop_closure=LoopClosureConfig(enabled=loop_closure))
+    config = SlamConfig(loop_closure=LoopClosureConfig(enabled=loop_closure))
     slam = ObjectSlam(config)
     odometry, truth = path[0], path[0]
     truths = []
@@ -226,14 +245,14 @@ def _loop_walk(loop_closure: bool, seed: int = 3) -> tuple[float, int, ObjectSla
         truth = pose
         world = {str(i): c for i, c in enumerate(chairs)
                  if math.hypot(c[0] - pose[0], c[1] - pose[1]) < 3.5}
-        slam.step(PlanarFrame(3.0 * k, odometry, _seen(world, pose, rng)))
+        slam.step(PlanarFrame(3.0 * k, odometry, seen(world, pose, rng)))
         truths.append(pose)
     slam.finish()
     estimate = slam.trajectory()
-    from slam.metrics import ate_rmse
+    from slam.eval.metrics import ate_rmse
 
     truth_at = [(t, truths[round(t / 3.0)]) for t, _ in estimate]
-    owners = Counter(lm.true_ids.most_common(1)[0][0] for lm in slam.live_landmarks())
+    owners = Counter(landmark_owner(slam, seen.truth, lm.id) for lm in slam.live_landmarks())
     return ate_rmse(estimate, truth_at), sum(n - 1 for n in owners.values()), slam
 
 
@@ -259,14 +278,14 @@ def test_a_generated_floor_loop_with_a_drifting_odometry() -> None:
     closure can see it — with scale σ 2 % seeds 1 and 3 gain only 15 %; the issue's closing
     note has the figures.)"""
     from sim.config import OdometryConfig
-    from slam.backend_config import BackendConfig, LoopClosureConfig, OdometryNoise
+    from slam.landmarks.config import LoopClosureConfig, OdometryNoise, SlamConfig
 
     venue = load_venue("floor:size=3,seed=1")
     odometry = OdometryConfig(yaw_bias_sigma_deg_s=0.3, scale_error_sigma=0.005)
     noise = OdometryNoise(translation_sigma_per_m=0.04, yaw_sigma_rad_per_s=math.radians(0.5),
                           yaw_bias_sigma_rad_per_s=math.radians(0.3))
     # One walk, both backends on its frames (rendered once).
-    runs = run_slam_variants(venue, {enabled: BackendConfig(
+    runs = run_slam_variants(venue, {enabled: SlamConfig(
         odometry=noise, loop_closure=LoopClosureConfig(enabled=enabled))
         for enabled in (True, False)}, seed=0, odometry=odometry)
     with_lc, without_lc = runs[True].ours, runs[False].ours
@@ -284,8 +303,8 @@ def test_a_gyro_in_the_graph_holds_the_heading_that_rgbd_odometry_loses() -> Non
     so), nothing mapped to correct it; a gyro's heading increments (σ 0.1° per frame, bias
     0.01°/s) enter the graph as heading factors. The keyframe ATE must fall at least by half
     (the gyro is ~10× better than the odometry's heading here)."""
-    from slam.backend_config import BackendConfig, OdometryNoise
-    from slam.metrics import ate_rmse
+    from slam.eval.metrics import ate_rmse
+    from slam.landmarks.config import OdometryNoise, SlamConfig
 
     rng = np.random.default_rng(4)
     truth_path = _rectangle([(0.0, 0.0), (8.0, 0.0), (8.0, 5.0), (0.0, 5.0)], 0.1)
@@ -293,7 +312,7 @@ def test_a_gyro_in_the_graph_holds_the_heading_that_rgbd_odometry_loses() -> Non
                           yaw_sigma_rad_per_s=math.radians(1.5))
     results = {}
     for with_gyro in (False, True):
-        slam = ObjectSlam(BackendConfig(odometry=noise))
+        slam = ObjectSlam(SlamConfig(odometry=noise))
         draw = np.random.default_rng(rng.integers(1 << 32))
         odometry = truth = truth_path[0]
         truths = {}

@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from seatcane_common.transforms import between_pose2, compose_pose2
-from slam.loop_verification import PlaceMatch, Tolerance, consistent, correction, verified
-from slam.planar import Pose2
+from slam.landmarks.loop_verification import PlaceMatch, Tolerance, consistent, correction, verified
+from slam.landmarks.planar import Pose2
 
 TOLERANCE = Tolerance(0.25, math.radians(3.0))
 

@@ -11,7 +11,7 @@ import yaml
 
 from seatcane_common.grid import CellState, GridMap
 from slam.errors import MapFileError
-from slam.map_io import load_ros_map, save_png, save_ros_map
+from slam.grid.map_io import load_ros_map, save_png, save_ros_map
 from tests.conftest import shared_data
 
 

@@ -13,13 +13,13 @@ import numpy as np
 from seatcane_common.transforms import between_pose2
 from sim.camera import SimCamera
 from sim.config import CameraConfig
-from sim.geometry import VenueScene
 from sim.kinematics import CaneMount
+from sim.scene import VenueScene
 from sim.venues import load_venue
-from slam.backend_config import LoopClosureConfig
-from slam.depth_cloud import camera_frame_points
-from slam.place_recognition import level_cloud, register
-from slam.planar import planar_pose
+from slam.grid.depth_cloud import camera_frame_points
+from slam.landmarks.config import PlaceRecognitionConfig
+from slam.landmarks.place_recognition import level_cloud, register
+from slam.landmarks.planar import planar_pose
 
 
 def _cloud(venue_name: str, user: tuple[float, float, float], seed: int
@@ -31,7 +31,7 @@ def _cloud(venue_name: str, user: tuple[float, float, float], seed: int
     image = camera.render(pose)
     planar = planar_pose(pose)
     points = camera_frame_points(image.depth, image.intrinsics, stride=4)
-    return level_cloud(points, pose, planar[2], LoopClosureConfig().voxel_m), planar
+    return level_cloud(points, pose, planar[2], PlaceRecognitionConfig()), planar
 
 
 def test_two_views_of_one_place_register_to_their_true_motion() -> None:
@@ -40,7 +40,7 @@ def test_two_views_of_one_place_register_to_their_true_motion() -> None:
     truth = between_pose2(old_pose, new_pose)
     # The estimate's guess is off by what a drifting odometry would have: 0.3 m and 5°.
     guess = (truth[0] + 0.3, truth[1] - 0.2, truth[2] + math.radians(5))
-    match = register(old, new, guess, LoopClosureConfig())
+    match = register(old, new, guess, PlaceRecognitionConfig())
     assert match is not None
     # Depth noise at 2–4 m and a 5 cm voxel: a few centimetres and under a degree.
     assert math.hypot(match.delta[0] - truth[0], match.delta[1] - truth[1]) < 0.05
@@ -50,7 +50,7 @@ def test_two_views_of_one_place_register_to_their_true_motion() -> None:
 def test_two_different_places_do_not_match() -> None:
     room, _ = _cloud("room2", (1.8, 1.0, math.pi / 2), seed=1)
     elsewhere, _ = _cloud("cafe:size=8,seed=2", (2.0, 2.0, 0.3), seed=3)
-    assert register(room, elsewhere, (0.0, 0.0, 0.0), LoopClosureConfig()) is None
+    assert register(room, elsewhere, (0.0, 0.0, 0.0), PlaceRecognitionConfig()) is None
 
 
 def test_a_registration_is_the_same_in_every_run_and_on_any_thread_count(tmp_path: Path
@@ -65,28 +65,28 @@ def test_a_registration_is_the_same_in_every_run_and_on_any_thread_count(tmp_pat
     pose = CaneMount().camera_pose((1.8, 1.0, math.pi / 2))
     points = camera_frame_points(camera.render(pose).depth, camera.intrinsics,
                                  stride=4)
-    yaw, voxel = planar_pose(pose)[2], LoopClosureConfig().voxel_m
+    yaw, config = planar_pose(pose)[2], PlaceRecognitionConfig()
     shuffled = points[np.random.default_rng(0).permutation(len(points))]
-    assert np.array_equal(level_cloud(points, pose, yaw, voxel),
-                          level_cloud(shuffled, pose, yaw, voxel))
+    assert np.array_equal(level_cloud(points, pose, yaw, config),
+                          level_cloud(shuffled, pose, yaw, config))
 
     old, _ = _cloud("room2", (1.8, 1.0, math.pi / 2), seed=1)
     new, _ = _cloud("room2", (2.4, 1.6, math.pi / 2 + 0.6), seed=2)   # a harder pair
     guess = (0.5, -0.5, 0.5)
     # Open3D's ICP sums in parallel, so the last bits vary (1e-15): equal to 1e-9.
-    matches = [register(old, new, guess, LoopClosureConfig(), seed=7) for _ in range(3)]
+    matches = [register(old, new, guess, PlaceRecognitionConfig(), seed=7) for _ in range(3)]
     assert all(m is not None for m in matches)
     figures = np.array([[*m.delta, m.fitness, m.rmse_m] for m in matches if m is not None])
     assert np.allclose(figures, figures[0], rtol=0, atol=1e-9)
     np.save(tmp_path / "old.npy", old)
     np.save(tmp_path / "new.npy", new)
     script = (
-        "import numpy as np, seatcane\n"
-        "from slam.backend_config import LoopClosureConfig\n"
-        "from slam.place_recognition import register\n"
+        "import numpy as np\n"
+        "from slam.landmarks.config import PlaceRecognitionConfig\n"
+        "from slam.landmarks.place_recognition import register\n"
         "import sys; folder = sys.argv[1]\n"
         "old, new = np.load(folder + '/old.npy'), np.load(folder + '/new.npy')\n"
-        f"m = register(old, new, {guess!r}, LoopClosureConfig(), seed=7)\n"
+        f"m = register(old, new, {guess!r}, PlaceRecognitionConfig(), seed=7)\n"
         "print(*m.delta, m.fitness, m.rmse_m)\n")
     threaded = subprocess.run([sys.executable, "-c", script, str(tmp_path)], capture_output=True,
                               text=True, env={**os.environ, "OMP_NUM_THREADS": "2"}, check=True,

@@ -6,10 +6,11 @@ import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from slam.rgbd_odometry import RgbdIntrinsics, RgbdOdometry
+from seatcane_common.pinhole import Intrinsics
+from slam.odometry.rgbd_odometry import RgbdOdometry
 from tests.conftest import shared_data
 
-TUM = RgbdIntrinsics(640, 480, 517.3, 516.5, 318.6, 255.3)   # fr1, from MANIFEST.md
+TUM = Intrinsics(640, 480, 517.3, 516.5, 318.6, 255.3)   # fr1, from MANIFEST.md
 
 
 def _groundtruth(times: list[float]) -> list[np.ndarray]:

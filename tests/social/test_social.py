@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
 from seatcane.social_run import score_venue
+
 from seatcane_common.grid import CellState, GridMap
 from sim.groundtruth import rasterize_venue
 from sim.venues import load_venue, parse_venue

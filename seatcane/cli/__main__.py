@@ -1,0 +1,5 @@
+"""``python -m seatcane.cli``."""
+
+from seatcane.cli import main
+
+main()

@@ -1,0 +1,156 @@
+"""The session on any frame source: the loop that ``seatcane demo`` and ``live`` run.
+
+Each frame: the source gives it, the session steps, its sentences go to the speaker, its
+motor output to the haptic device (when one is attached) and back to the source (a
+simulated user walks by it). Observers see every step (a simulated run keeps its user's
+goal in step with the session's). The run ends when the session does (arrived, no seat,
+tracking lost), when the source has no more frames, or at the paper's cut-offs.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from haptics.driver import HapticOutput
+from seatcane.config import SeatcaneConfig
+from seatcane.session import Session, SessionFrame, SessionOutput, SessionState
+from seatcane.sources import FrameSource
+from seatcane.sources.recording import RecordingWriter
+from seatcane.speech import Speaker, make_speaker
+
+if TYPE_CHECKING:
+    from seatcane.viewer import Viewer
+
+log = logging.getLogger(__name__)
+
+# Past the scan time-out and the navigation cut-off, a run stops whatever the state (a
+# margin for the start and stop sequences).
+RUN_MARGIN_S = 10.0
+# The viewer is redrawn this often (in the session's time): drawing takes tens of ms.
+VIEWER_PERIOD_S = 1.0
+
+Observer = Callable[[Session, SessionFrame, SessionOutput], None]
+
+
+@dataclass
+class Progress:
+    t: float
+    state: SessionState
+    seats_seen: int
+    coverage: float
+
+
+def recording_config(config: SeatcaneConfig) -> SeatcaneConfig:
+    """The configuration a recorded run uses: planning bounded by iterations, not time, so
+    that its replay plans the same on any machine."""
+    if config.navigation.max_iterations is not None:
+        return config
+    return config.model_copy(update={"navigation": config.navigation.model_copy(
+        update={"max_iterations": config.session.record_plan_iterations})})
+
+
+def run_session(config: SeatcaneConfig, source: FrameSource, *, source_name: str,
+                speaker: Speaker | None = None, haptics: HapticOutput | None = None,
+                progress: Callable[[Progress], None] | None = None,
+                record_dir: Path | None = None, viewer: Viewer | None = None,
+                observers: Sequence[Observer] = ()) -> Session:
+    """The session on ``source`` until it is done; with ``record_dir``, every frame and
+    output is recorded there (give a :func:`recording_config`)."""
+    session = Session(config, source.intrinsics)
+    speaker = speaker or make_speaker(config.session.speech)
+    recorder = RecordingWriter(record_dir, config, source.intrinsics, source_name) \
+        if record_dir is not None else None
+    limit = config.social.scan_timeout_s + config.session.navigation_timeout_s + RUN_MARGIN_S
+    try:
+        _loop(source, session, speaker, haptics, recorder,
+              _with_viewer(progress, viewer, session), limit, observers)
+    finally:
+        speaker.close()
+        if recorder is not None:
+            recorder.close()
+    session.slam.finish()
+    if viewer is not None:
+        viewer.draw(session)
+    return session
+
+
+def _loop(source: FrameSource, session: Session, speaker: Speaker,
+          haptics: HapticOutput | None, recorder: RecordingWriter | None,
+          progress: Callable[[Progress], None] | None, limit_s: float,
+          observers: Sequence[Observer]) -> None:
+    """Frames in, outputs out, until the session is done, the source ends or ``limit_s``."""
+    while not session.done:
+        frame = source.frame()
+        if frame is None or frame.t > limit_s:
+            break
+        if haptics is not None and not haptics.connected:
+            frame = replace(frame, haptics_connected=False)
+        output = session.step(frame)
+        for observer in observers:
+            observer(session, frame, output)
+        for sentence in output.say:
+            speaker.say(sentence)
+        if haptics is not None:
+            _play(haptics, output)
+        if recorder is not None:
+            recorder.write(frame, output)
+        source.apply(output, haptics is None or haptics.connected)
+        if progress is not None:
+            progress(Progress(frame.t, session.state, session.seats_seen(),
+                              session.log.scan_coverage))
+
+
+def _with_viewer(progress: Callable[[Progress], None] | None, viewer: Viewer | None,
+                 session: Session) -> Callable[[Progress], None] | None:
+    """The progress callback, plus a redraw of the viewer every VIEWER_PERIOD_S."""
+    if viewer is None:
+        return progress
+    last = [-float("inf")]
+
+    def both(update: Progress) -> None:
+        if progress is not None:
+            progress(update)
+        if update.t - last[0] >= VIEWER_PERIOD_S:
+            last[0] = update.t
+            viewer.draw(session)
+
+    return both
+
+
+def _play(haptics: HapticOutput, output: SessionOutput) -> None:
+    if not haptics.connected:
+        return
+    if output.pattern is not None:
+        haptics.play(output.pattern)
+    elif output.code is not None:
+        haptics.set_code(output.code)
+    elif output.state not in (SessionState.START, SessionState.ARRIVED):
+        haptics.stop()
+
+
+def session_report(config: SeatcaneConfig, session: Session) -> dict[str, Any]:
+    """What the session decided and said, and how fast it ran: any source's run."""
+    log_ = session.log
+    goal = session.goal
+    frame_ms = np.array(log_.frame_ms) if log_.frame_ms else np.array([np.nan])
+    return {
+        "seed": config.seed,
+        "goal": None if goal is None else {
+            "landmark_id": goal.landmark_id, "class": goal.cls,
+            "position": list(goal.position)},
+        "seat_found": goal is not None,
+        "scan_time_s": log_.scan_end_t,
+        "verbal_overview": config.session.verbal_overview,
+        "states": [{"t": t, "state": state} for t, state in log_.states],
+        "said": [{"t": t, "sentence": s} for t, s in log_.said],
+        "final_state": session.state.value,
+        "timing_ms": {"frame_p50": float(np.median(frame_ms)),
+                      "frame_p95": float(np.percentile(frame_ms, 95)),
+                      "plan": float(np.median(log_.plan_ms)) if log_.plan_ms else None},
+    }

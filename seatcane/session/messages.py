@@ -1,0 +1,19 @@
+"""Every sentence the session says (beside the verbal overview, which navigation words):
+one place to read, translate or test them."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+
+class Message(StrEnum):
+    TRACKING_LOST = "Tracking lost. Stop, please, and scan the room again."
+    HANDLE_DISCONNECTED = "The handle is disconnected. Guidance is paused; please stand still."
+    HANDLE_BACK = "The handle is back. Guidance resumes."
+    NO_SEAT = "No free seat found. Turn slowly in place to scan again."
+    NO_PATH = ("Seats were found, but no free path to any of them. Turn slowly in place to "
+               "scan again.")
+    WALK_TIMED_OUT = "Guidance stopped: the walk took too long. Please ask for help."
+    ARRIVED = "You have reached the seat."
+    SEAT_TAKEN_NONE_LEFT = "Someone sat down on the seat, and no other free seat is known."
+    SEAT_TAKEN_NEXT = "Someone sat down on the seat. Going to the next best seat."

@@ -1,0 +1,365 @@
+"""The session: scan → select → plan → announce → start → guide → arrive, one ``step()`` per
+camera frame.
+
+The core knows nothing of where frames come from (the simulator, a RealSense, a recording)
+or where its outputs go (motors, speech): each frame brings the depth, the odometry's camera
+pose and the detections; each step returns the state, the motor intensities to play now and
+the sentences to say. Perception builds the map (``perception``); decisions are the stages'
+pure functions (``social.policy.decide``, ``social.scoring.score_seats``, navigation's
+planner and guidance, ``haptics.codes``) and the monitors (``monitors``).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+
+from haptics.codes import CodeSelector, TurnCode, intensities
+from haptics.patterns import START_SEQUENCE, STOP_SEQUENCE, Pattern
+from navigation.cspace import ConfigurationSpace
+from navigation.guidance import Guidance
+from seatcane.config import SeatcaneConfig
+from seatcane.session.messages import Message
+from seatcane.session.monitors import TrackingMonitor, goal_taken
+from seatcane.session.perception import Perception
+from seatcane.session.planning import SeatPath, SeatPlanner
+from seatcane.session.state import (
+    FINAL_STATES,
+    Goal,
+    SessionFrame,
+    SessionLog,
+    SessionOutput,
+    SessionState,
+)
+from seatcane_common.cane import body_position
+from seatcane_common.errors import SeatcaneError
+from seatcane_common.grid import GridMap
+from seatcane_common.pinhole import PinholeLike
+from semantics.roles import ClassRole
+from slam.landmarks.landmark_map import Landmark
+from slam.landmarks.object_slam import ObjectSlam
+from slam.landmarks.planar import Pose2
+from social.policy import coverage, decide
+from social.scoring import MapObject, Selection, score_seats
+
+log = logging.getLogger(__name__)
+
+
+class SessionError(SeatcaneError):
+    """The session cannot go on (a frame it cannot use)."""
+
+
+def map_objects(landmarks: list[Landmark], min_observations: int) -> dict[str, MapObject]:
+    """The landmark map as the seat scorer reads it (seats, people, the rest), by the id the
+    scorer will know each by."""
+    objects = {}
+    for landmark in landmarks:
+        if landmark.observations < min_observations:
+            continue
+        role = ClassRole(landmark.role) if landmark.role in ClassRole._value2member_map_ \
+            else None
+        objects[f"L{landmark.id}"] = MapObject(
+            f"L{landmark.id}", landmark.cls, (float(landmark.mean[0]), float(landmark.mean[1])),
+            None, landmark.covariance, landmark.observations, role)
+    return objects
+
+
+class Session:
+    """The product's loop, one :meth:`step` per camera frame."""
+
+    def __init__(self, config: SeatcaneConfig, intrinsics: PinholeLike) -> None:
+        self.config = config
+        self.perception = Perception(config, intrinsics)
+        self.planner = SeatPlanner(config)
+        session = config.session
+        self.tracking = TrackingMonitor(session.tracking_jump_m, session.tracking_jump_rad,
+                                        session.tracking_frozen_s)
+        self.state = SessionState.SCANNING
+        self.log = SessionLog(poses=self.perception.poses, plan_ms=self.planner.plan_ms)
+        self.goal: Goal | None = None
+        self.guidance: Guidance | None = None
+        self.selector = CodeSelector(config.haptics.thresholds)
+        self._t0: float | None = None
+        self._last_select_t = -math.inf
+        self._sequence: tuple[Pattern, float] | None = None
+        self._excluded: set[int] = set()
+        self._paused_from: SessionState | None = None
+        self._cspace: ConfigurationSpace | None = None
+        self._cspace_grid: GridMap | None = None
+        self._optimistic = False   # the current path goes through unseen space
+        # The scorer's ids (``L<landmark>``) of the last map scored, to their landmarks.
+        self._scored: dict[str, int] = {}
+
+    @property
+    def slam(self) -> ObjectSlam:
+        return self.perception.slam
+
+    # --- the step ---------------------------------------------------------------------------
+    def step(self, frame: SessionFrame) -> SessionOutput:
+        begin = time.perf_counter()
+        if self._t0 is None:
+            self._t0 = frame.t
+            self._enter(SessionState.SCANNING, frame.t)
+        say: list[str] = []
+        if not np.all(np.isfinite(frame.T_world_camera)):
+            raise SessionError(f"frame at t={frame.t:.2f} s: the camera pose is not finite")
+        if self.state not in FINAL_STATES and self.tracking.lost(
+                frame.t, frame.T_world_camera, self.state is SessionState.GUIDING):
+            self._enter(SessionState.TRACKING_LOST, frame.t)
+            say.append(Message.TRACKING_LOST)
+            return self._output(frame.t, (0.0, 0.0), say=say)
+        self.perception.step(frame, fuse_grid=self.state is SessionState.SCANNING)
+        output = self._decide(frame, say)
+        self.log.frame_ms.append((time.perf_counter() - begin) * 1e3)
+        return output
+
+    def pose(self) -> Pose2:
+        """The camera's floor pose now."""
+        return self.perception.pose()
+
+    def user_pose(self) -> Pose2:
+        """The user's body: the camera's heading averaged over the cane's sweep (the camera
+        swings ±20° about once a second while walking), the body behind the grip."""
+        camera = self.pose()
+        poses = self.log.poses
+        if poses:
+            now = poses[-1][0]
+            yaws = np.array([p[2] for t, p in poses[-200:]
+                             if t >= now - self.config.session.heading_window_s])
+            yaw = math.atan2(float(np.sin(yaws).mean()), float(np.cos(yaws).mean()))
+        else:
+            yaw = camera[2]
+        return (*body_position(camera[:2], yaw, self.config.cane), yaw)
+
+    def grid(self) -> GridMap:
+        """The occupancy grid, with the ground the user has stood on marked free."""
+        return self.perception.grid()
+
+    def cspace(self) -> ConfigurationSpace:
+        """The configuration space the path being walked is checked in (unseen space free
+        when that path had to go through it)."""
+        grid = self.grid()
+        if self._cspace is None or self._cspace_grid is not grid:
+            nav = self.config.navigation
+            self._cspace = ConfigurationSpace(grid, nav.body_radius_m,
+                                              nav.unknown_is_obstacle and not self._optimistic)
+            self._cspace_grid = grid
+        return self._cspace
+
+    def seats_seen(self) -> int:
+        """Seat landmarks seen often enough to be candidates."""
+        return sum(1 for lm in self.slam.live_landmarks()
+                   if lm.role == ClassRole.SEAT.value
+                   and lm.observations >= self.config.social.min_observations)
+
+    # --- decisions --------------------------------------------------------------------------
+    def _decide(self, frame: SessionFrame, say: list[str]) -> SessionOutput:
+        t = frame.t
+        if not frame.haptics_connected and self.state in (SessionState.START,
+                                                          SessionState.GUIDING):
+            self._paused_from = self.state
+            self._enter(SessionState.HAPTICS_LOST, t)
+            say.append(Message.HANDLE_DISCONNECTED)
+            return self._output(t, (0.0, 0.0), say=say)
+        if self.state is SessionState.HAPTICS_LOST:
+            if not frame.haptics_connected:
+                return self._output(t, (0.0, 0.0))
+            resumed = self._paused_from or SessionState.GUIDING
+            self._enter(resumed, t)
+            say.append(Message.HANDLE_BACK)
+            if resumed is SessionState.START:
+                self._sequence = (START_SEQUENCE, t)
+        if self.state is SessionState.SCANNING:
+            if t - self._last_select_t >= self.config.session.select_every_s:
+                self._last_select_t = t
+                return self._select(t, say)
+            return self._output(t, (0.0, 0.0), say=say)
+        if self.state is SessionState.START:
+            return self._play_start(t, say)
+        if self.state is SessionState.GUIDING:
+            if frame.goal_touched:
+                return self.arrive(t, say)
+            return self._guide(t, say)
+        return self._output(t, self._sequence_motors(t), say=say)
+
+    def _select(self, t: float, say: list[str]) -> SessionOutput:
+        assert self._t0 is not None
+        grid = self.grid()
+        user = self.user_pose()
+        selection = self._score(grid, user)
+        seen = coverage(grid, user, self.config.social.coverage)
+        self.log.scan_coverage = seen
+        decision = decide(selection, t - self._t0, seen, self.config.social)
+        if not decision.go:
+            if decision.timed_out:
+                self._enter(SessionState.NO_SEAT, t)
+                self.log.scan_end_t = t
+                say.append(Message.NO_SEAT)
+            return self._output(t, (0.0, 0.0), say=say)
+        reachable = self._first_reachable(selection)
+        timed_out = t - self._t0 >= self.config.social.scan_timeout_s
+        if reachable is None and not timed_out:
+            # A seat worth going to, but no way to it through what is seen so far (a shadow
+            # behind a table, a doorway not yet in view): scan on rather than give up.
+            log.info("t=%.1f s: no path to a good seat yet; scanning on", t)
+            return self._output(t, (0.0, 0.0), say=say)
+        self.log.selection = selection
+        self.log.scan_end_t = self.log.scan_end_t or t
+        self._enter(SessionState.SELECTING, t)
+        return self._plan(selection, t, say, reachable=reachable)
+
+    def _path_to(self, landmark: Landmark) -> SeatPath | None:
+        """A path from the user to the seat, and which space guidance checks it in."""
+        path = self.planner.path_to(self.grid(), self.user_pose(), landmark)
+        if path is not None and path.optimistic != self._optimistic:
+            self._optimistic = path.optimistic
+            self._cspace = None
+        return path
+
+    def _follow(self, landmark: Landmark, path: SeatPath) -> None:
+        goal = Goal(landmark.id, landmark.cls, (float(landmark.mean[0]),
+                                                float(landmark.mean[1])))
+        if self.goal is None or self.goal.landmark_id != goal.landmark_id:
+            self.log.goals.append(goal)
+        self.goal = goal
+        plan = path.plan.plan
+        self.log.waypoints = [np.asarray(w) for w in plan.waypoints]
+        self.log.unpruned = [np.asarray(w) for w in plan.raw]
+        self.log.tree = list(plan.tree)
+        self.guidance = Guidance(plan.waypoints, landmark.mean,
+                                 self.config.session.seat_radius_m, self.config.navigation)
+
+    def _first_reachable(self, selection: Selection) -> tuple[Landmark, SeatPath] | None:
+        """The best available seat that has a path from the user, with that path."""
+        for seat in [s for s in selection.ranking if s.available]:
+            landmark = self.slam.landmarks[self._scored[seat.id]]
+            path = self._path_to(landmark)
+            if path is not None:
+                return landmark, path
+        return None
+
+    def _plan(self, selection: Selection, t: float, say: list[str], *,
+              reachable: tuple[Landmark, SeatPath] | None = None) -> SessionOutput:
+        """Plan to the best available seat that has a path, announce it, start."""
+        self._enter(SessionState.PLANNING, t)
+        reachable = reachable or self._first_reachable(selection)
+        if reachable is None:
+            self._enter(SessionState.NO_SEAT, t)
+            say.append(Message.NO_PATH)
+            return self._output(t, (0.0, 0.0), say=say)
+        landmark, path = reachable
+        self._follow(landmark, path)
+        self.selector.reset()
+        self._enter(SessionState.ANNOUNCING, t)
+        if self.config.session.verbal_overview:
+            say.append(path.plan.overview)
+        self._enter(SessionState.START, t)
+        self._sequence = (START_SEQUENCE, t)
+        return self._output(t, START_SEQUENCE.at(0), pattern=START_SEQUENCE, say=say)
+
+    def _play_start(self, t: float, say: list[str]) -> SessionOutput:
+        assert self._sequence is not None
+        pattern, since = self._sequence
+        duration = (pattern.duration_ms or 0) / 1e3
+        if t - since < duration:
+            return self._output(t, pattern.at(int((t - since) * 1e3)), say=say)
+        self._sequence = None
+        self._enter(SessionState.GUIDING, t)
+        self.log.start_t = self.log.start_t if self.log.start_t is not None else since
+        return self._guide(t, say)
+
+    def _guide(self, t: float, say: list[str]) -> SessionOutput:
+        assert self.guidance is not None and self.goal is not None
+        session = self.config.session
+        if goal_taken(self.slam.live_landmarks(), self.goal.position,
+                      session.goal_taken_radius_m, self.config.social.min_observations):
+            return self._seat_taken(t, say)
+        if self.log.start_t is not None and t - self.log.start_t > session.navigation_timeout_s:
+            self._enter(SessionState.TIMED_OUT, t)
+            self.log.end_t = t
+            say.append(Message.WALK_TIMED_OUT)
+            return self._output(t, (0.0, 0.0), say=say)
+        step = self.guidance.update(self.user_pose(), self.cspace())
+        if step.arrived:
+            return self.arrive(t, say)
+        if step.replan is not None:
+            log.info("replanning at t=%.1f s: %s", t, step.replan.value)
+            self.perception.forget_grid()
+            return self._replan(t, say)
+        code = self.selector.update(step.bearing_error)
+        return self._output(t, intensities(code, self.config.haptics), code=code, say=say)
+
+    def arrive(self, t: float, say: list[str] | None = None) -> SessionOutput:
+        """The seat is reached (by the map, or the source felt the cane touch it)."""
+        say = say if say is not None else []
+        self._enter(SessionState.ARRIVED, t)
+        self.log.end_t = t
+        self._sequence = (STOP_SEQUENCE, t)
+        say.append(Message.ARRIVED)
+        return self._output(t, STOP_SEQUENCE.at(0), pattern=STOP_SEQUENCE, say=say)
+
+    def _replan(self, t: float, say: list[str]) -> SessionOutput:
+        """A new path to the same seat, from where the user is, and guidance goes on; a new
+        choice (announced, with the start sequence) only if that seat has no path now."""
+        assert self.goal is not None
+        self.log.replans.append(t)
+        landmark = self.slam.landmarks[self.slam.resolve(self.goal.landmark_id)]
+        path = self._path_to(landmark)
+        if path is not None:
+            self._follow(landmark, path)
+            return self._output(t, (0.0, 0.0), say=say)
+        self._excluded.add(landmark.id)
+        selection = self._score(self.grid(), self.user_pose())
+        self.log.selection = selection
+        return self._plan(selection, t, say)
+
+    def _score(self, grid: GridMap, user: Pose2) -> Selection:
+        """The seats ranked on the map as it stands, without those this session gave up on."""
+        objects = map_objects(self.slam.live_landmarks(), self.config.social.min_observations)
+        self._scored = {key: int(key[1:]) for key in objects}
+        kept = [obj for key, obj in objects.items()
+                if not (obj.kind is ClassRole.SEAT and self._scored[key] in self._excluded)]
+        return score_seats(grid, kept, user, self.config.social)
+
+    def _seat_taken(self, t: float, say: list[str]) -> SessionOutput:
+        assert self.goal is not None
+        self._enter(SessionState.SEAT_TAKEN, t)
+        self._excluded.add(self.goal.landmark_id)
+        selection = self._score(self.grid(), self.user_pose())
+        self.log.selection = selection
+        if selection.chosen is None:
+            self._enter(SessionState.NO_SEAT, t)
+            say.append(Message.SEAT_TAKEN_NONE_LEFT)
+            return self._output(t, (0.0, 0.0), say=say)
+        say.append(Message.SEAT_TAKEN_NEXT)
+        return self._plan(selection, t, say)
+
+    # --- helpers ----------------------------------------------------------------------------
+    def _sequence_motors(self, t: float) -> tuple[float, float]:
+        if self._sequence is None:
+            return (0.0, 0.0)
+        pattern, since = self._sequence
+        duration = (pattern.duration_ms or 0) / 1e3
+        if t - since >= duration:
+            self._sequence = None
+            return (0.0, 0.0)
+        return pattern.at(int((t - since) * 1e3))
+
+    def _enter(self, state: SessionState, t: float) -> None:
+        if not self.log.states or self.log.states[-1][1] != state.value:
+            self.log.states.append((t, state.value))
+            log.info("t=%.1f s: %s", t, state.value)
+        self.state = state
+
+    def _output(self, t: float, motors: tuple[float, float], *, code: TurnCode | None = None,
+                pattern: Pattern | None = None, say: list[str] | None = None) -> SessionOutput:
+        said = tuple(str(sentence) for sentence in say or ())
+        self.log.said.extend((t, sentence) for sentence in said)
+        return SessionOutput(self.state, motors, code, pattern, said)
+
+    @property
+    def done(self) -> bool:
+        return self.state in FINAL_STATES and self._sequence is None

@@ -1,0 +1,94 @@
+"""What goes in and out of the session, frame by frame, and what it keeps for the report."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from haptics.codes import TurnCode
+from haptics.patterns import Pattern
+from seatcane_common.pinhole import PinholeLike
+from semantics.detector import Detection
+from slam.landmarks.planar import Pose2
+from social.scoring import Selection
+
+
+class SessionState(StrEnum):
+    SCANNING = "scanning"
+    SELECTING = "selecting"
+    PLANNING = "planning"
+    ANNOUNCING = "announcing"
+    START = "start sequence"
+    GUIDING = "guiding"
+    ARRIVED = "arrived"
+    # Failures, each with a spoken reason.
+    NO_SEAT = "no seat found"
+    SEAT_TAKEN = "seat taken"
+    TRACKING_LOST = "tracking lost"
+    HAPTICS_LOST = "haptic device lost"
+    TIMED_OUT = "timed out"      # the paper's 2.5 min cut-off of a walk
+
+
+FINAL_STATES = frozenset({SessionState.ARRIVED, SessionState.NO_SEAT,
+                          SessionState.TRACKING_LOST, SessionState.TIMED_OUT})
+
+
+@dataclass(frozen=True)
+class SessionFrame:
+    """One camera frame as the session needs it."""
+
+    t: float
+    depth: NDArray[np.float32]                 # metres, 0 = no depth
+    intrinsics: PinholeLike
+    T_world_camera: NDArray[np.float64]        # the odometry's camera pose (optical frame)
+    detections: list[Detection]
+    haptics_connected: bool = True
+    # The cane touched the goal seat (the simulator knows; a handle button could say so).
+    goal_touched: bool = False
+    # A gyro's heading change since the previous frame (rad, about the vertical) and its σ:
+    # a factor of its own in the graph (the live source without a tracking camera).
+    gyro_yaw: float | None = None
+    gyro_yaw_sigma_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class SessionOutput:
+    state: SessionState
+    motors: tuple[float, float]                # left, right intensity in [0, 1]
+    code: TurnCode | None = None               # the turn code while guiding
+    pattern: Pattern | None = None             # a sequence that starts now
+    say: tuple[str, ...] = ()
+
+
+@dataclass
+class Goal:
+    """The seat being walked to: a landmark of the map (evaluation may join it to the truth
+    through its observations, ``slam.eval.truth.landmark_owner``)."""
+
+    landmark_id: int
+    cls: str
+    position: tuple[float, float]
+
+
+@dataclass
+class SessionLog:
+    """What the report needs: states with times, the choice, the plan, timings."""
+
+    states: list[tuple[float, str]] = field(default_factory=list)
+    selection: Selection | None = None
+    goals: list[Goal] = field(default_factory=list)
+    waypoints: list[NDArray[np.float64]] = field(default_factory=list)
+    tree: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = field(default_factory=list)
+    unpruned: list[NDArray[np.float64]] = field(default_factory=list)
+    said: list[tuple[float, str]] = field(default_factory=list)
+    frame_ms: list[float] = field(default_factory=list)
+    plan_ms: list[float] = field(default_factory=list)
+    replans: list[float] = field(default_factory=list)
+    poses: list[tuple[float, Pose2]] = field(default_factory=list)
+    scan_end_t: float | None = None
+    start_t: float | None = None
+    end_t: float | None = None
+    scan_coverage: float = 0.0

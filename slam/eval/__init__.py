@@ -1,0 +1,3 @@
+"""Evaluation against ground truth: trajectories (evo), association, landmark errors, grid
+accuracy. Ground truth joins the estimate here, by observation id: the backend never holds
+it."""

@@ -1,0 +1,57 @@
+"""The floor plane under the cane: given, or found by RANSAC on the lowest points and refined
+over frames. Heights are measured from it in the gravity-aligned world frame, so the camera's
+tilt never decides what is an obstacle."""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seatcane_common.open3d_loader import o3d
+from slam.grid.config import FloorMode, GridConfig
+
+logger = logging.getLogger(__name__)
+
+
+class FloorEstimator:
+    """Tracks the floor's height (world z)."""
+
+    def __init__(self, config: GridConfig | None = None, seed: int = 0) -> None:
+        self.config = config or GridConfig()
+        self.height = self.config.floor_height_m
+        self.estimates = 0
+        self.rejected = 0
+        self._rng = np.random.default_rng(seed)
+        o3d.utility.random.seed(seed)
+
+    def update(self, points: NDArray[np.float32]) -> float:
+        """Refine the floor from a frame's world points; return the height to use."""
+        cfg = self.config
+        if cfg.floor_mode is FloorMode.GIVEN:
+            return self.height
+        band = np.abs(points[:, 2] - self.height) < cfg.floor_search_band_m
+        candidates = points[band]
+        if len(candidates) < cfg.floor_min_inliers:
+            return self.height
+        if len(candidates) > cfg.floor_ransac_max_points:
+            pick = self._rng.choice(len(candidates), cfg.floor_ransac_max_points, replace=False)
+            candidates = candidates[pick]
+        cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(np.ascontiguousarray(candidates)))
+        plane, inliers = cloud.segment_plane(cfg.floor_ransac_distance_m, 3,
+                                              cfg.floor_ransac_iterations)
+        a, b, c, _ = (float(v) for v in plane.numpy())
+        inlier_count = int(inliers.numpy().size)
+        tilt = math.degrees(math.acos(min(1.0, abs(c) / math.sqrt(a * a + b * b + c * c))))
+        scaled_min = cfg.floor_min_inliers * len(candidates) / max(int(band.sum()), 1)
+        if tilt > cfg.floor_max_tilt_deg or inlier_count < min(scaled_min, 0.3 * len(candidates)):
+            self.rejected += 1
+            logger.debug("floor candidate rejected: tilt %.1f°, %d inliers", tilt, inlier_count)
+            return self.height
+        height = float(np.median(candidates[inliers.numpy(), 2]))
+        weight = 1.0 if self.estimates == 0 else cfg.floor_smoothing
+        self.height = (1.0 - weight) * self.height + weight * height
+        self.estimates += 1
+        return self.height

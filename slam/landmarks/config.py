@@ -1,0 +1,178 @@
+"""Typed configuration of the landmark SLAM backend, every default in one place.
+
+Noise constants carry their units in their names. The odometry noise defaults describe a
+T265-like tracking camera (about 1 % drift of the distance, a slowly wandering heading); a
+different odometry source gives its own ``OdometryNoise``. The root configuration holds a
+:class:`SlamConfig` as its ``slam`` section (the occupancy grid's is ``grid``).
+"""
+
+from __future__ import annotations
+
+import math
+
+from pydantic import Field
+
+from seatcane_common.config_base import FrozenModel
+
+# The world frame is the first keyframe: its prior only pins the gauge.
+PRIOR_XY_SIGMA_M = 1e-3
+PRIOR_YAW_SIGMA_RAD = 1e-3
+# Two landmarks found to be one object are tied by a zero-offset factor, Cauchy-robust, so
+# a false tie gives way to the odometry instead of tearing the map (much stiffer makes the
+# system ill-conditioned for Cholesky).
+MERGE_TIE_SIGMA_M = 0.05
+MERGE_TIE_CAUCHY_K = 3.0   # in σ: a tie off by more than ~15 cm starts to give way
+# A landmark whose every measurement was proven wrong is held by a prior this loose.
+ORPHAN_PRIOR_SIGMA_M = 100.0
+# A gyro's heading factor leaves the translation free: x-y σ this large (m).
+GYRO_FREE_XY_SIGMA_M = 1e3
+# A measurement factor is never trusted more than this, whatever the observation claims.
+MIN_MEASUREMENT_SIGMA_M = 0.01
+
+
+class OdometryNoise(FrozenModel):
+    """Noise of one odometry increment between keyframes: σ grows with what was travelled."""
+
+    translation_sigma_per_m: float = Field(0.02, gt=0)     # m of error per m travelled
+    translation_floor_sigma_m: float = Field(0.005, gt=0)  # however short the step
+    yaw_sigma_per_rad: float = Field(0.02, gt=0)           # rad of error per rad turned
+    yaw_sigma_rad_per_s: float = Field(math.radians(0.1), ge=0)  # heading wander with time
+    yaw_floor_sigma_rad: float = Field(math.radians(0.2), gt=0)
+    # A bias of the heading rate the source may carry (σ, rad/s). Its heading error grows
+    # linearly with time, which a chain of independent increments underestimates over a
+    # long excursion: the loop-closure gates add it (the factors stay independent).
+    yaw_bias_sigma_rad_per_s: float = Field(math.radians(0.02), ge=0)
+
+
+class KeyframePolicy(FrozenModel):
+    """A new keyframe when the camera has moved, turned or waited this much."""
+
+    distance_m: float = Field(0.4, gt=0)
+    angle_rad: float = Field(math.radians(15.0), gt=0)
+    interval_s: float = Field(2.0, gt=0)
+
+
+class AssociationConfig(FrozenModel):
+    """Data association: gates, the tentative landmarks' life, merging, rejection."""
+
+    # χ² gate on the 2-D innovation: 13.8 is the 0.999 quantile (2 dof). Wide, because the
+    # Hungarian assignment then picks the best of the gated pairs jointly.
+    gate_chi2: float = Field(13.8, gt=0)
+    # Landmarks farther than this (plus 3σ of the pose) from the observation are not gated.
+    candidate_radius_m: float = Field(2.5, gt=0)
+    # A landmark seen within this many keyframes is associated frame by frame (gated through
+    # the odometry chain since); an older one only through loop closure's map matching.
+    recent_keyframes: int = Field(30, ge=0)
+    # Tentative landmarks: seen in this many frames to enter the graph; forgotten when not
+    # seen for this long before that (a false detection does not come back).
+    confirm_hits: int = Field(3, ge=1)
+    tentative_timeout_s: float = Field(3.0, gt=0)
+    # Landmark covariances are refreshed from iSAM2 at most every this many keyframes (a
+    # marginal of an old landmark costs milliseconds in a large graph; between refreshes the
+    # cached one is used — it only shrinks as the landmark is seen again).
+    marginal_refresh_keyframes: int = Field(20, ge=1)
+    # Two landmarks closer than this (χ², 2 dof, 0.95) and never seen in one frame together
+    # are one object: merged.
+    merge_chi2: float = Field(5.99, gt=0)
+    merge_radius_m: float = Field(0.6, gt=0)
+    # A measurement whose residual after optimisation exceeds this χ² (0.9999, 2 dof) was a
+    # wrong association: its factor is removed.
+    reject_chi2: float = Field(18.4, gt=0)
+    # Seats are confused among themselves by detectors (chair ↔ couch): any seat class may
+    # associate with any seat landmark. Other roles need the same class.
+    seat_classes_interchangeable: bool = True
+
+
+class LoopClosureConfig(FrozenModel):
+    """Loop closure: matching the landmarks seen lately to those not seen for long, and
+    merging landmarks that turn out to be one object. Disabled, neither happens, nor does
+    place recognition (for measuring what loop closure brings)."""
+
+    enabled: bool = True
+    every_keyframes: int = Field(5, ge=1)
+    # Old landmarks within this (plus 3σ of the pose) of the current pose are matched.
+    search_radius_m: float = Field(6.0, gt=0)
+    # A match needs this many landmark pairs brought together by one rigid transform.
+    min_matches: int = Field(5, ge=2)
+    # ... and this many more than any rival transform more than a metre away.
+    min_margin: int = Field(2, ge=1)
+    # How well two maps of one place agree, per landmark (σ), the χ² a pair must pass
+    # (0.95, 2 dof: tight, a false loop is worse than a missed one), and a rotation between
+    # the maps allowed beyond the heading drift of the odometry chain.
+    match_sigma_m: float = Field(0.1, gt=0)
+    match_chi2: float = Field(5.99, gt=0)
+    max_rotation_rad: float = Field(math.radians(2.0), gt=0)
+    # A relocalised pose must be one the drift allows: χ² 0.999 quantile, 3 dof.
+    pose_gate_chi2: float = Field(16.27, gt=0)
+
+
+class PlaceRecognitionConfig(FrozenModel):
+    """Keyframe place recognition by registering point clouds (``place_recognition``).
+
+    The nearest few old keyframes (this much older) this close by the estimate are tried,
+    the clouds filtered to this voxel; a match must overlap this much with this small an RMS
+    (depth noise at 2–4 m alone gives about 4 cm at 2 voxels' correspondence distance).
+    Matches are verified against each other (``loop_verification``): one that moves the
+    estimate by more than the consistency tolerance needs ``min_consistent_matches``
+    mutually consistent ones among those of the last ``consistency_window_keyframes``. It
+    enters as a between-factor of these σ inside a Cauchy kernel, so a false loop cannot
+    wreck the map. Off with ``enabled``, and with loop closure.
+    """
+
+    enabled: bool = True
+    min_age_keyframes: int = Field(40, ge=1)
+    cloud_search_radius_m: float = Field(3.0, gt=0)
+    # Old views facing the new one within this turn can overlap it enough to register.
+    max_view_turn_deg: float = Field(45.0, gt=0, le=180)
+    # Ranking old views: a turn of one radian separates two views about as much as a walk
+    # of this many metres (what an 87° field of view shares at 2–4 m).
+    view_turn_m: float = Field(3.0, ge=0)
+    place_candidates: int = Field(2, ge=1)
+    registration_spacing_keyframes: int = Field(5, ge=1)  # after a match, wait this long
+    # The keyframe cloud: depth pixels kept one in stride² before levelling and filtering.
+    cloud_stride: int = Field(4, ge=1, le=16)
+    voxel_m: float = Field(0.05, gt=0)
+    # Points this close to the floor, or above a person's head, say little about the place.
+    floor_cut_m: float = Field(0.15, ge=0)
+    ceiling_cut_m: float = Field(2.0, gt=0)
+    # A view with fewer points than this (a wall at arm's length) is not registered.
+    min_points: int = Field(50, ge=3)
+    # Prepared keyframe clouds kept with their features (a few MB each at 5 cm voxels).
+    cache_keyframes: int = Field(16, ge=1)
+    # Planar RANSAC: hypotheses drawn (Open3D's run drew up to 20 000 for six degrees of
+    # freedom; two matches per hypothesis need far fewer for the same confidence), the
+    # matches a hypothesis is built from no closer together than this many voxels (a short
+    # pair fixes the yaw poorly), and how far their two lengths may differ (Open3D's
+    # edge-length checker at 0.9).
+    ransac_hypotheses: int = Field(4000, ge=1)
+    min_pair_span_voxels: float = Field(4.0, ge=0)
+    edge_length_similarity: float = Field(0.9, gt=0, le=1)
+    min_fitness: float = Field(0.5, ge=0, le=1)
+    max_rmse_m: float = Field(0.05, gt=0)
+    # The clouds are level, so a real match has no roll or pitch to speak of (rotation
+    # matrix entries), nor a height offset.
+    max_tilt: float = Field(0.05, gt=0)
+    max_height_offset_m: float = Field(0.1, gt=0)
+    consistency_xy_m: float = Field(0.25, gt=0)
+    consistency_yaw_rad: float = Field(math.radians(3.0), gt=0)
+    consistency_window_keyframes: int = Field(15, ge=1)
+    min_consistent_matches: int = Field(2, ge=1)
+    sigma_xy_m: float = Field(0.05, gt=0)
+    sigma_yaw_rad: float = Field(math.radians(1.0), gt=0)
+    cauchy_k: float = Field(10.0, gt=0)   # in σ: the match is verified against the drift first
+
+
+class SlamConfig(FrozenModel):
+    """The landmark backend: odometry noise, keyframes, association, loop closure."""
+
+    odometry: OdometryNoise = Field(default_factory=OdometryNoise)
+    keyframes: KeyframePolicy = Field(default_factory=KeyframePolicy)
+    association: AssociationConfig = Field(default_factory=AssociationConfig)
+    loop_closure: LoopClosureConfig = Field(default_factory=LoopClosureConfig)
+    place_recognition: PlaceRecognitionConfig = Field(default_factory=PlaceRecognitionConfig)
+    # Huber kernel on landmark factors (in σ): a wrong association pulls only linearly.
+    huber_k: float = Field(1.345, gt=0)
+    relinearize_threshold: float = Field(0.01, gt=0)
+    # Relinearise every 10th update (GTSAM's default): after a loop closure, relinearising
+    # every step re-eliminates most of the graph each frame.
+    relinearize_skip: int = Field(10, ge=1)

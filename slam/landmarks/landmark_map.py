@@ -1,0 +1,149 @@
+"""The mapped landmarks beside the graph that estimates them: their tallies (classes, the
+frames that saw them), ties between landmarks found to be one object, and the removal of
+measurements the optimised map proves wrong.
+
+A landmark holds no ground truth: each measurement record keeps its observation's id, and
+evaluation joins the truth to those ids (``slam.eval.truth``).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slam.landmarks.association import mahalanobis2
+from slam.landmarks.config import SlamConfig
+from slam.landmarks.graph import LandmarkGraph, MeasurementRecord
+from slam.landmarks.planar import Pose2, rotation
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Landmark:
+    id: int
+    role: str
+    classes: Counter[str] = field(default_factory=Counter)
+    frames: set[int] = field(default_factory=set)
+    mean: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    covariance: NDArray[np.float64] = field(default_factory=lambda: np.eye(2))
+    covariance_keyframe: int = -1
+    merged_into: int | None = None
+    last_keyframe: int = 0       # the latest keyframe that saw it
+    # Its uncertainty relative to the poses that saw it (their measurements fused), for
+    # gating while the chain of odometry since then is short.
+    local_covariance: NDArray[np.float64] = field(default_factory=lambda: np.eye(2))
+
+    @property
+    def cls(self) -> str:
+        return self.classes.most_common(1)[0][0]
+
+    @property
+    def observations(self) -> int:
+        return sum(self.classes.values())
+
+
+@dataclass
+class SlamStats:
+    frames: int = 0
+    keyframes: int = 0
+    associated: int = 0
+    tentative_hits: int = 0
+    confirmed: int = 0
+    expired: int = 0
+    expired_observations: int = 0
+    rejected: int = 0
+    merged: int = 0
+    dropped: int = 0         # landmarks whose every measurement was proven wrong
+    loop_closures: int = 0
+    place_matches: int = 0   # loop closures from point-cloud registration
+
+
+class LandmarkMap:
+    """Landmarks by id, next to the graph; ``landmarks`` keeps the merged ones too (a merged
+    landmark points at the one it became)."""
+
+    def __init__(self, config: SlamConfig, graph: LandmarkGraph, stats: SlamStats) -> None:
+        self.config = config
+        self.graph = graph
+        self.stats = stats
+        self.landmarks: dict[int, Landmark] = {}
+        # Landmarks whose estimate changed since the merge test last looked at them.
+        self.dirty: set[int] = set()
+
+    def live(self) -> list[Landmark]:
+        return [lm for lm in self.landmarks.values() if lm.merged_into is None]
+
+    def resolve(self, landmark_id: int) -> int:
+        """The landmark a (possibly merged) landmark id now stands for."""
+        while (merged := self.landmarks[landmark_id].merged_into) is not None:
+            landmark_id = merged
+        return landmark_id
+
+    def refresh_means(self, ids: set[int] | None = None) -> None:
+        """Means from the graph's estimate, for ``ids`` (default: every live landmark)."""
+        for landmark in self.live() if ids is None else (self.landmarks[i] for i in ids):
+            landmark.mean = self.graph.landmark(landmark.id)
+
+    def covariance(self, landmark: Landmark) -> NDArray[np.float64]:
+        """The landmark's marginal, refreshed from iSAM2 at most every
+        ``marginal_refresh_keyframes`` (an old landmark's marginal costs milliseconds in a
+        large graph; the cached one only shrinks as the landmark is seen again)."""
+        every = self.config.association.marginal_refresh_keyframes
+        if self.graph.keyframes - 1 - landmark.covariance_keyframe >= every:
+            landmark.covariance = self.graph.landmark_covariance(landmark.id)
+            landmark.covariance_keyframe = self.graph.keyframes - 1
+        return landmark.covariance
+
+    def tie(self, kept: Landmark, gone: Landmark) -> None:
+        """``gone`` is ``kept``: a tie in the graph, their tallies joined."""
+        self.graph.tie_landmarks(kept.id, gone.id)
+        gone.merged_into = kept.id
+        kept.classes.update(gone.classes)
+        kept.frames |= gone.frames
+        self.stats.merged += 1
+        log.debug("landmarks %d and %d merged", kept.id, gone.id)
+
+    def reject(self, records: list[MeasurementRecord]) -> None:
+        """Remove the factors of measurements that the optimised map proves wrong."""
+        limit = self.config.association.reject_chi2
+        poses: dict[int, Pose2] = {}
+        wrong = []
+        for record in records:
+            if record.removed or record.landmark < 0:
+                continue
+            landmark = self.landmarks[record.landmark]
+            if record.keyframe not in poses:
+                poses[record.keyframe] = self.graph.pose(record.keyframe)
+            pose = poses[record.keyframe]
+            predicted = rotation(pose[2]).T @ (landmark.mean - np.array(pose[:2]))
+            if mahalanobis2(predicted - record.xy, record.covariance) > limit:
+                wrong.append(record)
+        for record in wrong:
+            self.graph.remove_measurement(record)
+            self.stats.rejected += 1
+        if wrong:
+            log.debug("removed %d measurements proven wrong", len(wrong))
+            self._drop_orphans({r.landmark for r in wrong})
+            self.graph.update()
+
+    def _drop_orphans(self, candidates: set[int]) -> None:
+        """Forget landmarks left with no measurement. iSAM2 cannot delete a variable, and one
+        without factors makes the system indeterminate: a loose prior keeps it defined."""
+        live = Counter(r.landmark for r in self.graph.measurements
+                       if not r.removed and r.landmark in candidates)
+        for landmark_id in candidates:
+            landmark = self.landmarks[landmark_id]
+            tied = landmark.merged_into is not None or any(
+                lm.merged_into == landmark_id for lm in self.landmarks.values())
+            if live[landmark_id] == 0:
+                # Tied or not: two tied landmarks without a measurement are indeterminate too.
+                self.graph.pin_landmark(landmark_id, landmark.mean)
+            if live[landmark_id] == 0 and not tied:
+                del self.landmarks[landmark_id]
+                self.dirty.discard(landmark_id)
+                self.stats.dropped += 1

@@ -1,0 +1,133 @@
+"""Loop closure by the landmarks themselves: the map seen lately matched, as a rigid map, to
+the landmarks not seen for long; and landmarks that turn out to be one object, merged.
+
+Both tie landmarks (Cauchy-robust zero-offset factors, ``LandmarkGraph.tie_landmarks``), and
+iSAM2 distributes the correction over the loop. Point-cloud place recognition is the other
+half of loop closure (``place_recognition``).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from slam.landmarks.association import assign, best_pose_hypothesis, compatible, mahalanobis2
+from slam.landmarks.config import SlamConfig
+from slam.landmarks.keyframes import KeyframeChain
+from slam.landmarks.landmark_map import LandmarkMap
+from slam.landmarks.planar import transform_point
+
+log = logging.getLogger(__name__)
+
+
+def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig) -> bool:
+    """Match the landmarks seen lately to those not seen for long, as rigid maps; True when
+    a loop closed.
+
+    A rigid transform from two pairs of landmarks of consistent spacing (hypothesis and
+    test, as in ``best_pose_hypothesis``) must bring at least ``min_matches`` of the recent
+    landmarks onto old ones of a compatible class; the pairs are then tied.
+    """
+    cfg = config.association
+    loop = config.loop_closure
+    graph = landmarks.graph
+    keyframe = graph.keyframes - 1
+    live = landmarks.live()
+    recent = [lm for lm in live if keyframe - lm.last_keyframe <= cfg.recent_keyframes]
+    # Old: not seen for twice the recent window, so the two maps do not overlap in time.
+    old = [lm for lm in live if keyframe - lm.last_keyframe > 2 * cfg.recent_keyframes]
+    if len(recent) < loop.min_matches or len(old) < loop.min_matches:
+        return False
+    # The newest pose sits at the root of the Bayes tree: its marginal is cheap.
+    pose_cov = graph.pose_covariance(keyframe)
+    reach = loop.search_radius_m + 3.0 * math.sqrt(float(np.trace(pose_cov[:2, :2])))
+    centre = np.array(graph.pose(keyframe)[:2])
+    old = [lm for lm in old if np.hypot(*(lm.mean - centre)) <= reach]
+    if len(old) < loop.min_matches:
+        return False
+    # Both maps about the current position: the transform's translation is then the
+    # shift there (about the world origin a small turn would read as a large shift).
+    local = np.array([lm.mean for lm in recent]) - centre
+    means = np.array([lm.mean for lm in old]) - centre
+    match_var = loop.match_sigma_m ** 2
+    candidates = [np.array([j for j, o in enumerate(old)
+                            if compatible(r.cls, r.role, o.cls, o.role,
+                                          cfg.seat_classes_interchangeable)
+                            and np.hypot(*(o.mean - r.mean)) <= reach], dtype=np.intp)
+                  for r in recent]
+    # The shift between the two maps is the drift of the odometry chain since the old
+    # landmarks were last seen: its variance bounds the transform (the heading's share
+    # acts through the loop's size). The absolute pose marginal would be far looser,
+    # and a corridor lined with chairs offers a shifted match at every chair.
+    shift_var, drift_yaw = chain.drift(min(lm.last_keyframe for lm in old), keyframe)
+    shift_var += loop.match_sigma_m**2
+    turn_var = drift_yaw + loop.max_rotation_rad**2
+    transform, inliers, rival = best_pose_hypothesis(
+        local, np.full(len(recent), match_var), candidates, means,
+        np.full(len(old), match_var), (0.0, 0.0, 0.0),
+        np.diag([shift_var, shift_var, turn_var]), loop.match_chi2, loop.pose_gate_chi2)
+    if inliers < loop.min_matches or rival > inliers - loop.min_margin:
+        return False   # too few, or as good a match elsewhere: no loop is safer than a false one
+    costs = np.full((len(recent), len(old)), np.inf)
+    for row, landmark in enumerate(recent):
+        moved = transform_point(transform, landmark.mean - centre)
+        for column in candidates[row]:
+            costs[row, column] = float(np.sum((means[column] - moved) ** 2)) / (2 * match_var)
+    pairs = [(r, c) for r, c in assign(costs, loop.match_chi2)
+             if not recent[r].frames & old[c].frames]
+    if len(pairs) < loop.min_matches:
+        return False
+    for row, column in pairs:
+        kept, gone = old[column], recent[row]
+        landmarks.tie(kept, gone)
+        # The old landmark carries on as the recent one: gated as seen just now.
+        kept.last_keyframe = keyframe
+        kept.local_covariance = gone.local_covariance.copy()
+    log.info("loop closed: %d recent landmarks matched to old ones (shift %.2f m, %.1f°)",
+             len(pairs), math.hypot(transform[0], transform[1]), math.degrees(transform[2]))
+    graph.update()
+    landmarks.refresh_means()
+    return True
+
+
+def merge(landmarks: LandmarkMap, config: SlamConfig, everything: bool = False) -> None:
+    """Tie together two landmarks that are one object (close by χ², never seen in one frame).
+
+    Only pairs with a landmark that changed since the last check are tested (all pairs when
+    ``everything``), with covariances as cached for gating: this runs every keyframe and
+    must not grow with the square of the map.
+    """
+    cfg = config.association
+    live = landmarks.live()
+    changed = live if everything else [lm for lm in live if lm.id in landmarks.dirty]
+    landmarks.dirty = set()
+    if len(live) < 2 or not changed:
+        return
+    means = np.array([lm.mean for lm in live])
+    tied = False
+    for first in changed:
+        if first.merged_into is not None:
+            continue
+        near = np.flatnonzero(np.hypot(*(means - first.mean).T) <= cfg.merge_radius_m)
+        for index in near:
+            second = live[index]
+            if second.id == first.id or second.merged_into is not None:
+                continue
+            if not compatible(second.cls, second.role, first.cls, first.role,
+                              cfg.seat_classes_interchangeable):
+                continue
+            if first.frames & second.frames:
+                continue
+            d2 = mahalanobis2(first.mean - second.mean, landmarks.covariance(first)
+                              + landmarks.covariance(second))
+            if d2 > cfg.merge_chi2:
+                continue
+            kept, gone = (first, second) if first.id < second.id else (second, first)
+            landmarks.tie(kept, gone)
+            tied = True
+            if gone is first:
+                break
+    if tied:
+        landmarks.graph.update()

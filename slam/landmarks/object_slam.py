@@ -1,0 +1,248 @@
+"""The landmark SLAM core: one ``step()`` per frame.
+
+Each frame brings the odometry's pose and the frame's planar observations. The core keeps
+keyframes (``keyframes``: by distance, angle, time), anchors each observation to the latest
+keyframe through the odometry increment since (its covariance grows by that increment's
+noise), associates the frame's observations jointly with the landmarks seen lately
+(class-aware Mahalanobis gates through the odometry chain since each was seen, then one
+Hungarian assignment), grows tentative landmarks from what is left (``tentatives``) and
+feeds iSAM2 the new factors. At each keyframe it drops measurements that the optimised map
+proves wrong (``landmark_map``), closes loops by matching maps of landmarks
+(``loop_closure``) and by registering keyframe clouds (``place_recognition``), and merges
+landmarks that turn out to be one object.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seatcane_common.transforms import between_pose2
+from slam.landmarks.association import assign, compatible, information_fuse, mahalanobis2
+from slam.landmarks.config import SlamConfig
+from slam.landmarks.graph import LandmarkGraph, MeasurementRecord
+from slam.landmarks.keyframes import KeyframeChain
+from slam.landmarks.landmark_map import Landmark, LandmarkMap, SlamStats
+from slam.landmarks.loop_closure import close_loops, merge
+from slam.landmarks.place_recognition import PlaceRecognizer
+from slam.landmarks.planar import (
+    PlanarFrame,
+    PlanarObservation,
+    Pose2,
+    point_jacobian_wrt_pose,
+    rotation,
+    transform_point,
+)
+from slam.landmarks.tentatives import Anchored, Tentative, TentativeTracks
+
+log = logging.getLogger(__name__)
+
+
+class ObjectSlam:
+    def __init__(self, config: SlamConfig | None = None) -> None:
+        self.config = config or SlamConfig()
+        self.graph = LandmarkGraph(self.config)
+        self.stats = SlamStats()
+        self.map = LandmarkMap(self.config, self.graph, self.stats)
+        self.chain = KeyframeChain(self.config, self.graph)
+        self.tentatives = TentativeTracks(self.config.association, self.stats)
+        loop = self.config.loop_closure
+        self.places = PlaceRecognizer(self.config.place_recognition, self.chain, self.stats) \
+            if loop.enabled and self.config.place_recognition.enabled else None
+        # This frame's pose = X(keyframe) ∘ delta.
+        self.last_anchor: tuple[int, Pose2] = (0, (0.0, 0.0, 0.0))
+        self._next_landmark = 0
+        self._frame = -1
+        self._since_check: list[MeasurementRecord] = []
+        self._touched: set[int] = set()
+
+    # --- the step ---------------------------------------------------------------------------
+    def step(self, frame: PlanarFrame) -> None:
+        self._frame += 1
+        self.stats.frames += 1
+        self.chain.accumulate(frame)
+        new_keyframe = self.chain.advance(frame)
+        keyframe = self.graph.keyframes - 1
+        if new_keyframe:
+            self.stats.keyframes = self.graph.keyframes
+            if self.places is not None and frame.cloud is not None:
+                self.places.add(keyframe, frame.cloud())
+        delta = between_pose2(self.chain.odometry, frame.odometry)
+        self.last_anchor = (keyframe, delta)
+        delta_cov = self.chain.delta_covariance(delta, frame.t)
+        anchored = [self._anchor(obs, delta, delta_cov) for obs in frame.observations]
+        keyframe_pose = self.graph.pose(keyframe)
+        world = [self._to_world(keyframe_pose, xy, cov) for xy, cov in anchored]
+        free = self._associate_landmarks(frame.observations, keyframe, keyframe_pose,
+                                         anchored, world)
+        for track in self.tentatives.associate(self._frame, frame.t, keyframe,
+                                               frame.observations, anchored, world, free):
+            self._confirm(track)
+        self.tentatives.expire(frame.t)
+        self.graph.update()
+        self.map.dirty |= self._touched
+        self.map.refresh_means(self._touched)
+        self._touched = set()
+        if new_keyframe:
+            self._after_keyframe()
+
+    @staticmethod
+    def _anchor(obs: PlanarObservation, delta: Pose2, delta_cov: NDArray[np.float64]
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The observation in the keyframe's frame, through the odometry since."""
+        r = rotation(delta[2])
+        xy = transform_point(delta, obs.xy)
+        jacobian = point_jacobian_wrt_pose(delta, obs.xy)
+        cov = r @ obs.covariance @ r.T + jacobian @ delta_cov @ jacobian.T
+        return xy, cov
+
+    @staticmethod
+    def _to_world(pose: Pose2, xy: NDArray[np.float64], cov: NDArray[np.float64]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World position at the pose estimate, with the measurement's own covariance only
+        (the pose's uncertainty enters the gates, relative to each landmark)."""
+        r = rotation(pose[2])
+        return transform_point(pose, xy), r @ cov @ r.T
+
+    def _innovation_covariance(self, landmark: Landmark, keyframe: int, pose: Pose2,
+                               xy: NDArray[np.float64], measured: NDArray[np.float64]
+                               ) -> NDArray[np.float64]:
+        """S of the innovation landmark − pose ⊕ xy, for a landmark seen lately.
+
+        The landmark and the pose are correlated through the short odometry chain since it
+        was last seen: S is the landmark's own uncertainty, the chain's, and the
+        measurement's. (The pose's absolute marginal would count the drift before the
+        landmark was first seen, which the two share, and open the gate to its neighbours.)
+        """
+        jacobian = point_jacobian_wrt_pose(pose, xy)
+        rel = self.chain.relative(landmark.last_keyframe, keyframe)
+        return landmark.local_covariance + measured + jacobian @ rel @ jacobian.T
+
+    def _associate_landmarks(self, observations: list[PlanarObservation], keyframe: int,
+                             keyframe_pose: Pose2, anchored: Anchored, world: Anchored
+                             ) -> list[int]:
+        """Joint assignment to the landmarks seen lately; returns the observations left.
+
+        Landmarks not seen for long are not candidates here: after a long excursion the
+        drift puts several of them inside any honest gate, and independent choices would be
+        inconsistent. They are found again by matching the local map to the old one
+        (``loop_closure.close_loops``), which ties the pairs and closes the loop.
+        """
+        cfg = self.config.association
+        live = self.map.live()
+        if not observations or not live:
+            return list(range(len(observations)))
+        means = np.array([lm.mean for lm in live])
+        costs = np.full((len(observations), len(live)), np.inf)
+        recent = np.array([keyframe - lm.last_keyframe <= cfg.recent_keyframes for lm in live])
+        for row, (obs, (w_xy, w_cov)) in enumerate(zip(observations, world, strict=True)):
+            xy = anchored[row][0]
+            near = np.flatnonzero(recent & (np.hypot(*(means - w_xy).T)
+                                            <= cfg.candidate_radius_m))
+            for column in near:
+                landmark = live[column]
+                if compatible(obs.cls, obs.role, landmark.cls, landmark.role,
+                              cfg.seat_classes_interchangeable):
+                    costs[row, column] = mahalanobis2(
+                        landmark.mean - w_xy,
+                        self._innovation_covariance(landmark, keyframe, keyframe_pose, xy, w_cov))
+        taken = set()
+        for row, col in assign(costs, cfg.gate_chi2):
+            landmark = live[col]
+            obs = observations[row]
+            xy, cov = anchored[row]
+            record = MeasurementRecord(keyframe, landmark.id, xy, cov,
+                                       observation_id=obs.observation_id)
+            self.graph.add_measurement(record)
+            self._since_check.append(record)
+            landmark.classes[obs.cls] += 1
+            landmark.frames.add(self._frame)
+            landmark.last_keyframe = keyframe
+            landmark.local_covariance = information_fuse(
+                landmark.mean, landmark.local_covariance, world[row][0], world[row][1])[1]
+            self._touched.add(landmark.id)
+            self.stats.associated += 1
+            taken.add(row)
+        return [row for row in range(len(observations)) if row not in taken]
+
+    def _confirm(self, track: Tentative) -> None:
+        """A tentative seen often enough becomes a landmark, with its buffered measurements."""
+        landmark = Landmark(self._next_landmark, track.role, mean=track.mean.copy(),
+                            covariance=track.covariance.copy(),
+                            covariance_keyframe=self.graph.keyframes - 1,
+                            last_keyframe=track.last_keyframe,
+                            local_covariance=track.covariance.copy())
+        self._next_landmark += 1
+        self.graph.add_landmark(landmark.id, track.mean)
+        for record in track.buffered:
+            record.landmark = landmark.id
+            self.graph.add_measurement(record)
+            self._since_check.append(record)
+        landmark.classes = track.classes
+        landmark.frames = track.frames
+        self.map.landmarks[landmark.id] = landmark
+        self._touched.add(landmark.id)
+        self.stats.confirmed += 1
+        log.debug("landmark %d (%s) confirmed after %d frames", landmark.id, landmark.cls,
+                  len(track.frames))
+
+    # --- at each keyframe -------------------------------------------------------------------
+    def _after_keyframe(self) -> None:
+        self.map.refresh_means(self.map.dirty)
+        self.map.reject(self._since_check)
+        self._since_check = []
+        if not self.config.loop_closure.enabled:
+            return
+        if self.graph.keyframes % self.config.loop_closure.every_keyframes == 0 and \
+                close_loops(self.map, self.chain, self.config):
+            self.stats.loop_closures += 1
+        # Every keyframe: a revisit may last only a few (it costs nothing elsewhere).
+        if self.places is not None and self.places.recognise():
+            self.stats.loop_closures += 1
+            self.map.refresh_means()
+        merge(self.map, self.config)
+
+    # --- results ----------------------------------------------------------------------------
+    def finish(self) -> None:
+        """Settle the map: flush, let iSAM2 relinearise to convergence, re-check every
+        measurement, merge, refresh covariances."""
+        self.graph.update()
+        self.graph.settle()
+        self.map.refresh_means(set(self.landmarks))
+        self.map.reject([r for r in self.graph.measurements if not r.removed])
+        self._refresh_all()
+        if self.config.loop_closure.enabled:
+            merge(self.map, self.config, everything=True)
+        self._refresh_all()
+
+    def _refresh_all(self) -> None:
+        for landmark in self.landmarks.values():
+            landmark.mean = self.graph.landmark(landmark.id)
+            landmark.covariance = self.graph.landmark_covariance(landmark.id)
+            landmark.covariance_keyframe = self.graph.keyframes - 1
+
+    @property
+    def landmarks(self) -> dict[int, Landmark]:
+        """Every landmark by id, merged ones included (see :meth:`resolve`)."""
+        return self.map.landmarks
+
+    @property
+    def keyframe_times(self) -> list[float]:
+        return self.chain.times
+
+    @property
+    def expired_records(self) -> list[MeasurementRecord]:
+        """Measurements of tentatives that were forgotten (evaluation counts them lost)."""
+        return self.tentatives.expired_records
+
+    def resolve(self, landmark_id: int) -> int:
+        """The landmark a (possibly merged) landmark id now stands for."""
+        return self.map.resolve(landmark_id)
+
+    def live_landmarks(self) -> list[Landmark]:
+        return self.map.live()
+
+    def trajectory(self) -> list[tuple[float, Pose2]]:
+        return [(t, self.graph.pose(i)) for i, t in enumerate(self.keyframe_times)]

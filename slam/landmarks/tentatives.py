@@ -1,0 +1,103 @@
+"""Tentative landmarks: objects seen too few times to be trusted yet.
+
+What the frame's association to the mapped landmarks leaves over is matched to the
+tentative tracks (one assignment per frame) or starts a track. A track seen in
+``confirm_hits`` frames becomes a landmark with its buffered measurements; one not seen for
+``tentative_timeout_s`` is forgotten (a false detection does not come back) and its
+measurements are kept aside, for evaluation to count as lost.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slam.landmarks.association import assign, compatible, information_fuse, mahalanobis2
+from slam.landmarks.config import AssociationConfig
+from slam.landmarks.graph import MeasurementRecord
+from slam.landmarks.landmark_map import SlamStats
+from slam.landmarks.planar import PlanarObservation
+
+Anchored = list[tuple[NDArray[np.float64], NDArray[np.float64]]]
+
+
+@dataclass
+class Tentative:
+    """An object seen too few times to be trusted yet."""
+
+    id: int
+    role: str
+    mean: NDArray[np.float64]
+    covariance: NDArray[np.float64]
+    last_t: float
+    classes: Counter[str] = field(default_factory=Counter)
+    frames: set[int] = field(default_factory=set)
+    buffered: list[MeasurementRecord] = field(default_factory=list)
+    last_keyframe: int = 0
+
+
+class TentativeTracks:
+    def __init__(self, config: AssociationConfig, stats: SlamStats) -> None:
+        self.config = config
+        self.stats = stats
+        self.tracks: dict[int, Tentative] = {}
+        self.expired_records: list[MeasurementRecord] = []
+        self._next = 0
+
+    def associate(self, frame_index: int, t: float, keyframe: int,
+                  observations: list[PlanarObservation], anchored: Anchored, world: Anchored,
+                  free: list[int]) -> list[Tentative]:
+        """Match the observations ``free`` (indices) to the tracks, or start tracks with them;
+        return the tracks now seen often enough, in the order they got there (no longer
+        tracks: the caller makes them landmarks)."""
+        cfg = self.config
+        tracks = list(self.tracks.values())
+        costs = np.full((len(free), len(tracks)), np.inf)
+        for i, row in enumerate(free):
+            obs = observations[row]
+            w_xy, w_cov = world[row]
+            for j, track in enumerate(tracks):
+                if frame_index in track.frames or not compatible(
+                        obs.cls, obs.role, track.classes.most_common(1)[0][0], track.role,
+                        cfg.seat_classes_interchangeable):
+                    continue
+                if np.hypot(*(track.mean - w_xy)) > cfg.candidate_radius_m:
+                    continue
+                costs[i, j] = mahalanobis2(track.mean - w_xy, track.covariance + w_cov)
+        matched = dict(assign(costs, cfg.gate_chi2))
+        confirmed = []
+        for i, row in enumerate(free):
+            obs = observations[row]
+            xy, cov = anchored[row]
+            w_xy, w_cov = world[row]
+            record = MeasurementRecord(keyframe, -1, xy, cov, observation_id=obs.observation_id)
+            if i in matched:
+                track = tracks[matched[i]]
+                track.mean, track.covariance = information_fuse(track.mean, track.covariance,
+                                                                w_xy, w_cov)
+                self.stats.tentative_hits += 1
+            else:
+                track = Tentative(self._next, obs.role, w_xy, w_cov, t)
+                self._next += 1
+                self.tracks[track.id] = track
+            track.classes[obs.cls] += 1
+            track.frames.add(frame_index)
+            track.last_t = t
+            track.last_keyframe = keyframe
+            track.buffered.append(record)
+            if len(track.frames) >= cfg.confirm_hits:
+                del self.tracks[track.id]
+                confirmed.append(track)
+        return confirmed
+
+    def expire(self, t: float) -> None:
+        """Forget the tracks not seen for ``tentative_timeout_s``."""
+        timeout = self.config.tentative_timeout_s
+        for track in [tr for tr in self.tracks.values() if t - tr.last_t > timeout]:
+            self.expired_records.extend(track.buffered)
+            self.stats.expired += 1
+            self.stats.expired_observations += len(track.buffered)
+            del self.tracks[track.id]

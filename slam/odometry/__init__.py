@@ -1,0 +1,1 @@
+"""Odometry from the camera itself (Open3D RGB-D odometry), for a cane without a tracker."""
