@@ -99,8 +99,9 @@ class SeatcaneConfig(FrozenModel):
 
 def load_config(path: Path | None = None, overrides: dict[str, Any] | None = None, *,
                 simulated: bool = False) -> SeatcaneConfig:
-    """Read a YAML configuration (every key optional) and apply overrides on top; for a
-    simulated run (``simulated``), its ``sim`` section is validated and completed too."""
+    """Read a YAML configuration (every key optional) and apply overrides on top. The ``sim``
+    section is validated and completed for a simulated run (``simulated``), and whenever one
+    is given: a setting is never silently ignored."""
     data: dict[str, Any] = {}
     if path is not None:
         try:
@@ -119,7 +120,7 @@ def load_config(path: Path | None = None, overrides: dict[str, Any] | None = Non
     except ValidationError as exc:
         where = f"{path}: " if path is not None else ""
         raise ConfigError(f"{where}invalid configuration:\n{exc}") from exc
-    return resolve_simulation(config, path) if simulated else config
+    return resolve_simulation(config, path) if simulated or config.sim else config
 
 
 def simulation(config: SeatcaneConfig, path: Path | None = None) -> SimConfig:

@@ -15,6 +15,7 @@ import numpy as np
 
 from experiments.bench.pinning import pin_to_one_core
 from seatcane_common.pinhole import PinholeLike, deproject
+from semantics.backends import SimulatedBackend
 from semantics.detector import Detection
 from semantics.opencv_backend import OpenCvYoloxDetector
 from semantics.projection import project_all
@@ -48,9 +49,8 @@ def main() -> None:
     camera = SimCamera(VenueScene(venue), rng=np.random.default_rng(0))
     pose = camera.scene.venue.start
     image = camera.render(CaneMount().camera_pose((pose.x, pose.y + 1.0, pose.yaw)))
-    sim = SimulatedDetector(venue, rng=np.random.default_rng(1))
-    detections = [Detection(d.cls, d.score, d.box, d.mask, d.true_object_id)
-                  for d in sim.detect(image)]
+    detections = SimulatedBackend(SimulatedDetector(venue, rng=np.random.default_rng(1))
+                                  ).detect(image)
     while len(detections) < 10:
         detections += detections[: 10 - len(detections)]
     detections = detections[:10]

@@ -20,23 +20,20 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
 
 from seatcane.config import SeatcaneConfig, simulation
 from seatcane.runners.evaluation import at_times, venue_truth
-from seatcane_common.pinhole import PinholeLike
 from semantics.backends import SimulatedBackend
 from semantics.projection import project_all
 from sim.venues import Venue
 from sim.walk import SimWalk
 from slam.eval.metrics import AssociationScore, ate_rmse
 from slam.eval.truth import TruthTable, score_ekf, score_slam
-from slam.grid.depth_cloud import camera_frame_points
 from slam.landmarks.baseline_ekf import EkfObjectMap
-from slam.landmarks.config import PlaceRecognitionConfig, SlamConfig
+from slam.landmarks.config import SlamConfig
 from slam.landmarks.map_output import write_landmarks_json, write_tum
 from slam.landmarks.object_slam import ObjectSlam
-from slam.landmarks.place_recognition import level_cloud
+from slam.landmarks.place_recognition import keyframe_cloud
 from slam.landmarks.planar import (
     PlanarFrame,
     Pose2,
@@ -109,12 +106,14 @@ def run_slam_variants(venue: Venue, config: SeatcaneConfig,
                                    semantics.projection, roles=semantics.roles)
         planar = planar_observations(observations, shot.T_world_camera, shot.index)
         odometry_pose = planar_pose(shot.T_world_camera)
-        clouds = _CloudMaker(image.depth, image.intrinsics, shot.T_world_camera,
-                             odometry_pose[2])
+        # Made only if a backend keeps the frame as a keyframe, once per setting however
+        # many backends ask.
+        cloud = functools.cache(functools.partial(keyframe_cloud, image.depth, image.intrinsics,
+                                                  shot.T_world_camera, odometry_pose[2]))
         for variant in variants.values():
             places = variant.slam.config.place_recognition
             variant.step(PlanarFrame(shot.t, odometry_pose, planar,
-                                     cloud=functools.partial(clouds.at, places)))
+                                     cloud=functools.partial(cloud, places)))
         truth_poses.append((shot.t, planar_pose(shot.true_T_world_camera)))
         odometry_poses.append((shot.t, odometry_pose))
     runs = {name: variant.finish(venue, config.seed, walk, truth, truth_poses, odometry_poses)
@@ -176,28 +175,6 @@ class _Variant:
                          "expired_tentatives": slam.stats.expired,
                          "keyframes": slam.stats.keyframes})
         return run
-
-
-class _CloudMaker:
-    """A frame's levelled keyframe cloud, made only when a backend keeps the frame as a
-    keyframe, once per place-recognition setting however many backends ask."""
-
-    def __init__(self, depth: NDArray[np.float32], intrinsics: PinholeLike,
-                 T_world_camera: NDArray[np.float64], yaw: float) -> None:  # noqa: N803
-        self._depth, self._intrinsics = depth, intrinsics
-        self._T_world_camera, self._yaw = T_world_camera, yaw
-        self._points: dict[int, NDArray[np.float32]] = {}
-        self._clouds: dict[PlaceRecognitionConfig, NDArray[np.float32]] = {}
-
-    def at(self, config: PlaceRecognitionConfig) -> NDArray[np.float32]:
-        if config not in self._clouds:
-            stride = config.cloud_stride
-            if stride not in self._points:
-                self._points[stride] = camera_frame_points(self._depth, self._intrinsics,
-                                                           stride=stride)
-            self._clouds[config] = level_cloud(self._points[stride], self._T_world_camera,
-                                               self._yaw, config)
-        return self._clouds[config]
 
 
 def figures(score: AssociationScore, ate: float, landmarks: int) -> dict[str, float | int]:

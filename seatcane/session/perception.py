@@ -12,7 +12,6 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from numpy.typing import NDArray
 
 from seatcane.config import SeatcaneConfig
 from seatcane.session.state import SessionFrame
@@ -20,10 +19,9 @@ from seatcane_common.grid import GridMap
 from seatcane_common.pinhole import PinholeLike
 from seatcane_common.transforms import compose_pose2
 from semantics.projection import project_all
-from slam.grid.depth_cloud import camera_frame_points
 from slam.grid.mapping import GridMapper
 from slam.landmarks.object_slam import ObjectSlam
-from slam.landmarks.place_recognition import level_cloud
+from slam.landmarks.place_recognition import keyframe_cloud
 from slam.landmarks.planar import PlanarFrame, Pose2, planar_observations, planar_pose
 
 # The grid's "stood here" marks use every this many logged poses (ten a second: two a
@@ -50,7 +48,9 @@ class Perception:
                                    semantics.projection, roles=semantics.roles)
         planar = planar_observations(observations, frame.T_world_camera, self.frames)
         odometry = planar_pose(frame.T_world_camera)
-        cloud = functools.partial(self._cloud, frame, odometry[2]) \
+        cloud = functools.partial(keyframe_cloud, frame.depth, frame.intrinsics,
+                                  frame.T_world_camera, odometry[2],
+                                  self.config.slam.place_recognition) \
             if self.config.session.place_recognition_clouds else None
         keyframes = self.slam.graph.keyframes
         self.slam.step(PlanarFrame(frame.t, odometry, planar, cloud=cloud,
@@ -65,11 +65,6 @@ class Perception:
             self._grid = None
         self.poses.append((frame.t, self.pose()))
         return new_keyframe
-
-    def _cloud(self, frame: SessionFrame, yaw: float) -> NDArray[np.float32]:
-        places = self.config.slam.place_recognition
-        points = camera_frame_points(frame.depth, frame.intrinsics, stride=places.cloud_stride)
-        return level_cloud(points, frame.T_world_camera, yaw, places)
 
     def pose(self) -> Pose2:
         """The camera's floor pose now, from the optimised keyframe and the odometry since."""

@@ -27,7 +27,9 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from seatcane_common.open3d_loader import o3d
+from seatcane_common.pinhole import PinholeLike
 from seatcane_common.transforms import between_pose2
+from slam.grid.depth_cloud import camera_frame_points
 from slam.landmarks.config import PlaceRecognitionConfig
 from slam.landmarks.keyframes import KeyframeChain
 from slam.landmarks.landmark_map import SlamStats
@@ -57,6 +59,15 @@ def level_cloud(points_camera: NDArray[np.floating], T_world_camera: NDArray[np.
     # the order steers the normals' neighbours and RANSAC's samples: sorted, the same frame
     # gives the same registration in every run.
     return filtered[np.lexsort(filtered.T[::-1])]
+
+
+def keyframe_cloud(depth: NDArray[np.floating], intrinsics: PinholeLike,
+                   T_world_camera: NDArray[np.float64], camera_yaw: float,  # noqa: N803
+                   config: PlaceRecognitionConfig) -> NDArray[np.float32]:
+    """A depth frame's keyframe cloud: its points (one pixel in ``cloud_stride``²), levelled,
+    cut and voxel-filtered (:func:`level_cloud`)."""
+    points = camera_frame_points(depth, intrinsics, stride=config.cloud_stride)
+    return level_cloud(points, T_world_camera, camera_yaw, config)
 
 
 @dataclass(frozen=True)

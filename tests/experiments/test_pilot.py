@@ -12,9 +12,16 @@ import numpy as np
 import pytest
 
 from experiments.studies import pilot
+from experiments.studies.config import (
+    PAPER_ROOMS,
+    ParticipantRanges,
+    PilotDesign,
+    StudyConfigError,
+    load_study_config,
+)
 from experiments.studies.drive import StudyOutput, run_pilot_study
 from experiments.studies.runner import RunOptions, StudyError, StudyProgress, Trial
-from seatcane.config import SeatcaneConfig, load_config
+from seatcane.config import SeatcaneConfig, load_config, simulation
 
 # A quarter of the pixels (424×240): the same sessions, four times faster to render; the
 # suite checks the study's machinery and its protocol, `seatcane study pilot` the figures.
@@ -32,7 +39,8 @@ def _config() -> SeatcaneConfig:
 @pytest.fixture(scope="module")
 def small_pilot(tmp_path_factory: pytest.TempPathFactory) -> StudyOutput:
     out = tmp_path_factory.mktemp("pilot")
-    return run_pilot_study(_config(), out, users=1, seed=5, options=RunOptions(workers=2))
+    return run_pilot_study(_config(), out, PilotDesign(users=1), seed=5,
+                           options=RunOptions(workers=2))
 
 
 def _deterministic(row: dict[str, Any]) -> dict[str, Any]:
@@ -44,39 +52,40 @@ def _deterministic(row: dict[str, Any]) -> dict[str, Any]:
 
 def test_the_design_follows_the_paper_protocol() -> None:
     config = _config()
-    trials = pilot.pilot_trials(config, users=3, seed=5)
+    trials = pilot.pilot_trials(config, PilotDesign(users=3), seed=5)
     assert len(trials) == 3 * 6 and len({t.key for t in trials}) == 18
     for user in (1, 2, 3):
         mine = [t for t in trials if t.params["user"] == user]
         # Each participant: rooms 1–3 × verbal on/off, each once, in their own random order.
         assert sorted((t.params["room"], t.params["verbal"]) for t in mine) == sorted(
-            (room, verbal) for room in pilot.ROOMS for verbal in (True, False))
+            (room, verbal) for room in PAPER_ROOMS for verbal in (True, False))
         assert [t.params["order"] for t in mine] == [1, 2, 3, 4, 5, 6]
         abilities = {json.dumps(t.params["participant"], sort_keys=True) for t in mine}
         assert len(abilities) == 1                    # drawn once per participant
         person = mine[0].params["participant"]
-        low, high = pilot.WALKING_SPEED_M_S
+        low, high = ParticipantRanges().walking_speed_m_s
         assert low <= person["walking_speed_m_s"] <= high
     orders = {tuple((t.params["room"], t.params["verbal"]) for t in trials
                     if t.params["user"] == u) for u in (1, 2, 3)}
     assert len(orders) > 1                            # the order is drawn, not fixed
     # A smaller study is a subset of a larger one: the same keys, seeds and participants.
-    subset = pilot.pilot_trials(config, users=1, seed=5, rooms=("room2",))
+    subset = pilot.pilot_trials(config, PilotDesign(users=1, rooms=("room2",)), seed=5)
     assert subset == [t for t in trials if t.params["user"] == 1
                       and t.params["room"] == "room2"]
     # Another configuration gives other trials (so a resume cannot mix the two).
-    other = pilot.pilot_trials(load_config(), users=1, seed=5)
+    other = pilot.pilot_trials(load_config(), PilotDesign(users=1), seed=5)
     assert other[0].params["config"] != trials[0].params["config"]
 
 
 def test_a_trial_runs_the_participant_it_was_given() -> None:
-    trial = pilot.pilot_trials(_config(), users=1, seed=5)[0]
+    trial = pilot.pilot_trials(_config(), PilotDesign(users=1), seed=5)[0]
     config = pilot.trial_config(_config(), trial)
     person = trial.params["participant"]
     assert config.venue == trial.params["room"] and config.seed == trial.seed
-    assert config.sim.user.walking_speed_m_s == person["walking_speed_m_s"]
-    assert config.sim.user.reaction_delay_s == person["reaction_delay_s"]
-    assert config.sim.scan.turn_rate_deg_s == person["scan_turn_rate_deg_s"]
+    sim = simulation(config)
+    assert sim.user.walking_speed_m_s == person["walking_speed_m_s"]
+    assert sim.user.reaction_delay_s == person["reaction_delay_s"]
+    assert sim.scan.turn_rate_deg_s == person["scan_turn_rate_deg_s"]
     assert config.session.verbal_overview is trial.params["verbal"]
     assert not config.session.speech
     assert config.navigation.max_iterations is not None   # plans independent of the clock
@@ -105,7 +114,7 @@ def test_small_pilot_table_json_csv_and_plots(small_pilot: StudyOutput) -> None:
     # The preferred rate counts rooms 2 and 3 only, as the paper's 83.3 % (20 of 24) does.
     choice = [s["socially_preferred"] for s in data["scenarios"] if s["room"] != "room1"]
     assert summary["preferred_rate"] == pytest.approx(np.mean(choice))
-    assert set(data["per_room"]) == set(pilot.ROOMS)
+    assert set(data["per_room"]) == set(PAPER_ROOMS)
     table = small_pilot.table
     for text in ("paper (n=6, 36 scenarios)", "seatcane sim (n=1, 6 scenarios)", "100.0 %",
                  "83.3 %", "45 s", "room3", "verbal off"):
@@ -126,7 +135,7 @@ def test_small_pilot_table_json_csv_and_plots(small_pilot: StudyOutput) -> None:
 def test_results_do_not_depend_on_the_number_of_workers(small_pilot: StudyOutput,
                                                          tmp_path: Path) -> None:
     # Room 1's two scenarios again, on one worker: the same rows as on two.
-    alone = run_pilot_study(_config(), tmp_path, users=1, seed=5, rooms=("room1",),
+    alone = run_pilot_study(_config(), tmp_path, PilotDesign(users=1, rooms=("room1",)), seed=5,
                             options=RunOptions(workers=1))
     by_key = {r["key"]: r for r in small_pilot.rows}
     assert len(alone.rows) == 2
@@ -139,22 +148,22 @@ def test_resume_skips_the_trials_in_the_results(small_pilot: StudyOutput,
     folder = small_pilot.files[0].parent
     (tmp_path / "results.jsonl").write_text((folder / "results.jsonl").read_text())
     updates: list[StudyProgress] = []
-    again = run_pilot_study(_config(), tmp_path, users=1, seed=5,
+    again = run_pilot_study(_config(), tmp_path, PilotDesign(users=1), seed=5,
                             options=RunOptions(resume=True), progress=updates.append)
     assert updates[0].done == updates[0].total == 6       # nothing left to run
     assert again.data["summary"] == small_pilot.data["summary"]
     with pytest.raises(StudyError, match="exists: resume it"):
-        run_pilot_study(_config(), tmp_path, users=1, seed=5)
+        run_pilot_study(_config(), tmp_path, PilotDesign(users=1), seed=5)
     with pytest.raises(StudyError, match="other settings"):
-        run_pilot_study(_config(), tmp_path, users=1, seed=6,
+        run_pilot_study(_config(), tmp_path, PilotDesign(users=1), seed=6,
                         options=RunOptions(resume=True))
 
 
 def test_bad_pilot_options_are_refused(tmp_path: Path) -> None:
     with pytest.raises(StudyError, match="rooms are room1, room2, room3"):
-        run_pilot_study(_config(), tmp_path, rooms=("room4",))
-    with pytest.raises(StudyError, match="at least one user"):
-        pilot.pilot_trials(_config(), users=0)
+        run_pilot_study(_config(), tmp_path, PilotDesign(rooms=("room4",)))
+    with pytest.raises(StudyConfigError, match=r"pilot\.users"):
+        load_study_config(overrides={"pilot": {"users": 0}})
 
 
 def test_summary_counts_failures_and_the_rooms_with_a_choice() -> None:
@@ -183,6 +192,6 @@ def test_summary_counts_failures_and_the_rooms_with_a_choice() -> None:
 
 def test_trials_are_plain_data() -> None:
     # What the workers receive and the results file keeps: JSON, nothing else.
-    trial = pilot.pilot_trials(_config(), users=1)[0]
+    trial = pilot.pilot_trials(_config(), PilotDesign(users=1))[0]
     assert isinstance(trial, Trial)
     assert json.loads(json.dumps(dict(trial.params))) == dict(trial.params)

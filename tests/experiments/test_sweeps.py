@@ -13,14 +13,19 @@ import pytest
 from typer.testing import CliRunner
 
 from experiments.studies import association, venues
-from experiments.studies.association import Knob
+from experiments.studies.config import (
+    AssociationDesign,
+    StudyConfigError,
+    VenueDesign,
+    load_study_config,
+)
 from experiments.studies.drive import run_association_study, run_venue_study
 from experiments.studies.runner import RunOptions, StudyError
 from seatcane.cli import app
 from sim.config import OdometryConfig
 
 # Two cafés of two tables, scanned only: the sweep's machinery at a few seconds a trial.
-SMALL_SWEEP: dict[Knob, tuple[float, ...]] = {Knob.MISS_RATE: (0.0, 0.3)}
+SMALL_SWEEP = AssociationDesign(knobs={"miss_rate": (0.0, 0.3)}, seeds=1, tables=2, walk=False)
 
 
 def _deterministic(row: dict[str, Any]) -> dict[str, Any]:
@@ -30,10 +35,8 @@ def _deterministic(row: dict[str, Any]) -> dict[str, Any]:
 
 
 def test_small_sweep_is_the_same_on_one_worker_and_on_two(tmp_path: Path) -> None:
-    two = run_association_study(tmp_path / "two", knobs=SMALL_SWEEP, seeds=1, tables=2,
-                                walk=False, options=RunOptions(workers=2))
-    one = run_association_study(tmp_path / "one", knobs=SMALL_SWEEP, seeds=1, tables=2,
-                                walk=False, options=RunOptions(workers=1))
+    two = run_association_study(tmp_path / "two", SMALL_SWEEP, options=RunOptions(workers=2))
+    one = run_association_study(tmp_path / "one", SMALL_SWEEP, options=RunOptions(workers=1))
     assert [_deterministic(r) for r in two.rows] == [_deterministic(r) for r in one.rows]
     data = two.data
     assert not data["failed"] and len(data["trials"]) == 2
@@ -56,8 +59,9 @@ def test_small_sweep_is_the_same_on_one_worker_and_on_two(tmp_path: Path) -> Non
 
 
 def test_sweep_design_and_knobs() -> None:
-    trials = association.association_trials(seeds=2, tables=4)
-    expected = sum(len(v) for v in association.DEFAULT_VALUES.values()) * 2
+    design = AssociationDesign(seeds=2, tables=4)
+    trials = association.association_trials(design)
+    expected = sum(len(v) for v in design.knobs.values()) * 2
     assert len(trials) == expected and len({t.key for t in trials}) == expected
     cell = next(t for t in trials if t.params["knob"] == "cell")
     assert association.venue_spec(cell.params) == \
@@ -69,12 +73,14 @@ def test_sweep_design_and_knobs() -> None:
     assert doubled.yaw_bias_sigma_deg_s == pytest.approx(2 * OdometryConfig().
                                                          yaw_bias_sigma_deg_s)
     assert doubled.rate_hz == OdometryConfig().rate_hz     # not an error term
-    with pytest.raises(StudyError, match="at least one seed"):
-        association.association_trials(seeds=0)
+    with pytest.raises(StudyConfigError, match=r"association\.seeds"):
+        load_study_config(overrides={"association": {"seeds": 0}})
+    with pytest.raises(StudyError, match="unknown knob 'speed'"):
+        association.association_trials(AssociationDesign(knobs={"speed": (1.0,)}))
 
 
 def test_venue_study_with_and_without_loop_closure(tmp_path: Path) -> None:
-    output = run_venue_study(tmp_path, venue_families=("cafe:size=1,loop=1",), seeds=1,
+    output = run_venue_study(tmp_path, VenueDesign(venues=("cafe:size=1,loop=1",), seeds=1),
                              options=RunOptions(workers=2))
     data = output.data
     assert not data["failed"] and len(data["trials"]) == 2
@@ -108,13 +114,13 @@ def test_step_curve_bins_by_keyframes() -> None:
 
 def test_bad_venue_study_input_is_refused(tmp_path: Path) -> None:
     with pytest.raises(StudyError, match="without a seed"):
-        venues.venue_trials(venues=("floor:size=2,seed=3",))
+        venues.venue_trials(VenueDesign(venues=("floor:size=2,seed=3",)))
     with pytest.raises(StudyError, match="no walking route"):
-        run_venue_study(tmp_path, venue_families=("cafe:size=2",))
+        run_venue_study(tmp_path, VenueDesign(venues=("cafe:size=2",)))
     from sim.errors import VenueError
 
     with pytest.raises(VenueError, match="not a built-in venue"):
-        run_venue_study(tmp_path, venue_families=("hall:size=2",))
+        run_venue_study(tmp_path, VenueDesign(venues=("hall:size=2",)))
 
 
 def test_cli_study_commands_refuse_bad_options(tmp_path: Path) -> None:

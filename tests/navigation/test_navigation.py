@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from seatcane.nav_run import plan_in_venue
 
 from navigation.config import NavConfig, PlannerKind
 from navigation.cspace import ConfigurationSpace
@@ -17,6 +16,7 @@ from navigation.overview import clock_hour, overview_sentence
 from navigation.planner import NoPathReason, plan_path
 from navigation.prune import path_length, prune_path
 from navigation.shortest import shortest_path
+from seatcane.runners.nav_venue import plan_in_venue
 from seatcane_common.grid import CellState, GridMap
 from sim.groundtruth import rasterize_venue
 from sim.venues import Venue, load_venue, parse_venue
@@ -40,7 +40,7 @@ def _all_segments_free(cspace: ConfigurationSpace, path: list[np.ndarray]) -> bo
 def test_paths_to_the_expected_seats_are_free_short_and_reach_the_approach(room: str) -> None:
     venue = load_venue(room)
     seat_id = venue.expected_preferred[0]
-    run = plan_in_venue(venue, seat_id=seat_id, config=CONFIG)
+    run = plan_in_venue(venue, CONFIG, seat_id=seat_id)
     cspace = _cspace(venue)
     assert run.plan.found, run.plan.reason
     assert _all_segments_free(cspace, run.plan.waypoints)
@@ -48,7 +48,7 @@ def test_paths_to_the_expected_seats_are_free_short_and_reach_the_approach(room:
     assert np.allclose(run.plan.waypoints[-1], run.goal)
     seat = venue.object(seat_id)
     reach = math.dist(run.goal, seat.position) - seat.footprint_radius()
-    assert reach <= CONFIG.cane_reach_m + 1e-9  # the cane can touch the seat from there
+    assert reach <= CONFIG.seat_reach_m + 1e-9  # the cane can touch the seat from there
     assert run.plan.length_m <= MAX_RATIO * run.shortest_m
 
 

@@ -88,6 +88,8 @@ def test_demo_runs_the_session_and_writes_the_report(tmp_path: Path) -> None:
         assert (tmp_path / name).exists()
     saved = load_config(tmp_path / "config.yaml")
     assert saved.venue == "room1" and saved.session.verbal_overview is False
+    # The whole configuration is saved, the simulator's and the SLAM backend's included.
+    assert saved.sim["frame_rate_hz"] == 10.0 and saved.slam.keyframes.distance_m == 0.4
 
 
 def test_demo_on_a_venue_file_written_to_the_design_format(tmp_path: Path) -> None:
@@ -250,3 +252,20 @@ def test_detect_cli(tmp_path: Path) -> None:
                                str(shared_data("detector/yolox_nano.onnx"))]).exit_code == 2
     missing = runner.invoke(app, ["detect", str(office), "--model", str(tmp_path / "no.onnx")])
     assert missing.exit_code == 2 and "detector model not found" in missing.output
+
+
+def test_dataset_cli(tmp_path: Path) -> None:
+    from slam.datasets.loaders import load_landmark_dataset
+
+    missing = runner.invoke(app, ["slam", "dataset", str(tmp_path / "none.txt")])
+    assert missing.exit_code == 2 and "cannot read dataset" in missing.output
+    small = tmp_path / "small.txt"
+    lines = [f"ODOMETRY {i} {i + 1} 0.5 0 0.05 1e-4 0 0 1e-4 0 1e-4" for i in range(20)]
+    lines += [f"LANDMARK {i} 100 {3.0 - 0.4 * i} 1.0 0.01 0 0.01" for i in range(0, 8, 2)]
+    small.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "r.json"
+    result = runner.invoke(app, ["slam", "dataset", str(small), "--strip-associations",
+                                 "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "adjusted_rand_index" in out.read_text()
+    assert load_landmark_dataset(small).poses == 21

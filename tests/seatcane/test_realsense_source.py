@@ -9,11 +9,11 @@ import types
 
 import numpy as np
 import pytest
-from seatcane.realsense_source import CameraError, RealSenseSource, levelling_pose
 from typer.testing import CliRunner
 
 from seatcane.cli import app
 from seatcane.config import SeatcaneConfig
+from seatcane.sources.realsense import CameraError, RealSenseSource, levelling_pose
 
 
 def test_without_pyrealsense2_live_says_what_to_install(monkeypatch: pytest.MonkeyPatch

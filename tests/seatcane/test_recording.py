@@ -7,14 +7,13 @@ import json
 from pathlib import Path
 
 import pytest
-from seatcane.recording import load_recording
-from seatcane.session_run import run_simulated_session
-from seatcane.tum_source import RecordingError
 from typer.testing import CliRunner
 
 from seatcane.cli import app
 from seatcane.config import load_config
 from seatcane.replay import replay
+from seatcane.runners.sim_session import run_simulated_session
+from seatcane.sources.recording import RecordingError, load_recording
 from seatcane.speech import TextSpeaker
 
 

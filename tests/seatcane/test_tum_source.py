@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from seatcane.tum_source import RecordingError, load_tum_folder
 
+from seatcane.sources.recording import RecordingError
+from seatcane.sources.tum import load_tum_folder
 from tests.conftest import shared_data
 
 

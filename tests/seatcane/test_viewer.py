@@ -12,9 +12,9 @@ import cv2
 import numpy as np
 import psutil
 import pytest
-from seatcane.session_run import run_simulated_session
 
 from seatcane.config import load_config
+from seatcane.runners.sim_session import run_simulated_session
 from seatcane.session import Session
 from seatcane.speech import TextSpeaker
 from seatcane.viewer import Viewer

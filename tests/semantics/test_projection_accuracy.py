@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from semantics.detector import Detection
+from semantics.backends import SimulatedBackend
 from semantics.projection import ProjectionStats, project_all
 from sim.camera import SimCamera
 from sim.detector import SimulatedDetector
@@ -23,15 +23,14 @@ def test_position_error_and_nees_on_the_simulated_rooms() -> None:
         for seed in range(4):
             rng = np.random.default_rng(seed)
             camera = SimCamera(scene, rng=rng)
-            detector = SimulatedDetector(venue, rng=np.random.default_rng(seed + 10))
+            detector = SimulatedBackend(SimulatedDetector(venue,
+                                                          rng=np.random.default_rng(seed + 10)))
             scan = ScanMotion(venue.start.sample(rng))
             for t in np.arange(0.0, scan.duration, 0.5):
                 pose = scan.camera_pose(float(t))
                 image = camera.render(pose, float(t))
-                detections = [Detection(d.cls, d.score, d.box, d.mask, d.true_object_id)
-                              for d in detector.detect(image)]
-                for obs in project_all(detections, image.depth, image.intrinsics, float(t),
-                                       stats=stats):
+                for obs in project_all(detector.detect(image), image.depth, image.intrinsics,
+                                       float(t), stats=stats):
                     if obs.true_object_id is None:
                         continue
                     obj = venue.object(obs.true_object_id)

@@ -7,6 +7,8 @@ import cv2
 import numpy as np
 import pytest
 
+from seatcane_common.pinhole import Intrinsics
+from semantics.config import RoleConfig
 from semantics.detector import Detection, DetectorUnavailableError
 from semantics.opencv_backend import OpenCvYoloxDetector
 from semantics.projection import (
@@ -16,8 +18,7 @@ from semantics.projection import (
     depth_mode,
     project,
 )
-from semantics.roles import ClassRole, RoleConfig, role_of
-from sim.camera import Intrinsics
+from semantics.roles import ClassRole, role_of
 from tests.conftest import shared_data
 
 

@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from seatcane_common.pinhole import Intrinsics
 from seatcane_common.transforms import R_BODY_OPTICAL, make_transform, rot_y, rot_z
-from sim.camera import Intrinsics, SimCamera
+from sim.camera import SimCamera
 from sim.config import CameraConfig
 from sim.scene import LABELS, VenueScene
 from sim.venues import Venue, parse_venue
@@ -135,7 +136,8 @@ def test_nan_free_outputs_and_edges_are_dropped() -> None:
 def test_labels_and_colour() -> None:
     venue = _box_room(objects="[{id: c1, class: chair, pose: [3, 5, 3.14]}, "
                               "{id: p1, class: person, pose: [4, 4, 3.14]}]")
-    image = SimCamera(VenueScene(venue), CameraConfig(), np.random.default_rng(2)).render(
+    image = SimCamera(VenueScene(venue), CameraConfig(render_color=True),
+                      np.random.default_rng(2)).render(
         _pose(1.0, 5.0, 0.85, pitch=math.radians(15)))
     assert set(image.visible_objects()) == {"c1", "p1"}
     chair = image.instance == 0
@@ -176,8 +178,8 @@ def test_hybrid_renderer_equals_full_ray_casting(venue_name: str) -> None:
 
     venue = parse_venue(L_ROOM) if venue_name == "L" else load_venue(venue_name)
     scene = VenueScene(venue)
-    hybrid = SimCamera(scene, CameraConfig(), np.random.default_rng(0))
-    reference = SimCamera(scene, CameraConfig(renderer=RenderMode.RAYCAST),
+    hybrid = SimCamera(scene, CameraConfig(render_color=True), np.random.default_rng(0))
+    reference = SimCamera(scene, CameraConfig(renderer=RenderMode.RAYCAST, render_color=True),
                           np.random.default_rng(0))
     scan = ScanMotion(venue.start.pose)
     mismatched = total = 0

@@ -7,12 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from sim.config import CaneConfig, ScanConfig
+from seatcane_common.cane import CaneGeometry
+from sim.config import CaneMotionConfig, ScanConfig
 from sim.kinematics import CaneMount, CaneState, ScanMotion
 
 
 def test_camera_sits_at_the_grip_pitched_down() -> None:
-    mount = CaneMount(CaneConfig(pitch_deg=30.0, mount_height_m=0.9))
+    mount = CaneMount(CaneGeometry(pitch_deg=30.0, mount_height_m=0.9))
     pose = mount.camera_pose((1.0, 2.0, math.pi / 2))
     assert pose[2, 3] == pytest.approx(0.9)
     optical_z = pose[:3, 2]  # where the camera looks, in the venue frame
@@ -34,7 +35,7 @@ def test_sweep_and_roll_change_the_camera_not_the_hand() -> None:
     forward = swept[:3, 2]
     assert math.atan2(forward[1], forward[0]) == pytest.approx(0.3, abs=1e-9)
     walking = [mount.walking_cane(t) for t in np.linspace(0, 2, 200)]
-    amplitude = math.radians(CaneConfig().sweep_amplitude_deg)
+    amplitude = math.radians(CaneMotionConfig().sweep_amplitude_deg)
     assert max(c.sweep for c in walking) == pytest.approx(amplitude, rel=0.02)
 
 

@@ -8,9 +8,7 @@ from pathlib import Path
 import gtsam
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
-from seatcane.cli import app
 from slam.datasets.loaders import load_landmark_dataset
 from slam.datasets.pose_graph import (
     _prior,
@@ -110,22 +108,6 @@ def test_broken_dataset_files_are_clear_errors(tmp_path: Path, text: str, messag
 
     with pytest.raises(DatasetError, match=message):
         run_dataset(path)
-
-
-def test_dataset_cli(tmp_path: Path) -> None:
-    runner = CliRunner()
-    missing = runner.invoke(app, ["slam", "dataset", str(tmp_path / "none.txt")])
-    assert missing.exit_code == 2 and "cannot read dataset" in missing.output
-    small = tmp_path / "small.txt"
-    lines = [f"ODOMETRY {i} {i + 1} 0.5 0 0.05 1e-4 0 0 1e-4 0 1e-4" for i in range(20)]
-    lines += [f"LANDMARK {i} 100 {3.0 - 0.4 * i} 1.0 0.01 0 0.01" for i in range(0, 8, 2)]
-    small.write_text("\n".join(lines) + "\n")
-    out = tmp_path / "r.json"
-    result = runner.invoke(app, ["slam", "dataset", str(small), "--strip-associations",
-                                 "--json", str(out)])
-    assert result.exit_code == 0, result.output
-    assert "adjusted_rand_index" in out.read_text()
-    assert load_landmark_dataset(small).poses == 21
 
 
 def test_victoria_park_association_against_the_files() -> None:

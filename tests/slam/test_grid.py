@@ -7,17 +7,18 @@ import math
 
 import numpy as np
 import pytest
-from seatcane.grid_run import run_grid_scan
 
+from seatcane_common.cane import CaneGeometry
 from seatcane_common.grid import CellState
 from seatcane_common.transforms import R_BODY_OPTICAL, make_transform, rot_y, rot_z
 from sim.camera import SimCamera
-from sim.config import CameraConfig, CaneConfig
+from sim.config import CameraConfig
 from sim.kinematics import ScanMotion
 from sim.scene import VenueScene
 from sim.venues import Venue, load_venue, parse_venue
 from slam.grid.config import FloorMode, GridConfig
 from slam.grid.mapping import GridMapper
+from tests.slam.walks import grid_scan
 
 # The acceptance of the grid issue, measured by slam.eval.grid_metrics (seen region = cells the grid
 # knows inside the venue; IoU with one cell of tolerance, the quantisation of both maps).
@@ -28,20 +29,19 @@ MIN_FREE_PRECISION = 0.99
 @pytest.mark.parametrize(("venue", "seed"), [("room1", 0), ("room2", 0), ("room2", 1),
                                              ("room3", 0)])
 def test_rooms_with_ground_truth_poses(venue: str, seed: int) -> None:
-    run = run_grid_scan(load_venue(venue), seed=seed)
-    assert run.grid["occupied_iou"] >= MIN_IOU, run.grid
-    assert run.grid["free_precision"] >= MIN_FREE_PRECISION, run.grid
-    assert run.grid["seen_fraction"] > 0.6, run.grid  # a scan in place sees most of the room
+    run = grid_scan(load_venue(venue), seed)
+    assert run.metrics["occupied_iou"] >= MIN_IOU, run.metrics
+    assert run.metrics["free_precision"] >= MIN_FREE_PRECISION, run.metrics
+    assert run.metrics["seen_fraction"] > 0.6, run.metrics  # a scan in place sees most of it
     assert abs(run.mapper.floor.height) < 0.01  # RANSAC finds the floor at z = 0
 
 
 @pytest.mark.parametrize(("pitch", "roll"), [(10.0, 0.0), (45.0, 0.0), (25.0, 15.0),
                                              (35.0, -15.0), (10.0, -15.0), (45.0, 15.0)])
 def test_tilt_proof(pitch: float, roll: float) -> None:
-    run = run_grid_scan(load_venue("room2"), seed=2,
-                        cane=CaneConfig(pitch_deg=pitch, roll_deg=roll))
-    assert run.grid["occupied_iou"] >= MIN_IOU, run.grid
-    assert run.grid["free_precision"] >= MIN_FREE_PRECISION, run.grid
+    run = grid_scan(load_venue("room2"), 2, cane=CaneGeometry(pitch_deg=pitch, roll_deg=roll))
+    assert run.metrics["occupied_iou"] >= MIN_IOU, run.metrics
+    assert run.metrics["free_precision"] >= MIN_FREE_PRECISION, run.metrics
 
 
 STEP_DOWN = """
@@ -54,7 +54,7 @@ start: {pose: [2.0, 1.0, 1.57]}
 
 def test_a_step_down_shows_up_as_occupied() -> None:
     venue = parse_venue(STEP_DOWN)
-    run = run_grid_scan(venue, seed=0)
+    run = grid_scan(venue, 0)
     grid = run.mapper.gridmap()
     # Cells inside the sunken area, in the world frame (the start pose at the origin).
     x, y, yaw = run.world_in_venue
@@ -66,7 +66,7 @@ def test_a_step_down_shows_up_as_occupied() -> None:
     seen = states != CellState.UNKNOWN
     assert seen.mean() > 0.5
     assert (states[seen] == CellState.OCCUPIED).mean() > 0.9
-    assert run.grid["free_precision"] >= MIN_FREE_PRECISION
+    assert run.metrics["free_precision"] >= MIN_FREE_PRECISION
 
 
 def _box_room(objects: str = "[]") -> Venue:

@@ -11,16 +11,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from seatcane.slam_run import run_slam, run_slam_variants
 
 from seatcane_common.transforms import between_pose2, compose_pose2
 from sim.venues import load_venue
 from slam.eval.metrics import MappedObject, pairwise_agreement, score_association
 from slam.eval.truth import landmark_owner, landmark_sources
 from slam.landmarks.association import assign, compatible, mahalanobis2
+from slam.landmarks.config import SlamConfig
 from slam.landmarks.map_output import write_landmarks_json, write_tum
 from slam.landmarks.object_slam import ObjectSlam
 from slam.landmarks.planar import PlanarFrame, PlanarObservation
+from tests.slam.walks import landmark_walk
 
 SIGMA = 0.05  # m: the simulated observations below
 
@@ -180,13 +181,14 @@ def test_rooms_meet_the_acceptance_with_the_ekf_beside(room: str,
     ekf: Counter[str] = Counter()
     seat_sq: dict[str, list[float]] = {"ours": [], "ekf": []}
     for seed in range(10):
-        run = run_slam(venue, seed=seed)
-        assert run.ours["duplicate_seats"] == 0, f"seed {seed}"
-        for name, figures, tally in (("ours", run.ours, ours), ("ekf", run.baseline_ekf, ekf)):
-            tally["precision"] += float(figures["association_precision"])
-            tally["recall"] += float(figures["association_recall"])
-            tally["duplicates"] += int(figures["duplicate_landmarks"])
-            seat_sq[name].append(float(figures["seat_rmse_m"]) ** 2)
+        walk = landmark_walk(venue, seed, {"run": SlamConfig()})
+        mine, theirs = walk.score("run"), walk.ekf_score("run")
+        assert mine.duplicate_seats == 0, f"seed {seed}"
+        for name, score, tally in (("ours", mine, ours), ("ekf", theirs, ekf)):
+            tally["precision"] += score.precision
+            tally["recall"] += score.recall
+            tally["duplicates"] += score.duplicates
+            seat_sq[name].append(score.seat_rmse_m ** 2)
     ours_rmse = math.sqrt(float(np.mean(seat_sq["ours"])))
     ekf_rmse = math.sqrt(float(np.mean(seat_sq["ekf"])))
     with capsys.disabled():
@@ -277,25 +279,25 @@ def test_a_generated_floor_loop_with_a_drifting_odometry() -> None:
     another matter: a rectangle walked with the wrong scale closes on itself, so no loop
     closure can see it — with scale σ 2 % seeds 1 and 3 gain only 15 %; the issue's closing
     note has the figures.)"""
-    from sim.config import OdometryConfig
-    from slam.landmarks.config import LoopClosureConfig, OdometryNoise, SlamConfig
+    from experiments.studies.config import RgbdOdometryProfile
+    from sim.config import SimConfig
+    from slam.landmarks.config import LoopClosureConfig
 
-    venue = load_venue("floor:size=3,seed=1")
-    odometry = OdometryConfig(yaw_bias_sigma_deg_s=0.3, scale_error_sigma=0.005)
-    noise = OdometryNoise(translation_sigma_per_m=0.04, yaw_sigma_rad_per_s=math.radians(0.5),
-                          yaw_bias_sigma_rad_per_s=math.radians(0.3))
+    profile = RgbdOdometryProfile()
     # One walk, both backends on its frames (rendered once).
-    runs = run_slam_variants(venue, {enabled: SlamConfig(
-        odometry=noise, loop_closure=LoopClosureConfig(enabled=enabled))
-        for enabled in (True, False)}, seed=0, odometry=odometry)
-    with_lc, without_lc = runs[True].ours, runs[False].ours
-    odometry_ate = float(runs[True].baseline_ekf["ate_rmse_m"])
-    print(f"\nfloor loop: ATE {with_lc['ate_rmse_m']:.3f} m with loop closure "
-          f"({with_lc['loop_closures']} closures, {with_lc['place_matches']} by registration), "
-          f"{without_lc['ate_rmse_m']:.3f} m without, odometry {odometry_ate:.3f} m")
-    assert float(with_lc["ate_rmse_m"]) <= 0.3 * float(without_lc["ate_rmse_m"])
-    assert float(with_lc["ate_rmse_m"]) <= 0.3 * odometry_ate
-    assert with_lc["duplicate_landmarks"] == 0 and with_lc["association_precision"] >= 0.99
+    walk = landmark_walk(load_venue("floor:size=3,seed=1"), 0, {enabled: SlamConfig(
+        odometry=profile.backend(), loop_closure=LoopClosureConfig(enabled=enabled))
+        for enabled in (True, False)}, sim=SimConfig(odometry=profile.simulated()))
+    with_lc, without_lc = walk.ate(True), walk.ate(False)
+    odometry_ate = walk.odometry_ate(True)
+    stats = walk.slams[True].stats
+    score = walk.score(True)
+    print(f"\nfloor loop: ATE {with_lc:.3f} m with loop closure ({stats.loop_closures} "
+          f"closures, {stats.place_matches} by registration), {without_lc:.3f} m without, "
+          f"odometry {odometry_ate:.3f} m")
+    assert with_lc <= 0.3 * without_lc
+    assert with_lc <= 0.3 * odometry_ate
+    assert score.duplicates == 0 and score.precision >= 0.99
 
 
 def test_a_gyro_in_the_graph_holds_the_heading_that_rgbd_odometry_loses() -> None:

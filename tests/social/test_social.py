@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from seatcane.social_run import score_venue
 
+from seatcane.runners.social_venue import score_venue
 from seatcane_common.grid import CellState, GridMap
 from sim.groundtruth import rasterize_venue
 from sim.venues import load_venue, parse_venue
-from social.config import AnchorConfig, PolicyKind, SocialConfig, WindowMode
-from social.policy import coverage, decide
+from social.config import AnchorConfig, CoverageConfig, PolicyKind, SocialConfig, WindowMode
+from social.policy import DecisionReason, coverage, decide
 from social.scoring import (
     MapObject,
     Verdict,
@@ -228,12 +228,13 @@ def test_policies() -> None:
     assert decide(selection, 25.0, 0.3, better).go  # time-out: the best seat so far
     nothing = score_venue(parse_venue(ROOM + "objects: []\n"))
     assert not decide(nothing, 5.0, 1.0, better).go
-    assert decide(nothing, 25.0, 1.0, better).reason.startswith("time-out: no seat")
+    assert decide(nothing, 25.0, 1.0, better).reason is DecisionReason.TIMED_OUT_NO_SEAT
     truth = rasterize_venue(venue)
-    assert coverage(truth, venue.start.pose, 1.5) == pytest.approx(1.0)
+    near = CoverageConfig(radius_m=1.5)
+    assert coverage(truth, venue.start.pose, near) == pytest.approx(1.0)
     blank = GridMap(np.full(truth.shape, CellState.UNKNOWN, dtype=np.int8), truth.resolution,
                     truth.origin)
-    assert coverage(blank, venue.start.pose, 1.5) == 0.0
+    assert coverage(blank, venue.start.pose, near) == 0.0
 
 
 def test_minimum_score_and_explanation() -> None:
