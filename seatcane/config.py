@@ -51,8 +51,9 @@ class SessionConfig(FrozenModel):
     start_snap_m: float = Field(0.6, gt=0)            # plan from the nearest free spot
     heading_window_s: float = Field(1.2, gt=0)        # over one sweep of the cane
     plan_retry_budget_s: float = Field(1.0, gt=0)     # when the first budget found no path
-    # A recorded session plans by iterations, not time, so that its replay plans the same.
-    record_plan_iterations: int = Field(3000, ge=1)
+    # A recorded or simulated session plans by iterations, not time, unless told how many
+    # (``navigation.max_iterations``): its replay, or its saved configuration, plans the same.
+    reproducible_plan_iterations: int = Field(3000, ge=1)
     # Odometry faster than a person moves in one frame, or frozen while walking: lost.
     tracking_jump_m: float = Field(0.5, gt=0)
     tracking_jump_rad: float = Field(1.0, gt=0)

@@ -46,13 +46,14 @@ class Progress:
     coverage: float
 
 
-def recording_config(config: SeatcaneConfig) -> SeatcaneConfig:
-    """The configuration a recorded run uses: planning bounded by iterations, not time, so
-    that its replay plans the same on any machine."""
+def reproducible_config(config: SeatcaneConfig) -> SeatcaneConfig:
+    """The configuration with planning bounded by iterations, not time, so that the run
+    plans the same on any machine and under any load: what a recorded run (for its replay)
+    and a simulated one (for its saved configuration) use."""
     if config.navigation.max_iterations is not None:
         return config
     return config.model_copy(update={"navigation": config.navigation.model_copy(
-        update={"max_iterations": config.session.record_plan_iterations})})
+        update={"max_iterations": config.session.reproducible_plan_iterations})})
 
 
 def run_session(config: SeatcaneConfig, source: FrameSource, *, source_name: str,
@@ -61,7 +62,7 @@ def run_session(config: SeatcaneConfig, source: FrameSource, *, source_name: str
                 record_dir: Path | None = None, viewer: Viewer | None = None,
                 observers: Sequence[Observer] = ()) -> Session:
     """The session on ``source`` until it is done; with ``record_dir``, every frame and
-    output is recorded there (give a :func:`recording_config`)."""
+    output is recorded there (give a :func:`reproducible_config`)."""
     session = Session(config, source.intrinsics)
     speaker = speaker or make_speaker(config.session.speech)
     recorder = RecordingWriter(record_dir, config, source.intrinsics, source_name) \

@@ -39,6 +39,7 @@ from experiments.studies import output
 from experiments.studies.config import PAPER_ROOMS, ParticipantRanges, PilotDesign
 from experiments.studies.runner import Row, StudyError, Trial, config_digest, trial_seed
 from seatcane.config import SeatcaneConfig, resolve_simulation
+from seatcane.run import reproducible_config
 from seatcane.session import SessionState
 
 STUDY = "pilot"
@@ -120,9 +121,7 @@ def trial_config(config: SeatcaneConfig, trial: Trial) -> SeatcaneConfig:
         heading_noise_deg_per_sqrt_s=person["heading_noise_deg_per_sqrt_s"])
     data["sim"]["scan"]["turn_rate_deg_s"] = person["scan_turn_rate_deg_s"]
     # Plans bounded by iterations, not by the clock: a trial plans the same on any machine.
-    if data["navigation"]["max_iterations"] is None:
-        data["navigation"]["max_iterations"] = config.session.record_plan_iterations
-    return SeatcaneConfig.model_validate(data)
+    return reproducible_config(SeatcaneConfig.model_validate(data))
 
 
 def run_pilot_trial(config_data: dict[str, Any], trial: Trial) -> dict[str, Any]:

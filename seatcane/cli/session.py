@@ -102,7 +102,7 @@ def live(
 ) -> None:
     """Guide a cane user live: a RealSense on the cane, the handle on a serial port."""
     from haptics.driver import make_haptics
-    from seatcane.run import recording_config, run_session
+    from seatcane.run import reproducible_config, run_session
     from seatcane.sources import open_source
 
     def show(progress: Progress) -> None:
@@ -113,7 +113,7 @@ def live(
     settings = settings.model_copy(update={"haptics": settings.haptics.model_copy(
         update={"port": port or settings.haptics.port})})
     if record is not None:
-        settings = recording_config(settings)
+        settings = reproducible_config(settings)
     spec = "realsense" if camera is None else f"realsense:{camera}"
     source = open_source(spec, settings)
     try:

@@ -19,7 +19,7 @@ from shapely.geometry import Point
 from haptics.driver import HapticOutput
 from seatcane.config import SeatcaneConfig, resolve_simulation, write_config
 from seatcane.report import save_run_png
-from seatcane.run import Progress, recording_config, run_session, session_report
+from seatcane.run import Progress, reproducible_config, run_session, session_report
 from seatcane.runners.evaluation import at_times, venue_truth
 from seatcane.session import Goal, Session, SessionFrame, SessionOutput, SessionState
 from seatcane.sources.sim import SimEvents, SimSource
@@ -68,10 +68,9 @@ def run_simulated_session(config: SeatcaneConfig, *, venue: Venue | None = None,
                           record_dir: Path | None = None,
                           viewer: Viewer | None = None) -> SessionRun:
     """The session on the simulated source; with ``record_dir``, every frame and output is
-    recorded there (planning bounded by iterations, so a replay decides the same)."""
-    config = resolve_simulation(config)
-    if record_dir is not None:
-        config = recording_config(config)
+    recorded there. Planning is bounded by iterations (``reproducible_config``): the saved
+    ``config.yaml`` given back, or the recording replayed, decides the same."""
+    config = reproducible_config(resolve_simulation(config))
     venue = venue or load_venue(config.venue)
     source = SimSource(venue, config, events)
     follower = GoalFollower(source)

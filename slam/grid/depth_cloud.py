@@ -1,8 +1,14 @@
-"""Depth image → point cloud in the world frame, with Open3D, refusing bad input.
+"""Depth image → point cloud in the world frame, refusing bad input.
 
 Bad depth (NaN, ±inf, zero, negative) is never fused: those pixels are dropped and counted; a
 frame without one valid pixel, or a pose that is not a finite rigid transform, is skipped with
 a logged warning and counted.
+
+The deprojection is NumPy's, in row-major pixel order. Open3D's
+``PointCloud.create_from_depth_image`` gives the same points in an order that varies from
+call to call (its kernel fills the cloud in parallel), and the order steers what is sampled
+from the cloud downstream (the floor's RANSAC): a replay of a recording found another floor
+and decided otherwise than the recorded run.
 """
 
 from __future__ import annotations
@@ -14,9 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from seatcane_common.open3d_loader import o3d
-from seatcane_common.pinhole import PinholeLike, camera_matrix
-from seatcane_common.transforms import invert_transform
+from seatcane_common.pinhole import PinholeLike
 
 logger = logging.getLogger(__name__)
 
@@ -77,30 +81,32 @@ def depth_to_world(depth: NDArray[np.floating], intrinsics: PinholeLike,
     if not valid_pose(T_world_camera):
         _skip(stats, "pose", "camera pose is not a finite rigid transform")
         return None
-    clean = clean_depth(depth, stats)
-    image = o3d.t.geometry.Image(o3d.core.Tensor.from_numpy(clean))
-    extrinsics = o3d.core.Tensor(invert_transform(np.asarray(T_world_camera, np.float64)),
-                                 o3d.core.float64)
-    cloud = o3d.t.geometry.PointCloud.create_from_depth_image(
-        image, o3d.core.Tensor(camera_matrix(intrinsics), o3d.core.float64), extrinsics,
-        depth_scale=1.0, depth_max=depth_max, stride=stride)
-    if cloud.is_empty():
+    points = _deproject(clean_depth(depth, stats), intrinsics, depth_max, stride)
+    if len(points) == 0:
         _skip(stats, "no valid depth", "frame has no valid depth pixel within range")
         return None
-    return cloud.point.positions.numpy().astype(np.float32, copy=False)
+    pose = np.asarray(T_world_camera, dtype=np.float64)
+    world = points @ pose[:3, :3].T + pose[:3, 3]
+    return world.astype(np.float32)
 
 
 def camera_frame_points(depth: NDArray[np.floating], intrinsics: PinholeLike, *,
                         depth_max: float = 6.0, stride: int = 1) -> NDArray[np.float32]:
     """Points in the camera's optical frame (for keyframe scans)."""
-    clean = clean_depth(depth)
-    cloud = o3d.t.geometry.PointCloud.create_from_depth_image(
-        o3d.t.geometry.Image(o3d.core.Tensor.from_numpy(clean)),
-        o3d.core.Tensor(camera_matrix(intrinsics), o3d.core.float64),
-        depth_scale=1.0, depth_max=depth_max, stride=stride)
-    if cloud.is_empty():
-        return np.zeros((0, 3), dtype=np.float32)
-    return cloud.point.positions.numpy().astype(np.float32, copy=False)
+    return _deproject(clean_depth(depth), intrinsics, depth_max, stride).astype(np.float32)
+
+
+def _deproject(clean: NDArray[np.float32], intrinsics: PinholeLike, depth_max: float,
+               stride: int) -> NDArray[np.float64]:
+    """Camera-frame points of every ``stride``-th pixel in each direction (from the first)
+    whose depth lies in (0, ``depth_max``], row by row."""
+    sampled = clean[::stride, ::stride]
+    rows, cols = np.nonzero((sampled > 0) & (sampled <= depth_max))
+    z = sampled[rows, cols].astype(np.float64)
+    u = cols * stride
+    v = rows * stride
+    return np.column_stack([(u - intrinsics.ppx) / intrinsics.fx * z,
+                            (v - intrinsics.ppy) / intrinsics.fy * z, z])
 
 
 def _skip(stats: InputStats | None, reason: str, message: str) -> None:

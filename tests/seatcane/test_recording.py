@@ -65,3 +65,20 @@ def test_broken_recordings_are_clear_errors(recorded: tuple[Path, dict[str, obje
         replay(cut)
     result = CliRunner().invoke(app, ["replay", str(tmp_path / "nowhere")])
     assert result.exit_code == 2 and "not a seatcane recording" in result.output
+
+
+def test_a_recording_is_a_source_the_loop_runs_to_the_same_decisions(
+        recorded: tuple[Path, dict[str, object]]) -> None:
+    from seatcane.run import run_session
+    from seatcane.sources import open_source
+    from seatcane.sources.recording import RecordingSource, output_record
+
+    folder, _ = recorded
+    source = open_source(f"recording:{folder}", load_config())
+    assert isinstance(source, RecordingSource)
+    outputs: list[dict[str, object]] = []
+    session = run_session(source.config, source, source_name="recording",
+                          speaker=TextSpeaker(),
+                          observers=[lambda s, f, out: outputs.append(output_record(out))])
+    assert outputs == source.recording.outputs
+    assert source.frame() is None and session.state.value == "arrived"

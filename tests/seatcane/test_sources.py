@@ -1,0 +1,71 @@
+"""The sources behind the registry on real data: a TUM RGB-D folder (the real handheld scan
+of an office with a chair and a seated person) and a recording, and their clear errors."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seatcane.config import load_config
+from seatcane.run import run_session
+from seatcane.session import SessionState
+from seatcane.sources import SourceError, open_source
+from seatcane.sources.recording import RecordingError
+from seatcane.speech import TextSpeaker
+from slam.landmarks.planar import planar_pose
+from tests.conftest import shared_data
+
+FRAMES = 30   # a second of the 30 Hz scan
+
+
+def test_a_tum_folder_gives_levelled_frames_with_real_detections() -> None:
+    source = open_source(f"tum:{shared_data('rgbd/tum_fr1_rpy_tail')}", load_config())
+    frames = [source.frame() for _ in range(FRAMES)]
+    assert all(frame is not None for frame in frames)
+    first = frames[0]
+    assert first is not None
+    # The world of DESIGN.md: the first camera on its origin, facing along x, z up (the
+    # motion capture's vertical kept: the camera is held about 1.5 m up).
+    x, y, yaw = planar_pose(first.T_world_camera)
+    assert (x, y) == pytest.approx((0.0, 0.0), abs=1e-9) and yaw == pytest.approx(0.0, abs=1e-9)
+    assert 1.0 < first.T_world_camera[2, 3] < 2.0
+    stamps = [frame.t for frame in frames if frame is not None]
+    assert stamps[0] == 0.0 and np.allclose(np.diff(stamps), 1 / 30, atol=0.01)
+    # Metric depth, and YOLOX-Nano on the real colour frames sees the chair and the person.
+    valid = first.depth[first.depth > 0]
+    assert first.depth.dtype == np.float32 and 0.4 < float(np.median(valid)) < 4
+    seen = Counter(d.cls for frame in frames if frame is not None for d in frame.detections)
+    assert seen["chair"] >= FRAMES // 2 and seen["person"] >= FRAMES // 2, seen
+    assert source.intrinsics.width == 640 and source.intrinsics.fx == pytest.approx(517.3)
+
+
+def test_the_session_runs_on_the_tum_folder_until_its_frames_end() -> None:
+    """A source that ends ends the run (the session is still scanning after 9.6 s)."""
+    config = load_config(overrides={"session": {"speech": False}})
+    source = open_source(f"tum:{shared_data('rgbd/tum_fr1_rpy_tail')}", config)
+    session = run_session(config, source, source_name="tum", speaker=TextSpeaker())
+    assert len(session.log.frame_ms) == len(source.frames) == 290
+    assert session.state is SessionState.SCANNING
+    mapped = Counter(lm.cls for lm in session.slam.live_landmarks() if lm.observations >= 20)
+    assert mapped["chair"] >= 1 and mapped["person"] >= 1, mapped
+    # About 100° of turn, ≈ 1 m of camera path: the map's camera stays near its start.
+    x, y, _ = session.pose()
+    assert math.hypot(x, y) < 1.5
+
+
+def test_sources_that_cannot_open_say_why(tmp_path: Path) -> None:
+    config = load_config()
+    with pytest.raises(RecordingError, match="tum: needs the folder"):
+        open_source("tum", config)
+    with pytest.raises(RecordingError, match="no such folder"):
+        open_source(f"tum:{tmp_path / 'nowhere'}", config)
+    with pytest.raises(RecordingError, match="recording: needs the folder"):
+        open_source("recording", config)
+    with pytest.raises(RecordingError, match="not a seatcane recording"):
+        open_source(f"recording:{tmp_path}", config)
+    with pytest.raises(SourceError, match="unknown source"):
+        open_source("webcam:0", config)
