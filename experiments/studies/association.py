@@ -77,7 +77,7 @@ def association_trials(design: AssociationDesign | None = None, seed: int = 0
                       f"/r{repeat}"
                 trials.append(Trial(STUDY, key, trial_seed(seed, key), {
                     "knob": Knob(knob).value, "value": float(value), "repeat": repeat,
-                    "tables": tables, "walk": walk}))
+                    "tables": tables, "walk": walk, "sim": design.sim}))
     return trials
 
 
@@ -93,13 +93,13 @@ def run_association_trial(trial: Trial) -> dict[str, Any]:
     """One café, both backends, on a worker."""
     from seatcane.config import SeatcaneConfig, with_simulation
     from seatcane.runners.slam_walk import run_slam
-    from sim.config import DetectorConfig, SimConfig
+    from sim.config import SimConfig
     from sim.venues import load_venue
 
     p = trial.params
     knob, value = Knob(p["knob"]), float(p["value"])
-    detector = DetectorConfig()
-    odometry = OdometryConfig()
+    base = SimConfig.model_validate(p.get("sim") or {})
+    detector, odometry = base.detector, base.odometry
     if knob is Knob.MISS_RATE:
         detector = detector.model_copy(update={"miss_rate": value})
     elif knob is Knob.FALSE_POSITIVE_RATE:
@@ -107,8 +107,8 @@ def run_association_trial(trial: Trial) -> dict[str, Any]:
     elif knob is Knob.DRIFT:
         odometry = scaled_odometry(odometry, value)
     venue = load_venue(venue_spec(p))
-    config = with_simulation(SeatcaneConfig(seed=trial.seed),
-                             SimConfig(detector=detector, odometry=odometry))
+    config = with_simulation(SeatcaneConfig(seed=trial.seed), base.model_copy(
+        update={"detector": detector, "odometry": odometry}))
     run = run_slam(venue, config, walk_route=bool(p["walk"]))
     return {"venue": venue.name, "seats": len(venue.seats()),
             "seats_per_m2": round(len(venue.seats()) / venue.outline().area, 4),

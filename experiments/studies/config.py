@@ -79,6 +79,9 @@ class AssociationDesign(FrozenModel):
     seeds: int = Field(3, ge=1)        # café layouts per knob value
     tables: int = Field(6, ge=1)
     walk: bool = True
+    # The simulator's settings for every trial (``sim.config.SimConfig``, as a configuration
+    # file's ``sim`` section); the knob's value goes on top.
+    sim: dict[str, Any] = Field(default_factory=dict)
     knobs: dict[str, tuple[float, ...]] = Field(default_factory=lambda: {
         "miss_rate": (0.0, 0.1, 0.2, 0.35, 0.5),
         "false_positive_rate": (0.0, 0.2, 0.5, 1.0, 2.0),
@@ -95,6 +98,9 @@ class VenueDesign(FrozenModel):
     odometry: RgbdOdometryProfile = Field(default_factory=RgbdOdometryProfile)
     # The step time's curve: the median over this many keyframes.
     keyframe_bin: int = Field(25, ge=1)
+    # The simulator's settings for every trial (as the association design's); the odometry
+    # profile goes on top.
+    sim: dict[str, Any] = Field(default_factory=dict)
 
 
 class StudyConfig(FrozenModel):

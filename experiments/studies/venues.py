@@ -45,7 +45,7 @@ def venue_trials(design: VenueDesign | None = None, seed: int = 0) -> list[Trial
                 trials.append(Trial(STUDY, key, paired, {
                     "venue": family, "loop_closure": closure, "repeat": repeat,
                     "odometry": design.odometry.model_dump(),
-                    "keyframe_bin": design.keyframe_bin}))
+                    "keyframe_bin": design.keyframe_bin, "sim": design.sim}))
     return trials
 
 
@@ -71,8 +71,9 @@ def run_venue_trial(trial: Trial) -> dict[str, Any]:
     profile = RgbdOdometryProfile.model_validate(p["odometry"])
     backend = SlamConfig(odometry=profile.backend(),
                          loop_closure=LoopClosureConfig(enabled=bool(p["loop_closure"])))
-    config = with_simulation(SeatcaneConfig(seed=trial.seed, slam=backend),
-                             SimConfig(odometry=profile.simulated()))
+    base = SimConfig.model_validate(p.get("sim") or {})
+    config = with_simulation(SeatcaneConfig(seed=trial.seed, slam=backend), base.model_copy(
+        update={"odometry": profile.simulated(base.odometry)}))
     run = run_slam(venue, config, walk_route=True)
     ours = run.ours
     return {"venue": venue.name, "seats": len(venue.seats()),

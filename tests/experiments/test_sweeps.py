@@ -24,8 +24,11 @@ from experiments.studies.runner import RunOptions, StudyError
 from seatcane.cli import app
 from sim.config import OdometryConfig
 
+# The studies' machinery is under test, not the mapping: a quarter of the pixels (424×240).
+SMALL_CAMERA = {"camera": {"width": 424, "height": 240}}
 # Two cafés of two tables, scanned only: the sweep's machinery at a few seconds a trial.
-SMALL_SWEEP = AssociationDesign(knobs={"miss_rate": (0.0, 0.3)}, seeds=1, tables=2, walk=False)
+SMALL_SWEEP = AssociationDesign(knobs={"miss_rate": (0.0, 0.3)}, seeds=1, tables=2, walk=False,
+                                sim=SMALL_CAMERA)
 
 
 def _deterministic(row: dict[str, Any]) -> dict[str, Any]:
@@ -80,7 +83,8 @@ def test_sweep_design_and_knobs() -> None:
 
 
 def test_venue_study_with_and_without_loop_closure(tmp_path: Path) -> None:
-    output = run_venue_study(tmp_path, VenueDesign(venues=("cafe:size=1,loop=1",), seeds=1),
+    output = run_venue_study(tmp_path, VenueDesign(venues=("cafe:size=1,loop=1",), seeds=1,
+                                                   sim=SMALL_CAMERA),
                              options=RunOptions(workers=2))
     data = output.data
     assert not data["failed"] and len(data["trials"]) == 2
@@ -140,8 +144,11 @@ def test_cli_study_commands_refuse_bad_options(tmp_path: Path) -> None:
 
 def test_cli_runs_a_tiny_sweep_and_resumes(tmp_path: Path) -> None:
     runner = CliRunner()
+    design = tmp_path / "design.yaml"
+    design.write_text(json.dumps({"association": {"sim": SMALL_CAMERA}}))   # YAML reads JSON
     args = ["study", "association", "--knob", "false_positive_rate=0.5", "--seeds", "1",
-            "--tables", "1", "--no-walk", "--workers", "1", "--out", str(tmp_path)]
+            "--tables", "1", "--no-walk", "--workers", "1", "--design", str(design),
+            "--out", str(tmp_path / "study")]
     first = runner.invoke(app, args)
     assert first.exit_code == 0, first.output
     assert "factor graph (ours)" in first.output and "association.json" in first.output
@@ -149,3 +156,22 @@ def test_cli_runs_a_tiny_sweep_and_resumes(tmp_path: Path) -> None:
     assert again.exit_code == 2 and "--resume" in again.output
     resumed = runner.invoke(app, [*args, "--resume"])
     assert resumed.exit_code == 0, resumed.output
+
+
+def test_the_design_is_printed_and_read_back(tmp_path: Path) -> None:
+    import yaml
+
+    from experiments.studies.config import StudyConfig
+
+    runner = CliRunner()
+    printed = runner.invoke(app, ["study", "design"])
+    assert printed.exit_code == 0, printed.output
+    design = yaml.safe_load(printed.output)
+    assert StudyConfig.model_validate(design) == StudyConfig()
+    assert design["pilot"]["users"] == 6 and design["venues"]["odometry"]["yaw_bias_deg_s"] == 0.3
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("venues: {seeds: zero}\n")
+    result = runner.invoke(app, ["study", "venues", "--design", str(broken), "--out",
+                                 str(tmp_path / "x")])
+    assert result.exit_code == 2 and "broken.yaml" in result.output and "seeds" in result.output
+    assert load_study_config(overrides={"venues": {"seeds": 3}}).venues.seeds == 3

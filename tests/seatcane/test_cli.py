@@ -18,6 +18,14 @@ from seatcane.config import ConfigError, SeatcaneConfig, load_config, write_conf
 runner = CliRunner()
 
 
+def _small(tmp_path: Path) -> str:
+    """A configuration rendering 424×240: the CLI's plumbing is under test, not the mapping
+    (the session tests run the full 848×480), and a quarter of the pixels is 4× faster."""
+    path = tmp_path / "small.yaml"
+    path.write_text("sim: {camera: {width: 424, height: 240}}\n")
+    return str(path)
+
+
 def test_sim_venues_lists_the_built_in_venues() -> None:
     result = runner.invoke(app, ["sim", "venues"])
     assert result.exit_code == 0, result.output
@@ -80,7 +88,7 @@ def test_console_script_exit_status_is_2_on_a_bad_venue(tmp_path: Path) -> None:
 
 def test_demo_runs_the_session_and_writes_the_report(tmp_path: Path) -> None:
     result = runner.invoke(app, ["demo", "--venue", "room1", "--no-speech", "--no-verbal",
-                                 "--out", str(tmp_path)])
+                                 "--config", _small(tmp_path), "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
     assert "guiding" in result.output and "arrived" in result.output
     assert "chair c1 chosen, the socially preferred seat; reached in" in result.output
@@ -98,8 +106,8 @@ def test_demo_on_a_venue_file_written_to_the_design_format(tmp_path: Path) -> No
                      "objects:\n  - {id: c1, class: chair, pose: [4.3, 3.4, -2.4]}\n"
                      "  - {id: t1, class: dining table, pose: [2.5, 2.0, 0]}\n"
                      "start: {pose: [1.0, 1.0, 0.8]}\n")
-    result = runner.invoke(app, ["demo", "--venue", str(venue), "--no-speech", "--out",
-                                 str(tmp_path / "run")])
+    result = runner.invoke(app, ["demo", "--venue", str(venue), "--no-speech", "--config",
+                                 _small(tmp_path), "--out", str(tmp_path / "run")])
     assert result.exit_code == 0, result.output
     assert "office: chair c1 chosen" in result.output
 
@@ -111,8 +119,8 @@ def test_demo_runs_the_example_venue_of_the_design(tmp_path: Path) -> None:
     design = (Path(__file__).resolve().parents[3] / "shared" / "DESIGN.md").read_text()
     venue = tmp_path / "design.yaml"
     venue.write_text(design.split("## Venue files")[1].split("```yaml")[1].split("```")[0])
-    result = runner.invoke(app, ["demo", "--venue", str(venue), "--no-speech", "--out",
-                                 str(tmp_path / "run")])
+    result = runner.invoke(app, ["demo", "--venue", str(venue), "--no-speech", "--config",
+                                 _small(tmp_path), "--out", str(tmp_path / "run")])
     assert result.exit_code == 0, result.output
     report = json.loads((tmp_path / "run" / "run.json").read_text())
     assert report["venue"] == "room2" and report["states"][0]["state"] == "scanning"

@@ -20,7 +20,10 @@ from seatcane.speech import TextSpeaker
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, object]]:
     folder = tmp_path_factory.mktemp("recording")
-    config = load_config(overrides={"venue": "room1", "seed": 2})
+    # 424×240: a replay's fidelity to its recording does not depend on the image size, and
+    # a quarter of the pixels records and replays four times faster.
+    config = load_config(overrides={"venue": "room1", "seed": 2,
+                                    "sim": {"camera": {"width": 424, "height": 240}}})
     config = config.model_copy(update={"session": config.session.model_copy(
         update={"speech": False})})
     run = run_simulated_session(config, speaker=TextSpeaker(), record_dir=folder)

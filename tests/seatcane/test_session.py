@@ -24,8 +24,13 @@ RUN_KEYS = {"venue", "seed", "goal", "expected_preferred", "socially_preferred",
             "states", "slam", "timing_ms", "obstacles_touched", "contacts"}
 
 
-def _config(venue: str, seed: int = 0, **session: object) -> SeatcaneConfig:
-    config = load_config(overrides={"venue": venue, "seed": seed})
+# A quarter of the pixels (424×240), four times faster to render, where the test is of the
+# session's states and messages, not of how well it maps: the failure paths.
+SMALL = {"sim": {"camera": {"width": 424, "height": 240}}}
+
+
+def _config(venue: str, seed: int = 0, small: bool = True, **session: object) -> SeatcaneConfig:
+    config = load_config(overrides={"venue": venue, "seed": seed, **(SMALL if small else {})})
     return config.model_copy(update={"session": config.session.model_copy(
         update={"speech": False, **session})})
 
@@ -39,7 +44,8 @@ def _states(report: dict[str, object]) -> list[str]:
 def test_the_demo_finds_the_preferred_seat_and_reaches_it(room: str, seed: int,
                                                            tmp_path: Path) -> None:
     speaker = TextSpeaker()
-    run = run_simulated_session(_config(room, seed), out_dir=tmp_path, speaker=speaker)
+    run = run_simulated_session(_config(room, seed, small=False), out_dir=tmp_path,
+                                speaker=speaker)
     report = run.report
     assert set(report) >= RUN_KEYS
     assert report["seat_found"] and report["reached"]
