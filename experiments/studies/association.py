@@ -13,7 +13,7 @@ One knob moves at a time from the simulator's defaults (a one-factor-at-a-time s
 Each trial is one café (``tables`` tables; the layout's seed is the repeat's, so every knob
 value sees the same layouts), scanned from the start area and, with ``walk``, walked once
 around along the walls — the revisits where association goes wrong. Both backends get the
-identical planar frames (``seatcane.slam_run.run_slam``).
+identical planar frames (``seatcane.runners.slam_walk.run_slam``).
 """
 
 from __future__ import annotations

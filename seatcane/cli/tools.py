@@ -52,11 +52,13 @@ def detect(
 
 
 @haptics_app.command("ports")
-def haptics_ports() -> None:
-    """List serial ports; the cane's Trinket M0 (Adafruit's USB vendor id) is marked."""
+def haptics_ports(config: ConfigOption = None) -> None:
+    """List serial ports; the cane's Trinket M0 (the configured USB ids: Adafruit's) is
+    marked."""
     from haptics.driver import list_serial_ports
+    from seatcane.config import load_config
 
-    ports = list_serial_ports()
+    ports = list_serial_ports(load_config(config).haptics)
     if not ports:
         typer.echo("no serial ports found")
     for port in ports:

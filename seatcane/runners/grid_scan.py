@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seatcane.config import SeatcaneConfig, simulation
+from seatcane.config import SeatcaneConfig, resolve_simulation, simulation, write_config
 from sim.groundtruth import rasterize_venue
 from sim.venues import Venue
 from sim.walk import SimWalk
@@ -92,5 +92,7 @@ def run_grid_scan(venue: Venue, config: SeatcaneConfig, *,
     if map_out is not None:
         run.files.extend(save_ros_map(gridmap, map_out))
         run.files.append(save_png(gridmap, map_out / "map.png"))
+        write_config(resolve_simulation(config), map_out / "config.yaml")
+        run.files.append(map_out / "config.yaml")
     return run
 

@@ -21,7 +21,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from seatcane.config import SeatcaneConfig, simulation
+from seatcane.config import SeatcaneConfig, resolve_simulation, simulation, write_config
 from seatcane.runners.evaluation import at_times, venue_truth
 from semantics.backends import SimulatedBackend
 from semantics.projection import project_all
@@ -123,6 +123,9 @@ def run_slam_variants(venue: Venue, config: SeatcaneConfig,
         runs[name].files.extend([write_tum(slam.trajectory(), out_dir / "trajectory.tum"),
                                  write_landmarks_json(slam, out_dir / "landmarks.json"),
                                  slam.graph.write_g2o(out_dir / "graph.g2o")])
+        write_config(resolve_simulation(config).model_copy(update={"slam": backends[name]}),
+                     out_dir / "config.yaml")
+        runs[name].files.append(out_dir / "config.yaml")
     return runs
 
 

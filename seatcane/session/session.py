@@ -52,18 +52,19 @@ class SessionError(SeatcaneError):
     """The session cannot go on (a frame it cannot use)."""
 
 
-def map_objects(landmarks: list[Landmark], min_observations: int) -> dict[str, MapObject]:
-    """The landmark map as the seat scorer reads it (seats, people, the rest), by the id the
-    scorer will know each by."""
-    objects = {}
+def map_objects(landmarks: list[Landmark], min_observations: int
+                ) -> list[tuple[Landmark, MapObject]]:
+    """The landmark map as the seat scorer reads it (seats, people, the rest; each named
+    ``L<id>``), beside the landmark each object stands for."""
+    objects = []
     for landmark in landmarks:
         if landmark.observations < min_observations:
             continue
         role = ClassRole(landmark.role) if landmark.role in ClassRole._value2member_map_ \
             else None
-        objects[f"L{landmark.id}"] = MapObject(
+        objects.append((landmark, MapObject(
             f"L{landmark.id}", landmark.cls, (float(landmark.mean[0]), float(landmark.mean[1])),
-            None, landmark.covariance, landmark.observations, role)
+            None, landmark.covariance, landmark.observations, role)))
     return objects
 
 
@@ -90,7 +91,7 @@ class Session:
         self._cspace: ConfigurationSpace | None = None
         self._cspace_grid: GridMap | None = None
         self._optimistic = False   # the current path goes through unseen space
-        # The scorer's ids (``L<landmark>``) of the last map scored, to their landmarks.
+        # The scorer's ids of the last map scored, to the landmarks they stand for.
         self._scored: dict[str, int] = {}
 
     @property
@@ -319,9 +320,9 @@ class Session:
     def _score(self, grid: GridMap, user: Pose2) -> Selection:
         """The seats ranked on the map as it stands, without those this session gave up on."""
         objects = map_objects(self.slam.live_landmarks(), self.config.social.min_observations)
-        self._scored = {key: int(key[1:]) for key in objects}
-        kept = [obj for key, obj in objects.items()
-                if not (obj.kind is ClassRole.SEAT and self._scored[key] in self._excluded)]
+        self._scored = {obj.id: landmark.id for landmark, obj in objects}
+        kept = [obj for landmark, obj in objects
+                if not (obj.kind is ClassRole.SEAT and landmark.id in self._excluded)]
         return score_seats(grid, kept, user, self.config.social)
 
     def _seat_taken(self, t: float, say: list[str]) -> SessionOutput:

@@ -190,6 +190,7 @@ def test_slam_grid_writes_the_map_and_metrics(tmp_path: Path) -> None:
     grid = load_ros_map(tmp_path / "map" / "map.yaml")
     assert grid.occupied.any() and grid.free.any()
     assert (tmp_path / "map" / "map.png").exists()
+    assert load_config(tmp_path / "map" / "config.yaml").grid.stride == 4   # the whole config
     bad = runner.invoke(app, ["slam", "grid", "--venue", "room1", "--poses", "guess"])
     assert bad.exit_code == 2
 

@@ -84,3 +84,21 @@ def test_a_broken_simulator_setting_names_the_file(tmp_path: Path) -> None:
                                       str(broken)])
     assert result.exit_code == 2
     assert "broken.yaml" in result.output and "frame_rate_hz" in result.output
+
+
+def test_slam_run_writes_its_map_and_its_configuration(tmp_path: Path) -> None:
+    given = tmp_path / "given.yaml"
+    given.write_text(yaml.safe_dump({**SMALL, "slam": {"association": {"gate_chi2": 12.0}}}))
+    out = tmp_path / "map"
+    result = CliRunner().invoke(app, ["slam", "run", "--venue", "room1", "--seed", "2",
+                                      "--config", str(given), "--out", str(out), "--json",
+                                      str(tmp_path / "run.json")])
+    assert result.exit_code == 0, result.output
+    assert "ate_rmse_m (EKF: odometry)" in result.output
+    for name in ("trajectory.tum", "landmarks.json", "graph.g2o", "config.yaml"):
+        assert (out / name).exists(), name
+    saved = load_config(out / "config.yaml")
+    assert saved.seed == 2 and saved.slam.association.gate_chi2 == 12.0
+    assert saved.sim["camera"]["width"] == 424
+    figures = json.loads((tmp_path / "run.json").read_text())
+    assert figures["odometry_ate_rmse_m"] == figures["baseline_ekf"]["ate_rmse_m"]
