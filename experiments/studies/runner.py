@@ -31,7 +31,7 @@ import os
 import socket
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -224,6 +224,44 @@ def _rewrite(results: Path, rows: list[Row]) -> None:
     temporary.replace(results)
 
 
+def _as_finished(client: Any, function: TrialFunction, trials: list[Trial]) -> Iterator[Row]:
+    """Rows as trials finish, never more trials in flight than the cluster has threads.
+
+    The scheduler would otherwise hand every trial out at once (each is a task group of its
+    own, which its queuing does not hold back), and a worker that dies takes every trial
+    it holds with it: a trial that crashes its worker twice got the trials that happened to
+    share that worker recorded as killed too (seen in the runner's own test).
+    """
+    from distributed import as_completed
+
+    waiting = iter(trials)
+    running = as_completed()
+    futures: dict[Any, Trial] = {}
+
+    def submit_next() -> None:
+        trial = next(waiting, None)
+        if trial is not None:
+            future = client.submit(run_one, function, trial, pure=False,
+                                   key=f"trial-{trial.study}-{trial.key}")
+            futures[future] = trial
+            running.add(future)
+
+    for _ in range(max(1, sum(client.nthreads().values()))):
+        submit_next()
+    for future in running:
+        trial = futures.pop(future)
+        try:
+            row: Row = future.result()
+        except Exception as exc:  # the worker died (KilledWorker) or was lost
+            row = {"study": trial.study, "key": trial.key, "seed": trial.seed,
+                   "params": dict(trial.params), "status": "failed", "result": None,
+                   "error": _error(exc, f"the trial's worker died: {exc!r}"),
+                   "run": {"wall_s": None, "worker": None}}
+        future.release()
+        submit_next()
+        yield row
+
+
 def _execute(function: TrialFunction, trials: list[Trial], options: RunOptions
              ) -> Iterable[Row]:
     """Rows as trials finish, on the scheduler asked for or on a local cluster."""
@@ -231,16 +269,12 @@ def _execute(function: TrialFunction, trials: list[Trial], options: RunOptions
         return
     try:
         import dask
-        from distributed import Client, LocalCluster, as_completed
+        from distributed import Client, LocalCluster
     except ImportError as exc:
         raise DependencyError("studies run on Dask: pip install 'seatcane[study]' "
                               f"({exc})") from exc
     cluster = None
-    # One trial per worker thread at a time (saturation 1.0, not the default 1.1 that sends a
-    # second task ahead): a worker that dies then takes only its own trial with it — a
-    # task queued on it would be counted as a suspect too.
-    with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_WORKER_DEATHS,
-                          "distributed.scheduler.worker-saturation": 1.0}):
+    with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_WORKER_DEATHS}):
         try:
             if options.scheduler is not None:
                 client = Client(options.scheduler, timeout=options.connect_timeout_s)
@@ -261,20 +295,7 @@ def _execute(function: TrialFunction, trials: list[Trial], options: RunOptions
             where = options.scheduler or "a local cluster"
             raise StudyError(f"cannot reach {where}: {exc}") from exc
         try:
-            futures = {client.submit(run_one, function, trial, pure=False,
-                                     key=f"trial-{trial.study}-{trial.key}"): trial
-                       for trial in trials}
-            for future in as_completed(futures):
-                trial = futures[future]
-                try:
-                    row: Row = future.result()
-                except Exception as exc:  # the worker died (KilledWorker) or was lost
-                    row = {"study": trial.study, "key": trial.key, "seed": trial.seed,
-                           "params": dict(trial.params), "status": "failed", "result": None,
-                           "error": _error(exc, f"the trial's worker died: {exc!r}"),
-                           "run": {"wall_s": None, "worker": None}}
-                future.release()
-                yield row
+            yield from _as_finished(client, function, trials)
         finally:
             client.close()
             if cluster is not None:
