@@ -78,6 +78,20 @@ class RealSenseConfig(FrozenModel):
     odometry_depth_max_m: float = Field(4.0, gt=0)
 
 
+class TumConfig(FrozenModel):
+    """A TUM RGB-D folder as a source (``seatcane/sources/tum.py``): the folder does not say
+    which camera took it. The defaults are the benchmark's published freiburg1 calibration
+    (its distortion left out: the images are used as they are); freiburg2 is fx 520.9,
+    fy 521.0, ppx 325.1, ppy 249.7; freiburg3 fx 535.4, fy 539.2, ppx 320.1, ppy 247.6."""
+
+    width: int = Field(640, ge=16)
+    height: int = Field(480, ge=16)
+    fx: float = Field(517.3, gt=0)
+    fy: float = Field(516.5, gt=0)
+    ppx: float = 318.6
+    ppy: float = 255.3
+
+
 class SeatcaneConfig(FrozenModel):
     """Everything a seatcane run can be told."""
 
@@ -86,7 +100,7 @@ class SeatcaneConfig(FrozenModel):
     cane: CaneGeometry = Field(default_factory=CaneGeometry)
     # The simulated source's settings (``sim.config.SimConfig``), held as given: the product
     # does not depend on the simulator, so a simulated run validates and completes them
-    # (``resolve_simulation``) and a live run keeps them as they are, unused.
+    # (``resolve_simulation``) and any other keeps them as they are, unread.
     sim: dict[str, Any] = Field(default_factory=dict)
     semantics: SemanticsConfig = Field(default_factory=SemanticsConfig)
     slam: SlamConfig = Field(default_factory=SlamConfig)
@@ -96,13 +110,14 @@ class SeatcaneConfig(FrozenModel):
     haptics: HapticsConfig = Field(default_factory=HapticsConfig)
     session: SessionConfig = Field(default_factory=SessionConfig)
     realsense: RealSenseConfig = Field(default_factory=RealSenseConfig)
+    tum: TumConfig = Field(default_factory=TumConfig)
 
 
 def load_config(path: Path | None = None, overrides: dict[str, Any] | None = None, *,
                 simulated: bool = False) -> SeatcaneConfig:
-    """Read a YAML configuration (every key optional) and apply overrides on top. The ``sim``
-    section is validated and completed for a simulated run (``simulated``), and whenever one
-    is given: a setting is never silently ignored."""
+    """Read a YAML configuration (every key optional) and apply overrides on top. For a
+    simulated run (``simulated``) the ``sim`` section is validated and completed too; any
+    other run keeps it as given, unread (a live run loads nothing of the simulator)."""
     data: dict[str, Any] = {}
     if path is not None:
         try:
@@ -121,7 +136,7 @@ def load_config(path: Path | None = None, overrides: dict[str, Any] | None = Non
     except ValidationError as exc:
         where = f"{path}: " if path is not None else ""
         raise ConfigError(f"{where}invalid configuration:\n{exc}") from exc
-    return resolve_simulation(config, path) if simulated or config.sim else config
+    return resolve_simulation(config, path) if simulated else config
 
 
 def simulation(config: SeatcaneConfig, path: Path | None = None) -> SimConfig:

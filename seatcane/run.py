@@ -60,22 +60,26 @@ def run_session(config: SeatcaneConfig, source: FrameSource, *, source_name: str
                 speaker: Speaker | None = None, haptics: HapticOutput | None = None,
                 progress: Callable[[Progress], None] | None = None,
                 record_dir: Path | None = None, viewer: Viewer | None = None,
-                observers: Sequence[Observer] = ()) -> Session:
+                observers: Sequence[Observer] = (), settle: bool = False) -> Session:
     """The session on ``source`` until it is done; with ``record_dir``, every frame and
-    output is recorded there (give a :func:`reproducible_config`)."""
+    output is recorded there (give a :func:`reproducible_config`). With ``settle``, the map
+    is settled at the end (``ObjectSlam.finish``): for a report against the truth; the user
+    has no use for it once the walk is over."""
     session = Session(config, source.intrinsics)
-    speaker = speaker or make_speaker(config.session.speech)
-    recorder = RecordingWriter(record_dir, config, source.intrinsics, source_name) \
-        if record_dir is not None else None
     limit = config.social.scan_timeout_s + config.session.navigation_timeout_s + RUN_MARGIN_S
+    speaker = speaker or make_speaker(config.session.speech)
+    recorder: RecordingWriter | None = None
     try:
+        if record_dir is not None:
+            recorder = RecordingWriter(record_dir, config, source.intrinsics, source_name)
         _loop(source, session, speaker, haptics, recorder,
               _with_viewer(progress, viewer, session), limit, observers)
     finally:
         speaker.close()
         if recorder is not None:
             recorder.close()
-    session.slam.finish()
+    if settle:
+        session.slam.finish()
     if viewer is not None:
         viewer.draw(session)
     return session

@@ -31,14 +31,11 @@ from seatcane_common.transforms import invert_transform, pose2_to_transform
 from sim.camera import CameraImage, SimCamera
 from sim.config import SimConfig
 from sim.detector import Detection, SimulatedDetector
-from sim.kinematics import CaneMount, Pose2, RouteMotion, ScanMotion, SequenceMotion
-from sim.odometry import OdometrySample, OdometrySimulator
+from sim.kinematics import CaneMount, CaneState, Pose2, RouteMotion, ScanMotion, SequenceMotion
+from sim.odometry import OdometrySimulator, OdometryStream
 from sim.scene import VenueScene
 from sim.user import SimulatedUser
 from sim.venues import Venue
-
-# Odometry samples are taken up to a frame's time within this (float sums of the period).
-_ODOMETRY_SLACK_S = 1e-9
 
 
 @dataclass(frozen=True)
@@ -83,10 +80,8 @@ class SimWalk:
         self.T_world_venue = invert_transform(pose2_to_transform(*self.start))
         self.period = 1.0 / config.frame_rate_hz
         self.index = 0
-        self._odometry_period = 1.0 / config.odometry.rate_hz
-        self._next_odometry_t = 0.0
-        self._latest: OdometrySample | None = None
-        self._advance_odometry(0.0)
+        self._odometry = OdometryStream(self._true_motion, self.odometry)
+        self._odometry.advance_to(0.0)
 
     @property
     def t(self) -> float:
@@ -105,9 +100,10 @@ class SimWalk:
     def frame(self) -> WalkFrame:
         """The frame at the walk's current time."""
         T_venue_camera = self._camera_pose()  # noqa: N806
-        assert self._latest is not None
+        latest = self._odometry.latest
+        assert latest is not None
         return WalkFrame(self.index, self.t, self.camera.render(T_venue_camera, self.t),
-                         np.asarray(self._latest.T_world_camera, dtype=np.float64),
+                         np.asarray(latest.T_world_camera, dtype=np.float64),
                          self.T_world_venue @ T_venue_camera)
 
     def detect(self, image: CameraImage) -> list[Detection]:
@@ -117,7 +113,7 @@ class SimWalk:
     def advance(self) -> None:
         """One frame period on: the odometry (and the user, once walking) up to it."""
         self.index += 1
-        self._advance_odometry(self.t)
+        self._odometry.advance_to(self.t)
 
     def scripted_frames(self) -> Iterator[WalkFrame]:
         """Every frame of the scripted motion, advancing as it goes."""
@@ -150,14 +146,11 @@ class SimWalk:
             return self.user.camera_pose()
         return self.motion.camera_pose(min(self.t, self.motion.duration))
 
-    def _advance_odometry(self, t: float) -> None:
-        while self._next_odometry_t <= t + _ODOMETRY_SLACK_S:
-            step_t = self._next_odometry_t
-            if self.user is not None:
-                self.user.advance(max(0.0, step_t - self.user.state.t))
-                pose, cane = self.user.pose, self.user.state.cane
-            else:
-                scripted_t = min(step_t, self.motion.duration)
-                pose, cane = self.motion.pose(scripted_t), self.motion.cane(scripted_t)
-            self._latest = self.odometry.update(step_t, pose, cane)
-            self._next_odometry_t += self._odometry_period
+    def _true_motion(self, t: float) -> tuple[Pose2, CaneState]:
+        """The true floor pose and cane at an odometry sample's time: the walking user's
+        (integrated up to it), else the scripted motion's (held at its end)."""
+        if self.user is not None:
+            self.user.advance(max(0.0, t - self.user.state.t))
+            return self.user.pose, self.user.state.cane
+        scripted_t = min(t, self.motion.duration)
+        return self.motion.pose(scripted_t), self.motion.cane(scripted_t)

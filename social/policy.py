@@ -60,9 +60,6 @@ class Decision:
         return self.reason in (DecisionReason.TIMED_OUT_NO_SEAT,
                                DecisionReason.TIMED_OUT_BEST_SO_FAR)
 
-    def __str__(self) -> str:
-        return f"{self.reason.value} ({self.coverage:.0%} of the surroundings seen)"
-
 
 def decide(selection: Selection, elapsed_s: float, seen: float,
            config: SocialConfig | None = None) -> Decision:

@@ -18,6 +18,7 @@ def venue_truth(venue: Venue, T_world_venue: NDArray[np.float64]  # noqa: N803
 
 
 def at_times(poses: list[tuple[float, Pose2]], times: list[float]) -> list[tuple[float, Pose2]]:
-    """The poses logged at exactly these times (keyframes are frames, so they are there)."""
+    """The poses logged at exactly these times (keyframes are frames, so every one is there:
+    a missing one is a bug, never skipped)."""
     lookup = dict(poses)
-    return [(t, lookup[t]) for t in times if t in lookup]
+    return [(t, lookup[t]) for t in times]

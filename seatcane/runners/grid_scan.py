@@ -4,7 +4,8 @@ ground-truth (or odometry) camera poses, measured against the venue's ground tru
 The grid issue asks that the grid be reachable with ground-truth poses on its own (``slam
 run`` runs the landmark backend). The walk is the one ``slam run`` and ``demo`` see with the
 same venue, seed and configuration (``sim.walk.SimWalk``); a frame is a keyframe (its scan
-kept for rebuilds) when the landmark backend's keyframe policy (``slam.keyframes``) says so.
+kept for rebuilds) when the landmark backend's keyframe policy (``config.slam.keyframes``)
+says so.
 """
 
 from __future__ import annotations

@@ -76,7 +76,7 @@ def run_simulated_session(config: SeatcaneConfig, *, venue: Venue | None = None,
     follower = GoalFollower(source)
     session = run_session(config, source, source_name=f"sim:{venue.name}", speaker=speaker,
                           haptics=haptics, progress=progress, record_dir=record_dir,
-                          viewer=viewer, observers=[follower])
+                          viewer=viewer, observers=[follower], settle=True)
     run = SessionRun(simulated_report(config, venue, session, source, follower.owner),
                      session, source, config)
     if out_dir is not None:

@@ -36,17 +36,16 @@ class Perception:
         self.config = config
         self.slam = ObjectSlam(config.slam)
         self.mapper = GridMapper(intrinsics, config.grid)
-        self.frames = 0
         self.poses: list[tuple[float, Pose2]] = []   # the camera's floor pose per frame
         self._grid: GridMap | None = None
 
-    def step(self, frame: SessionFrame, fuse_grid: bool) -> bool:
-        """One frame into the map; True when it became a keyframe. The grid takes the
-        frame's depth when ``fuse_grid`` or at a keyframe."""
+    def step(self, frame: SessionFrame, index: int, fuse_grid: bool) -> bool:
+        """One frame (the session's ``index``-th) into the map; True when it became a
+        keyframe. The grid takes the frame's depth when ``fuse_grid`` or at a keyframe."""
         semantics = self.config.semantics
         observations = project_all(frame.detections, frame.depth, frame.intrinsics, frame.t,
                                    semantics.projection, roles=semantics.roles)
-        planar = planar_observations(observations, frame.T_world_camera, self.frames)
+        planar = planar_observations(observations, frame.T_world_camera, index)
         odometry = planar_pose(frame.T_world_camera)
         cloud = functools.partial(keyframe_cloud, frame.depth, frame.intrinsics,
                                   frame.T_world_camera, odometry[2],
@@ -56,7 +55,6 @@ class Perception:
         self.slam.step(PlanarFrame(frame.t, odometry, planar, cloud=cloud,
                                    gyro_yaw=frame.gyro_yaw,
                                    gyro_yaw_sigma_rad=frame.gyro_yaw_sigma_rad))
-        self.frames += 1
         new_keyframe = self.slam.graph.keyframes > keyframes
         # Keyframe scans are not kept for rebuilds: a room-sized session closes no loop that
         # would move them, and keeping one costs 13 ms (voxel filter).

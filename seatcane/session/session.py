@@ -79,6 +79,7 @@ class Session:
         self.tracking = TrackingMonitor(session.tracking_jump_m, session.tracking_jump_rad,
                                         session.tracking_frozen_s)
         self.state = SessionState.SCANNING
+        self.frames = 0       # frames stepped so far
         self.log = SessionLog(poses=self.perception.poses, plan_ms=self.planner.plan_ms)
         self.goal: Goal | None = None
         self.guidance: Guidance | None = None
@@ -101,6 +102,9 @@ class Session:
     # --- the step ---------------------------------------------------------------------------
     def step(self, frame: SessionFrame) -> SessionOutput:
         begin = time.perf_counter()
+        # Every frame is counted, used or not: its observations' ids are (this index, the
+        # detection's), which whoever gave the frame can join to what it knows of them.
+        index, self.frames = self.frames, self.frames + 1
         if self._t0 is None:
             self._t0 = frame.t
             self._enter(SessionState.SCANNING, frame.t)
@@ -112,7 +116,7 @@ class Session:
             self._enter(SessionState.TRACKING_LOST, frame.t)
             say.append(Message.TRACKING_LOST)
             return self._output(frame.t, (0.0, 0.0), say=say)
-        self.perception.step(frame, fuse_grid=self.state is SessionState.SCANNING)
+        self.perception.step(frame, index, fuse_grid=self.state is SessionState.SCANNING)
         output = self._decide(frame, say)
         self.log.frame_ms.append((time.perf_counter() - begin) * 1e3)
         return output
@@ -127,9 +131,13 @@ class Session:
         camera = self.pose()
         poses = self.log.poses
         if poses:
-            now = poses[-1][0]
-            yaws = np.array([p[2] for t, p in poses[-200:]
-                             if t >= now - self.config.session.heading_window_s])
+            since = poses[-1][0] - self.config.session.heading_window_s
+            window = []
+            for t, pose in reversed(poses):
+                if t < since:
+                    break
+                window.append(pose[2])
+            yaws = np.array(window[::-1])   # in time order, as they were logged
             yaw = math.atan2(float(np.sin(yaws).mean()), float(np.cos(yaws).mean()))
         else:
             yaw = camera[2]

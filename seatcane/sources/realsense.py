@@ -83,17 +83,23 @@ class RealSenseSource:
                              camera.fps)
         stream.enable_stream(rs.stream.accel)
         stream.enable_stream(rs.stream.gyro)
+        # The detector first: a missing model is reported before the camera starts.
+        self.detector = make_detector(config.semantics.detector)
         try:
             profile = self.pipeline.start(stream)
         except RuntimeError as exc:
             raise CameraError(f"the camera would not stream: {exc}") from None
-        self.depth_scale = float(profile.get_device().first_depth_sensor().get_depth_scale())
-        self.align = rs.align(rs.stream.color)
-        k = profile.get_stream(rs.stream.color).as_video_stream_profile().get_intrinsics()
-        self.intrinsics = Intrinsics.of(k)
-        self.detector = make_detector(config.semantics.detector)
-        self.odometry = RgbdOdometry(self.intrinsics, depth_scale=1.0 / self.depth_scale,
-                                     depth_max_m=camera.odometry_depth_max_m)
+        try:
+            self.depth_scale = float(
+                profile.get_device().first_depth_sensor().get_depth_scale())
+            self.align = rs.align(rs.stream.color)
+            k = profile.get_stream(rs.stream.color).as_video_stream_profile().get_intrinsics()
+            self.intrinsics = Intrinsics.of(k)
+            self.odometry = RgbdOdometry(self.intrinsics, depth_scale=1.0 / self.depth_scale,
+                                         depth_max_m=camera.odometry_depth_max_m)
+        except BaseException:
+            self.pipeline.stop()   # nobody else holds the source to close it
+            raise
         self._previous: object | None = None
         self._pose: NDArray[np.float64] | None = None
         self._accel: list[NDArray[np.float64]] = []
@@ -104,7 +110,10 @@ class RealSenseSource:
     def frame(self) -> SessionFrame:
         rs = self._rs
         while True:
-            frames = self.align.process(self.pipeline.wait_for_frames())
+            try:
+                frames = self.align.process(self.pipeline.wait_for_frames())
+            except RuntimeError as exc:   # unplugged, or no frame within librealsense's wait
+                raise CameraError(f"the camera stopped streaming: {exc}") from None
             accel = frames.first_or_default(rs.stream.accel)
             if accel:
                 data = accel.as_motion_frame().get_motion_data()

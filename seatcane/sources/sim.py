@@ -18,12 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from seatcane.config import SeatcaneConfig, resolve_simulation
+from seatcane.config import SeatcaneConfig, resolve_simulation, simulation
 from seatcane.session.state import SessionFrame, SessionOutput, SessionState
 from seatcane_common.pinhole import Intrinsics
 from seatcane_common.transforms import pose2_to_transform
 from semantics.backends import SimulatedBackend
-from sim.config import SimConfig
 from sim.kinematics import Pose2
 from sim.user import SimulatedUser
 from sim.venues import Venue, load_venue
@@ -49,8 +48,7 @@ class SimSource:
                  events: SimEvents | None = None) -> None:
         self.config = resolve_simulation(config)
         self.events = events or SimEvents()
-        self.walk = SimWalk(venue, SimConfig.model_validate(self.config.sim), config.cane,
-                            config.seed)
+        self.walk = SimWalk(venue, simulation(self.config), config.cane, config.seed)
         self.detector = SimulatedBackend(self.walk)
         self.user_guided = False
         self._was_connected = True

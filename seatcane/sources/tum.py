@@ -10,8 +10,8 @@ and counted; a folder with none, or with a malformed list, is a clear error.
 As a source (``tum:DIR``) the camera's pose is the motion capture's, moved so that the
 first frame's camera stands at the world's origin facing along x (DESIGN.md's world; the
 mocap's z is vertical, so it stays up), and the detections are the configured detector's on
-the colour image. The folder does not say which camera took it: the intrinsics default to
-freiburg1's (``FREIBURG1``).
+the colour image. The folder does not say which camera took it: the intrinsics are the
+configuration's (``tum``, freiburg1's by default).
 """
 
 from __future__ import annotations
@@ -37,9 +37,6 @@ log = logging.getLogger(__name__)
 
 TUM_DEPTH_UNITS_PER_M = 5000.0
 MAX_PAIR_DIFFERENCE_S = 0.02
-# The benchmark's published calibration of its freiburg1 Kinect (ROS default distortion
-# ignored: the images are used as they are).
-FREIBURG1 = Intrinsics(640, 480, 517.3, 516.5, 318.6, 255.3)
 
 
 @dataclass(frozen=True)
@@ -136,14 +133,15 @@ class TumSource:
     """The frames of a TUM folder that have a ground-truth pose, in order."""
 
     def __init__(self, folder: Path | str, config: SeatcaneConfig,
-                 intrinsics: Intrinsics = FREIBURG1, detector: Detector | None = None) -> None:
+                 detector: Detector | None = None) -> None:
         from semantics.backends import make_detector
 
         loaded = load_tum_folder(folder)
         self.frames = [f for f in loaded.frames if f.T_world_camera is not None]
         if not self.frames:
             raise RecordingError(f"{loaded.path}: no frame lies within the motion capture")
-        self.intrinsics = intrinsics
+        k = config.tum
+        self.intrinsics = Intrinsics(k.width, k.height, k.fx, k.fy, k.ppx, k.ppy)
         self.detector = detector if detector is not None else \
             make_detector(config.semantics.detector)
         first = self.frames[0].T_world_camera
@@ -160,8 +158,8 @@ class TumSource:
         rgb, depth = tum.read()
         if rgb.shape[:2] != (self.intrinsics.height, self.intrinsics.width):
             raise RecordingError(f"{tum.rgb}: {rgb.shape[1]}×{rgb.shape[0]} pixels, the "
-                                 f"intrinsics are for {self.intrinsics.width}×"
-                                 f"{self.intrinsics.height}")
+                                 f"intrinsics (tum in the configuration) are for "
+                                 f"{self.intrinsics.width}×{self.intrinsics.height}")
         assert tum.T_world_camera is not None
         detections = self.detector.detect(np.ascontiguousarray(rgb[:, :, ::-1]))  # BGR
         return SessionFrame(tum.t - self.frames[0].t, depth, self.intrinsics,

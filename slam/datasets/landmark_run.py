@@ -93,6 +93,8 @@ def associate_landmark_dataset(data: LandmarkDataset, config: SlamConfig | None 
     file_ids = {index: str(s.landmark) for index, s in enumerate(data.sightings)}
     owners = landmark_sources(slam, file_ids)
     for landmark in slam.live_landmarks():
+        if not owners[landmark.id]:
+            continue   # tied to another, its own measurements all proven wrong
         owner = owners[landmark.id].most_common(1)[0][0]
         if owner is not None and reference_map.exists(L(int(owner))):
             errors.append(np.linalg.norm(landmark.mean

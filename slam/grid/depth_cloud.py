@@ -98,9 +98,11 @@ def camera_frame_points(depth: NDArray[np.floating], intrinsics: PinholeLike, *,
 
 def _deproject(clean: NDArray[np.float32], intrinsics: PinholeLike, depth_max: float,
                stride: int) -> NDArray[np.float64]:
-    """Camera-frame points of every ``stride``-th pixel in each direction (from the first)
-    whose depth lies in (0, ``depth_max``], row by row."""
-    sampled = clean[::stride, ::stride]
+    """Camera-frame points of every ``stride``-th pixel in each direction (from the first;
+    a last, partial stride left out, as Open3D samples) whose depth lies in
+    (0, ``depth_max``], row by row."""
+    height, width = clean.shape
+    sampled = clean[:height // stride * stride:stride, :width // stride * stride:stride]
     rows, cols = np.nonzero((sampled > 0) & (sampled <= depth_max))
     z = sampled[rows, cols].astype(np.float64)
     u = cols * stride

@@ -19,19 +19,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seatcane_common.transforms import rot_z
+from slam.errors import SlamError
 
 Pose2 = tuple[float, float, float]
 
 # Observation ids encode (frame, detection) so that whoever fed the frames can join anything
 # it knows of a detection (in simulation: the true object) without the backend holding it.
-DETECTIONS_PER_FRAME = 1000
+# A detector's list is far shorter (YOLOX keeps at most a few hundred boxes after NMS).
+DETECTIONS_PER_FRAME = 100_000
 
 
 def observation_id(frame_index: int, detection_index: int) -> int:
     """The id of a frame's ``detection_index``-th detection (its index in the detector's
     list, kept through projection as ``detection_id``)."""
     if not 0 <= detection_index < DETECTIONS_PER_FRAME:
-        raise ValueError(f"detection index {detection_index} outside 0…{DETECTIONS_PER_FRAME}")
+        raise SlamError(f"a frame with {detection_index + 1} detections: more than the "
+                        f"{DETECTIONS_PER_FRAME} an observation id can tell apart")
     return frame_index * DETECTIONS_PER_FRAME + detection_index
 
 

@@ -154,10 +154,10 @@ def test_config_round_trip_and_errors(tmp_path: Path) -> None:
     assert load_config(path) == config
     path.write_text("sim: {camera: {width: -3}}\n")
     with pytest.raises(ConfigError, match="width"):
-        load_config(path)
+        load_config(path, simulated=True)
     path.write_text("sim: {camera: {colour: true}}\n")
     with pytest.raises(ConfigError, match="colour"):
-        load_config(path)
+        load_config(path, simulated=True)
     with pytest.raises(ConfigError, match="no such configuration file"):
         load_config(tmp_path / "missing.yaml")
 

@@ -165,3 +165,30 @@ def test_the_pty_device_unplugged_mid_guidance_pauses_and_resumes(tmp_path: Path
     assert states[-1] == "arrived" and run.report["reached"]
     assert any("disconnected" in s for s in speaker.said)
     assert felt   # the codes and the sequences reached the handle's motors
+
+
+def test_frames_after_a_tracking_loss_keep_their_truth(monkeypatch: pytest.MonkeyPatch
+                                                       ) -> None:
+    """The odometry jumps during the start sequence: the session stops using the frame at
+    once but the sequence plays on. Every frame still counts, so the observations of the
+    frames after it are tagged with their own frame's index — the one the source keeps
+    their truth under — not the one before."""
+    from seatcane.session.perception import Perception
+
+    tagged: list[tuple[int, float]] = []
+    step = Perception.step
+
+    def spy(self: Perception, frame: object, index: int, fuse_grid: bool) -> bool:
+        tagged.append((index, frame.t))  # type: ignore[attr-defined]
+        return step(self, frame, index, fuse_grid)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Perception, "step", spy)
+    run = run_simulated_session(_config("room1"), events=SimEvents(odometry_jump_after_s=1.0),
+                                speaker=TextSpeaker())
+    assert run.report["final_state"] == SessionState.TRACKING_LOST.value
+    states = _states(run.report)
+    assert states.index("tracking lost") == states.index("start sequence") + 1
+    assert len(tagged) == len(run.source.walk_poses) - 1     # the lost frame is not used
+    frame_times = [t for t, _, _ in run.source.walk_poses]
+    assert all(frame_times[index] == t for index, t in tagged)
+    assert run.report["slam"]["association_precision"] >= 0.99
