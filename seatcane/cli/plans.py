@@ -68,8 +68,9 @@ def nav_plan(
     else:
         points = " → ".join(f"({p[0]:.2f}, {p[1]:.2f})" for p in plan.waypoints)
         typer.echo(f"path: {points}")
+        ratio = f"{plan.length_m / run.shortest_m:.3f}" if run.shortest_m > 0 else "-"
         typer.echo(f"length {plan.length_m:.2f} m (shortest {run.shortest_m:.2f} m, ratio "
-                   f"{plan.length_m / run.shortest_m:.3f}); planned in {plan.plan_ms:.0f} ms")
+                   f"{ratio}); planned in {plan.plan_ms:.0f} ms")
         typer.echo(f'overview: "{run.overview}"')
     if json_out is not None:
         json_out.write_text(json.dumps(run.to_json(), indent=2))
