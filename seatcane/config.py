@@ -17,7 +17,7 @@ from pydantic import Field, ValidationError
 from haptics.config import HapticsConfig
 from navigation.config import NavConfig
 from seatcane_common.cane import CaneGeometry
-from seatcane_common.config_base import FrozenModel
+from seatcane_common.config_base import FrozenModel, read_yaml_mapping
 from seatcane_common.errors import SeatcaneError
 from semantics.config import SemanticsConfig
 from slam.grid.config import GridConfig
@@ -118,17 +118,7 @@ def load_config(path: Path | None = None, overrides: dict[str, Any] | None = Non
     """Read a YAML configuration (every key optional) and apply overrides on top. For a
     simulated run (``simulated``) the ``sim`` section is validated and completed too; any
     other run keeps it as given, unread (a live run loads nothing of the simulator)."""
-    data: dict[str, Any] = {}
-    if path is not None:
-        try:
-            loaded = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError(f"{path}: no such configuration file") from None
-        except (OSError, yaml.YAMLError) as exc:
-            raise ConfigError(f"{path}: cannot read configuration: {exc}") from exc
-        if loaded is not None and not isinstance(loaded, dict):
-            raise ConfigError(f"{path}: a configuration must be a YAML mapping")
-        data = loaded or {}
+    data = read_yaml_mapping(path, ConfigError, "configuration") if path is not None else {}
     if overrides:
         data = {**data, **overrides}
     try:

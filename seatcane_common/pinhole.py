@@ -37,7 +37,7 @@ def camera_matrix(intrinsics: PinholeLike) -> NDArray[np.float64]:
                      [0.0, 0.0, 1.0]])
 
 
-def deproject(intrinsics: PinholeLike, u: NDArray[np.floating], v: NDArray[np.floating],
+def deproject(intrinsics: PinholeLike, u: NDArray[np.number], v: NDArray[np.number],
               z: NDArray[np.floating]) -> NDArray[np.float64]:
     """Pixel columns u, rows v (centres at integers) and z-depths → camera-frame points N×3."""
     z = np.asarray(z, dtype=np.float64)

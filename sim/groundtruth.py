@@ -8,6 +8,7 @@ import math
 
 import cv2
 import numpy as np
+from numpy.typing import NDArray
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
@@ -29,6 +30,15 @@ def _fill(mask: np.ndarray, geometry: BaseGeometry, origin: tuple[float, float],
             np.int32) for ring in rings]
         # fillPoly with all rings fills the polygon minus its holes (even-odd).
         cv2.fillPoly(mask, pixels, value)
+
+
+def object_positions(venue: Venue, T_world_venue: NDArray[np.float64]  # noqa: N803
+                     ) -> tuple[dict[str, NDArray[np.float64]], list[str]]:
+    """Every object's true floor position in a world frame (``T_world_venue`` maps venue
+    coordinates into it), and which objects are seats."""
+    truth_xy = {obj.id: (T_world_venue @ np.array([obj.x, obj.y, 0.0, 1.0]))[:2]
+                for obj in venue.objects}
+    return truth_xy, [obj.id for obj in venue.objects if obj.is_seat]
 
 
 def rasterize_venue(venue: Venue, resolution: float = 0.05) -> GridMap:

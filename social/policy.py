@@ -53,7 +53,6 @@ class DecisionReason(StrEnum):
 class Decision:
     go: bool
     reason: DecisionReason
-    coverage: float          # the share of the surroundings seen when it was taken
 
     @property
     def timed_out(self) -> bool:
@@ -69,16 +68,15 @@ def decide(selection: Selection, elapsed_s: float, seen: float,
     timed_out = elapsed_s >= config.scan_timeout_s
     reason = DecisionReason
     if selection.chosen is None:
-        return Decision(False, reason.TIMED_OUT_NO_SEAT if timed_out else reason.NO_SEAT_YET,
-                        seen)
+        return Decision(False, reason.TIMED_OUT_NO_SEAT if timed_out else reason.NO_SEAT_YET)
     good = best is not None and best >= config.accept_score
     if config.policy is PolicyKind.PAPER:
         if good:
-            return Decision(True, reason.GOOD_SEAT, seen)
+            return Decision(True, reason.GOOD_SEAT)
         return Decision(timed_out, reason.TIMED_OUT_BEST_SO_FAR if timed_out
-                        else reason.LOOKING_FOR_BETTER, seen)
+                        else reason.LOOKING_FOR_BETTER)
     if good and seen >= config.min_coverage:
-        return Decision(True, reason.GOOD_SEAT_SURROUNDINGS_SEEN, seen)
+        return Decision(True, reason.GOOD_SEAT_SURROUNDINGS_SEEN)
     if timed_out:
-        return Decision(True, reason.TIMED_OUT_BEST_SO_FAR, seen)
-    return Decision(False, reason.SURROUNDINGS_UNSEEN, seen)
+        return Decision(True, reason.TIMED_OUT_BEST_SO_FAR)
+    return Decision(False, reason.SURROUNDINGS_UNSEEN)

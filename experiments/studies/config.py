@@ -12,10 +12,9 @@ import math
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import Field, ValidationError
 
-from seatcane_common.config_base import FrozenModel
+from seatcane_common.config_base import FrozenModel, read_yaml_mapping
 from seatcane_common.errors import SeatcaneError
 from sim.config import OdometryConfig
 from slam.landmarks.config import OdometryNoise
@@ -113,17 +112,7 @@ class StudyConfig(FrozenModel):
 def load_study_config(path: Path | None = None, overrides: dict[str, Any] | None = None
                       ) -> StudyConfig:
     """A design from YAML (every key optional), with overrides (nested dicts) on top."""
-    data: dict[str, Any] = {}
-    if path is not None:
-        try:
-            loaded = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise StudyConfigError(f"{path}: no such study design file") from None
-        except (OSError, yaml.YAMLError) as exc:
-            raise StudyConfigError(f"{path}: cannot read the study design: {exc}") from exc
-        if loaded is not None and not isinstance(loaded, dict):
-            raise StudyConfigError(f"{path}: a study design must be a YAML mapping")
-        data = loaded or {}
+    data = read_yaml_mapping(path, StudyConfigError, "study design") if path is not None else {}
     for section, values in (overrides or {}).items():
         if isinstance(values, dict):
             data[section] = {**data.get(section, {}), **values}

@@ -20,10 +20,11 @@ from haptics.driver import HapticOutput
 from seatcane.config import SeatcaneConfig, resolve_simulation, write_config
 from seatcane.report import save_run_png
 from seatcane.run import Progress, reproducible_config, run_session, session_report
-from seatcane.runners.evaluation import at_times, venue_truth
+from seatcane.runners.evaluation import at_times
 from seatcane.session import Goal, Session, SessionFrame, SessionOutput, SessionState
 from seatcane.sources.sim import SimEvents, SimSource
 from seatcane.speech import Speaker
+from sim.groundtruth import object_positions
 from sim.venues import Venue, load_venue
 from slam.eval.metrics import ate_rmse
 from slam.eval.truth import landmark_owner, score_slam
@@ -113,7 +114,7 @@ def simulated_report(config: SeatcaneConfig, venue: Venue, session: Session, sou
     start_t = session.log.start_t
     reached_t = _reached_at(session, source, venue, owner)
     # The venue as it was (a person who sat down during the walk is not a mapped object's).
-    truth_xy, seats = venue_truth(venue, source.T_world_venue)
+    truth_xy, seats = object_positions(venue, source.T_world_venue)
     score = score_slam(session.slam, source.truth, truth_xy, seats)
     keyframe_truth = at_times([(t, true) for t, true, _ in source.walk_poses],
                               session.slam.keyframe_times)

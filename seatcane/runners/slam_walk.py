@@ -22,9 +22,10 @@ from typing import Any, TypeVar
 import numpy as np
 
 from seatcane.config import SeatcaneConfig, resolve_simulation, simulation, write_config
-from seatcane.runners.evaluation import at_times, venue_truth
+from seatcane.runners.evaluation import at_times
 from semantics.backends import SimulatedBackend
 from semantics.projection import project_all
+from sim.groundtruth import object_positions
 from sim.venues import Venue
 from sim.walk import SimWalk
 from slam.eval.metrics import AssociationScore, ate_rmse
@@ -154,7 +155,7 @@ class _Variant:
                odometry_poses: list[tuple[float, Pose2]]) -> SlamRun:
         slam = self.slam
         slam.finish()
-        truth_xy, seats = venue_truth(venue, walk.T_world_venue)
+        truth_xy, seats = object_positions(venue, walk.T_world_venue)
         ours = score_slam(slam, truth, truth_xy, seats)
         baseline = score_ekf(self.ekf, truth, truth_xy, seats,
                              slam.config.association.confirm_hits)

@@ -38,12 +38,7 @@ def landmark_sources(slam: ObjectSlam, truth: TruthTable) -> dict[int, Counter[s
 
 def landmark_owner(slam: ObjectSlam, truth: TruthTable, landmark_id: int) -> str | None:
     """The true object most of a landmark's measurements came from (None for none)."""
-    counts: Counter[str | None] = Counter()
-    target = slam.resolve(landmark_id)
-    for record in slam.graph.measurements:
-        if not record.removed and record.landmark in slam.landmarks and \
-                slam.resolve(record.landmark) == target:
-            counts[truth.get(record.observation_id)] += 1
+    counts = landmark_sources(slam, truth).get(slam.resolve(landmark_id))
     return counts.most_common(1)[0][0] if counts else None
 
 

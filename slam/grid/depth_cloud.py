@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from seatcane_common.pinhole import PinholeLike
+from seatcane_common.pinhole import PinholeLike, deproject
 
 logger = logging.getLogger(__name__)
 
@@ -104,11 +104,7 @@ def _deproject(clean: NDArray[np.float32], intrinsics: PinholeLike, depth_max: f
     height, width = clean.shape
     sampled = clean[:height // stride * stride:stride, :width // stride * stride:stride]
     rows, cols = np.nonzero((sampled > 0) & (sampled <= depth_max))
-    z = sampled[rows, cols].astype(np.float64)
-    u = cols * stride
-    v = rows * stride
-    return np.column_stack([(u - intrinsics.ppx) / intrinsics.fx * z,
-                            (v - intrinsics.ppy) / intrinsics.fy * z, z])
+    return deproject(intrinsics, cols * stride, rows * stride, sampled[rows, cols])
 
 
 def _skip(stats: InputStats | None, reason: str, message: str) -> None:

@@ -17,7 +17,7 @@ from seatcane_common.cane import CaneGeometry
 from semantics.backends import SimulatedBackend
 from semantics.projection import project_all
 from sim.config import SimConfig
-from sim.groundtruth import rasterize_venue
+from sim.groundtruth import object_positions, rasterize_venue
 from sim.venues import Venue
 from sim.walk import SimWalk
 from slam.eval.grid_metrics import grid_metrics
@@ -79,7 +79,7 @@ def landmark_walk(venue: Venue, seed: int, backends: Mapping[Key, SlamConfig], *
     slams = {key: ObjectSlam(config) for key, config in backends.items()}
     ekfs = {key: EkfObjectMap(seats_interchangeable=config.association
                               .seat_classes_interchangeable) for key, config in backends.items()}
-    result = LandmarkWalk(slams, ekfs, {}, *_venue_truth(venue, walk))
+    result = LandmarkWalk(slams, ekfs, {}, *object_positions(venue, walk.T_world_venue))
     for shot in walk.scripted_frames():
         detections = detector.detect(shot.image)
         for index, detection in enumerate(detections):
@@ -101,12 +101,6 @@ def landmark_walk(venue: Venue, seed: int, backends: Mapping[Key, SlamConfig], *
     for slam in slams.values():
         slam.finish()
     return result
-
-
-def _venue_truth(venue: Venue, walk: SimWalk) -> tuple[dict[str, NDArray[np.float64]], list[str]]:
-    truth_xy = {obj.id: (walk.T_world_venue @ np.array([obj.x, obj.y, 0.0, 1.0]))[:2]
-                for obj in venue.objects}
-    return truth_xy, [obj.id for obj in venue.objects if obj.is_seat]
 
 
 @dataclass
