@@ -16,9 +16,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from semantics.config import DetectorSettings
-from semantics.detector import Detection, DetectorKind, DetectorUnavailableError
+from semantics.config import DetectorSettings, SegmenterKind, SegmenterSettings
+from semantics.detector import Detection, Detector, DetectorKind, DetectorUnavailableError
+from semantics.masks import MaskedDetector
+from semantics.models import ModelFile, find_model
 from semantics.opencv_backend import OpenCvYoloxDetector, load_class_names
+from semantics.segmenter import DeepLabSegmenter
 
 logger = logging.getLogger(__name__)
 
@@ -135,20 +138,46 @@ class SimulatedBackend:
 
 
 def make_detector(settings: DetectorSettings | None = None,
-                  simulated: Any = None) -> Any:
+                  simulated: Any = None, segmenter: SegmenterSettings | None = None) -> Any:
     """The configured backend: ``opencv``, ``torch`` (a TorchScript file at ``model_path``)
-    or ``simulated`` (pass the simulator's detector)."""
+    or ``simulated`` (pass the simulator's detector). A real backend is followed by the
+    configured segmenter (``segmenter``; none when not given), which gives masks to the
+    boxes that have none; the simulator's detections have their own."""
     settings = settings or DetectorSettings()
     builders: dict[DetectorKind, Callable[[], Any]] = {
         DetectorKind.OPENCV: lambda: OpenCvYoloxDetector(
-            settings.model_path, settings.class_names_path, settings.input_size,
-            settings.score_threshold, settings.nms_threshold),
+            find_model(ModelFile.DETECTOR, settings.model_path),
+            find_model(ModelFile.DETECTOR_NAMES, settings.class_names_path),
+            settings.input_size, settings.score_threshold, settings.nms_threshold),
         DetectorKind.TORCH: lambda: TorchDetector.from_torchscript(
-            settings.model_path, settings.class_names_path,
+            _required(settings.model_path, "semantics.detector.model_path (a TorchScript "
+                      "file)"),
+            find_model(ModelFile.DETECTOR_NAMES, settings.class_names_path),
             score_threshold=settings.score_threshold),
         DetectorKind.SIMULATED: lambda: _simulated(simulated),
     }
-    return builders[settings.kind]()
+    detector = builders[settings.kind]()
+    if settings.kind is DetectorKind.SIMULATED or segmenter is None \
+            or segmenter.kind is SegmenterKind.NONE:
+        return detector
+    return with_segmenter(detector, segmenter)
+
+
+def make_segmenter(settings: SegmenterSettings) -> DeepLabSegmenter:
+    """The configured segmenter's model, found by the search order."""
+    return DeepLabSegmenter(find_model(ModelFile.SEGMENTER, settings.model_path),
+                            find_model(ModelFile.SEGMENTER_LABELS, settings.labels_path),
+                            settings.threads)
+
+
+def with_segmenter(detector: Detector, settings: SegmenterSettings) -> MaskedDetector:
+    return MaskedDetector(detector, make_segmenter(settings), settings)
+
+
+def _required(path: Path | None, what: str) -> Path:
+    if path is None:
+        raise DetectorUnavailableError(f"the torch backend needs {what}")
+    return path
 
 
 def _simulated(detector: Any) -> SimulatedBackend:

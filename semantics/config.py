@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from enum import StrEnum
 from pathlib import Path
 
 from pydantic import Field
@@ -9,19 +10,56 @@ from pydantic import Field
 from seatcane_common.config_base import FrozenModel
 from semantics.detector import DetectorKind
 
-# In development the YOLOX-Nano model lies in the shared data folder beside the repository.
-DEVELOPMENT_MODEL_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "detector"
-
 
 class DetectorSettings(FrozenModel):
-    """The detector backend and its model files."""
+    """The detector backend and its model files (None: found by ``semantics.models``'s
+    search order)."""
 
     kind: DetectorKind = DetectorKind.OPENCV
-    model_path: Path = DEVELOPMENT_MODEL_DIR / "yolox_nano.onnx"
-    class_names_path: Path = DEVELOPMENT_MODEL_DIR / "coco80.names"
+    model_path: Path | None = None
+    class_names_path: Path | None = None
     input_size: int = Field(416, ge=32)
     score_threshold: float = Field(0.25, ge=0, le=1)
     nms_threshold: float = Field(0.45, ge=0, le=1)
+
+
+class SegmenterKind(StrEnum):
+    DEEPLAB = "deeplab"   # DeepLabV3-MobileNetV2 (PASCAL VOC), TFLite on the CPU
+    NONE = "none"         # boxes only: the projection takes the nearest surface in each
+
+
+# COCO class (the detector's) → PASCAL VOC class (the segmenter's), where both have it.
+COCO_TO_VOC = {
+    "person": "person", "chair": "chair", "couch": "sofa", "dining table": "diningtable",
+    "tv": "tvmonitor", "potted plant": "pottedplant", "bottle": "bottle", "cat": "cat",
+    "dog": "dog", "bicycle": "bicycle", "motorcycle": "motorbike", "car": "car", "bus": "bus",
+    "train": "train", "airplane": "aeroplane", "boat": "boat", "bird": "bird",
+    "horse": "horse", "sheep": "sheep", "cow": "cow",
+}
+
+
+class SegmenterSettings(FrozenModel):
+    """Masks for a detector that gives boxes (``semantics.masks``); unused where the
+    detector gives masks of its own (Mask R-CNN, the simulator)."""
+
+    kind: SegmenterKind = SegmenterKind.DEEPLAB
+    model_path: Path | None = None       # None: the full-width model, by the search order
+    labels_path: Path | None = None
+    threads: int = Field(1, ge=1)
+    voc_classes: dict[str, str] = Field(default_factory=lambda: dict(COCO_TO_VOC))
+    # Fewer of the class's pixels in the box than this, or than this share of the box: the
+    # segmenter has missed the object (it finds none of the dark office chair of the TUM
+    # scan in most frames), and the box is projected by its nearest surface instead.
+    min_mask_pixels: int = Field(150, ge=1)
+    min_box_share: float = Field(0.1, ge=0, le=1)
+    # A box with too few of its class's pixels is dropped where other classes the segmenter
+    # knows cover this share of it (a "chair" box over a monitor: 77–89 % tvmonitor in the
+    # TUM scan; the real dark office chair, which it half calls a monitor, 42 %), and where
+    # the detector's score is below ``min_box_score`` (neither model confirms it).
+    disagree_box_share: float = Field(0.45, gt=0, le=1)
+    min_box_score: float = Field(0.4, ge=0, le=1)
+    # Boxes of two classes overlapping this much are one object (couch/chair, tv/laptop).
+    duplicate_iou: float = Field(0.7, gt=0, le=1)
 
 
 class RoleConfig(FrozenModel):
@@ -34,6 +72,21 @@ class RoleConfig(FrozenModel):
     success: tuple[str, ...] = ("dining table",)
     # Classes not worth mapping at all (the detector's sky, say); empty by default.
     ignored: tuple[str, ...] = Field(default=())
+
+
+class FloorFitConfig(FrozenModel):
+    """The floor fitted to one frame when no pose gives it (``semantics.floor``)."""
+
+    max_points: int = Field(3000, ge=3)
+    iterations: int = Field(200, ge=1)
+    distance_m: float = Field(0.03, gt=0)       # the floor's depth noise at 3–4 m
+    max_depth_m: float = Field(6.0, gt=0)
+    min_inliers: int = Field(200, ge=3)
+    # The floor's normal within this of the expected up (a hand-held camera tilts).
+    max_tilt_deg: float = Field(35.0, gt=0, le=90)
+    min_height_m: float = Field(0.2, ge=0)      # below: a table top under a low camera
+    max_height_m: float = Field(2.5, gt=0)
+    attempts: int = Field(4, ge=1)              # planes set aside before giving up
 
 
 class ProjectionConfig(FrozenModel):
@@ -53,8 +106,25 @@ class ProjectionConfig(FrozenModel):
     # The object's surface: the bins around the mode holding more than this share of its
     # count (0: any sample continues the surface; an empty bin ends it).
     mode_gap_share: float = Field(0.0, ge=0, lt=1)
-    # How far behind the nearest visible surface the centre lies, in footprint radii.
+    # A detection without a mask (a box) is split at its nearest depth cluster holding this
+    # share of its samples; a histogram bin with fewer than ``box_gap_share`` of them parts
+    # two clusters.
+    box_support_share: float = Field(0.15, gt=0, le=1)
+    box_gap_share: float = Field(0.01, ge=0, lt=1)
+    # … and spanning this share of the box's columns and of its rows (what intrudes into a
+    # box from a side or across its foot spans less; the object itself spans its box).
+    box_min_coverage: float = Field(0.5, ge=0, le=1)
+    # Where the floor is known, points less than this above it are the floor (its noise at
+    # 4 m is about 3 cm; a chair's seat is 0.45 m up, a foot 0.08 m).
+    floor_clearance_m: float = Field(0.06, ge=0)
+    # Where the floor is known, a seat's or a person's surface in a box rises at least this
+    # (10th–90th height percentile): a desk top across the foot of the box does not.
+    min_rise_m: float = Field(0.12, ge=0)
+    # How far behind the nearest visible surface the centre lies, in footprint radii; for a
+    # box or a class mask, whose surface is taken wider (it may hold an armrest, the next
+    # chair's edge), less.
     centre_offset: float = Field(1.0, ge=0)
+    box_centre_offset: float = Field(0.6, ge=0)
     # The centre is a model guess: its error grows with the object's depth (σ = share × half
     # depth). 0.6 gives a mean NEES near 3 on the simulated rooms
     # (tests/semantics/test_projection_accuracy.py measures it).
@@ -72,5 +142,7 @@ class ProjectionConfig(FrozenModel):
 
 class SemanticsConfig(FrozenModel):
     detector: DetectorSettings = Field(default_factory=DetectorSettings)
+    floor_fit: FloorFitConfig = Field(default_factory=FloorFitConfig)
+    segmenter: SegmenterSettings = Field(default_factory=SegmenterSettings)
     projection: ProjectionConfig = Field(default_factory=ProjectionConfig)
     roles: RoleConfig = Field(default_factory=RoleConfig)

@@ -35,6 +35,9 @@ class Detection:
     box: tuple[float, float, float, float]    # x1, y1, x2, y2 in pixels
     mask: NDArray[np.bool_] | None = None     # H×W instance mask, when the backend gives one
     true_object_id: str | None = None         # simulation only: the venue object it came from
+    # False for a class mask cut out by the box (``semantics.masks``): it holds every object
+    # of the class in the box, the neighbouring chair too, so it is projected as a box is.
+    instance_mask: bool = True
 
     def region(self, shape: tuple[int, int]) -> NDArray[np.bool_]:
         """The mask, or the box as a mask when the backend gives none."""

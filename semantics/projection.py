@@ -1,8 +1,13 @@
 """Masks + depth → object observations for the map.
 
-The mask's depth pixels are split at the dominant depth mode: the object's own surface is the
-largest cluster of depths, so mask bleed onto the wall behind and an occluder in front fall
-outside it (a median would be dragged by them; the tests compare). The surface points are
+The floor is removed first, where the caller knows it (``FloorPlane``: from the camera's
+pose, or fitted to the frame): the floor under an object runs from in front of it to behind
+it and would join every depth cluster. Then a mask's depth pixels are split at the dominant
+depth mode: the object's own surface is the largest cluster of depths in its own mask, so
+mask bleed onto the wall behind and an occluder in front fall outside it (a median would be
+dragged by them; the tests compare). A box is not a mask: its pixels run from the object to
+whatever is behind it, which is often larger (the wall behind an armchair holds half its
+box), so a box is split at the nearest depth cluster with enough support. The surface points are
 deprojected with the intrinsics; the object's centre lies behind its visible surface, by
 about half its footprint along the line of sight. Every observation carries a 3×3 covariance
 in the camera frame from the depth noise model, the points' spread and the mask's quality.
@@ -12,8 +17,10 @@ counted.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import Counter
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -22,8 +29,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seatcane_common.pinhole import PinholeLike
+from seatcane_common.planes import FloorPlane
 from semantics.config import ProjectionConfig, RoleConfig
 from semantics.detector import Detection
+from semantics.errors import SemanticsError
 from semantics.roles import ClassRole, role_of
 
 
@@ -32,6 +41,8 @@ class DropReason(StrEnum):
     TOO_SMALL = "mask too small"
     TOO_FEW_DEPTH = "too few valid depth pixels"
     TOO_FAR = "too far"
+    ON_FLOOR = "nothing above the floor"
+    NO_SURFACE = "no surface spans the box"
     IGNORED_CLASS = "class ignored"
 
 
@@ -87,9 +98,70 @@ def depth_mode(depths: NDArray[np.floating], bin_width: float, gap_share: float 
     return low + (peak + 0.5) * bin_width, members
 
 
+def nearest_surface(depths: NDArray[np.floating], bin_width: float, min_support: int,
+                    gap_share: float, accept: Callable[[NDArray[np.bool_]], bool] | None = None
+                    ) -> tuple[float, NDArray[np.bool_]] | None:
+    """The nearest depth cluster that holds at least ``min_support`` samples and that
+    ``accept`` (given the cluster's members) takes, and which samples belong to it; None
+    when no cluster passes.
+
+    Clusters are runs of histogram bins separated by a bin holding fewer than ``gap_share``
+    of the samples (at least one): stray samples between two surfaces (flying pixels at a
+    depth edge) do not join them. The depth returned is the cluster's peak bin's centre.
+    """
+    low = float(depths.min())
+    index = ((depths - low) * (1.0 / bin_width)).astype(np.int32)
+    counts = np.bincount(index)
+    occupied = counts >= max(1.0, gap_share * depths.size)
+    start = None
+    for bin_index, filled in enumerate([*occupied.tolist(), False]):
+        if filled and start is None:
+            start = bin_index
+        elif not filled and start is not None:
+            first, last = start, bin_index - 1
+            start = None
+            if int(counts[first:last + 1].sum()) < min_support:
+                continue
+            members = (index - np.int32(first)).view(np.uint32) <= last - first
+            if accept is not None and not accept(members):
+                continue
+            peak = first + int(counts[first:last + 1].argmax())
+            return low + (peak + 0.5) * bin_width, members
+    return None
+
+
+def spans_box(lines: Sequence[tuple[NDArray[np.integer], int]], min_coverage: float,
+              members: NDArray[np.bool_]) -> bool:
+    """Whether the samples ``members`` span ``min_coverage`` of the box's columns and of its
+    rows (``lines``: each sample's column and the box's column count, each sample's row and
+    its row count).
+
+    A detector's box is as wide and as tall as its object, so the object's surface spans the
+    box, while what intrudes into it — the next chair's corner in front, the desk's edge
+    across the foot of a box of the chair behind it — covers a few columns or a few rows; the
+    wall behind spans the box too, but lies behind the object, and the nearest surface is
+    taken."""
+    return all(np.unique(line[members]).size >= min_coverage * count for line, count in lines)
+
+
+def rises(heights: NDArray[np.floating], min_rise_m: float, members: NDArray[np.bool_]
+          ) -> bool:
+    """Whether the samples ``members`` rise ``min_rise_m`` (between their 10th and 90th
+    height percentiles): a chair's seat and back do, a person does; a desk's top seen across
+    the foot of the box, a flat slab, does not."""
+    chosen = heights[members]
+    if chosen.size == 0:
+        return False
+    low, high = np.percentile(chosen, (10, 90))
+    return bool(high - low >= min_rise_m)
+
+
 def project(detection: Detection, depth: NDArray[np.floating], intrinsics: PinholeLike,
             t: float = 0.0, detection_id: int = 0, config: ProjectionConfig | None = None,
-            roles: RoleConfig | None = None) -> Observation | DropReason:
+            roles: RoleConfig | None = None, floor: FloorPlane | None = None
+            ) -> Observation | DropReason:
+    """One detection's observation, or why it was dropped. ``floor``, when known, is removed
+    from the detection's pixels first."""
     config = config or _DEFAULT_CONFIG
     role = role_of(detection.cls, roles or _DEFAULT_ROLES)
     if role is None:
@@ -136,18 +208,6 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         return DropReason.TOO_FEW_DEPTH
     if count < flat.size:
         flat, z = flat[valid], z[valid]
-    # The histogram's bin only needs the depth roughly: the median of a few hundred samples.
-    sparse = z[:: max(1, z.size // 256)]
-    rough = float(np.partition(sparse, sparse.size // 2)[sparse.size // 2])
-    bin_width = max(config.mode_bin_m, 3.0 * config.depth_noise_k * rough * rough)
-    mode, members = depth_mode(z, bin_width, config.mode_gap_share)
-    if mode > config.max_range_m:
-        return DropReason.TOO_FAR
-    kept = int(np.count_nonzero(members))
-    if kept < config.min_depth_pixels:
-        return DropReason.TOO_FEW_DEPTH
-    if kept < z.size:
-        flat, z = flat[members], z[members]
     rows, cols = np.divmod(flat, lattice.shape[1])
     # Camera-frame points as three rows; the third row is replaced below by the distance along
     # the line of sight, so one sort gives every percentile.
@@ -160,6 +220,44 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     np.multiply(across_of_col.take(cols), z, out=points[0])
     np.multiply(down_of_row.take(rows), z, out=points[1])
     points[2] = z
+    heights = None
+    if floor is not None:
+        heights = floor.heights(points[0], points[1], points[2])
+        above = heights > config.floor_clearance_m
+        count = int(np.count_nonzero(above))
+        if count < config.min_depth_pixels:
+            return DropReason.ON_FLOOR
+        if count < z.size:
+            points, z, heights = points[:, above], z[above], heights[above]
+            rows, cols = rows[above], cols[above]
+    # The histogram's bin only needs the depth roughly: the median of a few hundred samples.
+    sparse = z[:: max(1, z.size // 256)]
+    rough = float(np.partition(sparse, sparse.size // 2)[sparse.size // 2])
+    bin_width = max(config.mode_bin_m, 3.0 * config.depth_noise_k * rough * rough)
+    centre_offset = config.centre_offset
+    if detection.mask is not None and detection.instance_mask:
+        mode, members = depth_mode(z, bin_width, config.mode_gap_share)
+    else:
+        centre_offset = config.box_centre_offset
+        # A box, or a class mask (which holds the neighbouring chair too): the nearest
+        # surface that spans the box (and, for what stands on the floor, rises from it).
+        support = max(config.min_depth_pixels, round(config.box_support_share * z.size))
+        lines = ((cols, max(1, math.ceil((min(x2, width_px) - max(x1, 0)) / step))),
+                 (rows, max(1, math.ceil((min(y2, height_px) - max(y1, 0)) / step))))
+        accept = functools.partial(spans_box, lines, config.box_min_coverage)
+        if heights is not None and role in (ClassRole.SEAT, ClassRole.HUMAN):
+            accept = _both(accept, functools.partial(rises, heights, config.min_rise_m))
+        surface = nearest_surface(z, bin_width, support, config.box_gap_share, accept)
+        if surface is None:
+            return DropReason.NO_SURFACE
+        mode, members = surface
+    if mode > config.max_range_m:
+        return DropReason.TOO_FAR
+    kept = int(np.count_nonzero(members))
+    if kept < config.min_depth_pixels:
+        return DropReason.TOO_FEW_DEPTH
+    if kept < z.size:
+        points, z = points[:, members], z[members]
     surface = np.add.reduce(points, axis=1) / z.size
     sx, sy, sz = (float(value) for value in surface)
     norm = math.sqrt(sx * sx + sy * sy + sz * sz)
@@ -178,7 +276,7 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     # seen flat-on, as deep as it is wide.
     near, far = float(ordered[2, k_low]), float(ordered[2, k_high])
     half_depth = max(radius, 0.5 * (far - near))
-    shift = near + config.centre_offset * half_depth - norm
+    shift = near + centre_offset * half_depth - norm
     centre = np.array([sx + shift * ray[0], sy + shift * ray[1], sz + shift * ray[2]])
     sigma_depth = config.depth_noise_k * mode * mode
     sigma_pixel = config.pixel_sigma_px * mode / intrinsics.fx
@@ -201,13 +299,18 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
 
 def project_all(detections: list[Detection], depth: NDArray[np.floating],
                 intrinsics: PinholeLike, t: float = 0.0, config: ProjectionConfig | None = None,
-                stats: ProjectionStats | None = None, roles: RoleConfig | None = None
-                ) -> list[Observation]:
+                stats: ProjectionStats | None = None, roles: RoleConfig | None = None,
+                floor: FloorPlane | None = None) -> list[Observation]:
     """Every detection projected (``detection_id``: its index in ``detections``); those
     dropped are counted in ``stats`` by reason."""
     observations = []
     for index, detection in enumerate(detections):
-        result = project(detection, depth, intrinsics, t, index, config, roles)
+        if detection.mask is not None and detection.mask.shape != depth.shape[:2]:
+            raise SemanticsError(
+                f"the depth image is {depth.shape[1]}×{depth.shape[0]} but detection {index}'s "
+                f"mask is {detection.mask.shape[1]}×{detection.mask.shape[0]}: colour and "
+                "depth must be registered to the same size")
+        result = project(detection, depth, intrinsics, t, index, config, roles, floor)
         if isinstance(result, DropReason):
             if stats is not None:
                 stats.dropped[result] += 1
@@ -252,6 +355,11 @@ def _truncated(window: NDArray[np.bool_], top: int, left: int, shape: tuple[int,
                 or (near_bottom > 0 and window[rows - near_bottom:].any())
                 or (near_left > 0 and window[:, :near_left].any())
                 or (near_right > 0 and window[:, cols - near_right:].any()))
+
+
+def _both(first: Callable[[NDArray[np.bool_]], bool],
+          second: Callable[[NDArray[np.bool_]], bool]) -> Callable[[NDArray[np.bool_]], bool]:
+    return lambda members: first(members) and second(members)
 
 
 def _order_statistics(count: int) -> tuple[int, int]:

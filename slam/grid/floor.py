@@ -2,12 +2,13 @@
 over frames. Heights are measured from it in the gravity-aligned world frame, so the camera's
 tilt never decides what is an obstacle.
 
-The RANSAC is ours (NumPy, every hypothesis scored at once) and draws from the estimator's
-own seeded generator: Open3D's ``segment_plane`` draws from Open3D's one global generator,
-which every estimator and anything else in the process share, so an estimator's floor
-depended on what ran before it in the process. (Four estimators on one frame found four
-floors 0.1–0.5 mm apart — the cloud's order varied too, see ``depth_cloud`` — enough to move
-a grid cell, a replanned path, and a replay's decisions away from the recorded run's.)
+The RANSAC (``seatcane_common.planes.fit_plane``) is ours (NumPy, every hypothesis scored at
+once) and draws from the estimator's own seeded generator: Open3D's ``segment_plane`` draws
+from Open3D's one global generator, which every estimator and anything else in the process
+share, so an estimator's floor depended on what ran before it in the process. (Four
+estimators on one frame found four floors 0.1–0.5 mm apart — the cloud's order varied too,
+see ``depth_cloud`` — enough to move a grid cell, a replanned path, and a replay's decisions
+away from the recorded run's.)
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from seatcane_common.planes import fit_plane
 from slam.grid.config import FloorMode, GridConfig
 
 logger = logging.getLogger(__name__)
@@ -62,34 +64,3 @@ class FloorEstimator:
         self.height = (1.0 - weight) * self.height + weight * height
         self.estimates += 1
         return self.height
-
-
-def fit_plane(points: NDArray[np.float64], distance_m: float, iterations: int,
-              rng: np.random.Generator
-              ) -> tuple[tuple[float, float, float, float], NDArray[np.intp]] | None:
-    """RANSAC: the plane ax + by + cz + d = 0 (unit normal) through three points that most
-    points lie within ``distance_m`` of, and those points' indices; None when every sample
-    is degenerate. All hypotheses are scored at once."""
-    if len(points) < 3:
-        return None
-    picks = np.stack([rng.choice(len(points), 3, replace=False) for _ in range(iterations)])
-    a, b, c = points[picks[:, 0]], points[picks[:, 1]], points[picks[:, 2]]
-    normals = np.cross(b - a, c - a)
-    norms = np.linalg.norm(normals, axis=1)
-    usable = norms > 1e-9
-    if not usable.any():
-        return None
-    normals = normals[usable] / norms[usable, None]
-    offsets = -np.einsum("ij,ij->i", normals, a[usable])
-    # (hypotheses × points) distances in chunks: bounded memory for large clouds.
-    best_count, best = -1, 0
-    for start in range(0, len(normals), 64):
-        chunk = slice(start, start + 64)
-        distances = np.abs(normals[chunk] @ points.T + offsets[chunk, None])
-        counts = (distances <= distance_m).sum(axis=1)
-        top = int(np.argmax(counts))
-        if counts[top] > best_count:
-            best_count, best = int(counts[top]), start + top
-    normal, offset = normals[best], float(offsets[best])
-    inliers = np.flatnonzero(np.abs(points @ normal + offset) <= distance_m)
-    return (float(normal[0]), float(normal[1]), float(normal[2]), offset), inliers
