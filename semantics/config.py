@@ -140,9 +140,19 @@ class ProjectionConfig(FrozenModel):
     pixel_sigma_px: float = Field(1.0, ge=0)   # mask edges are uncertain by about a pixel
 
 
+class WorkerSettings(FrozenModel):
+    """Detection off the control loop (``semantics.worker``), for the live camera."""
+
+    enabled: bool = True
+    # YOLOX-Nano and the segmenter take about 100 ms a 640×480 frame together on one core
+    # here; ten a second is what a scan needs (the camera turns 3–6° a frame at 30 Hz).
+    max_rate_hz: float | None = Field(10.0, gt=0)
+
+
 class SemanticsConfig(FrozenModel):
     detector: DetectorSettings = Field(default_factory=DetectorSettings)
     floor_fit: FloorFitConfig = Field(default_factory=FloorFitConfig)
     segmenter: SegmenterSettings = Field(default_factory=SegmenterSettings)
+    worker: WorkerSettings = Field(default_factory=WorkerSettings)
     projection: ProjectionConfig = Field(default_factory=ProjectionConfig)
     roles: RoleConfig = Field(default_factory=RoleConfig)

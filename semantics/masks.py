@@ -33,9 +33,9 @@ class MaskOutcome(StrEnum):
     SEGMENTER = "segmenter mask"
     TOO_FEW_PIXELS = "box: the segmenter found too few of its pixels"
     UNMAPPED = "box: a class the segmenter does not know"
-    DISAGREES = "dropped: the segmenter sees another class over the box"
-    UNCONFIRMED = "dropped: a low score the segmenter does not confirm"
-    DUPLICATE = "dropped: a box of another class over the same object"
+    DISAGREES = "the segmenter sees another class over the box"
+    UNCONFIRMED = "a low score the segmenter does not confirm"
+    DUPLICATE = "a box of another class over the same object"
 
 
 DROPPED = frozenset({MaskOutcome.DUPLICATE, MaskOutcome.DISAGREES, MaskOutcome.UNCONFIRMED})
@@ -171,15 +171,21 @@ class MaskedDetector:
         self.class_ids = segmenter_class_ids(segmenter.labels, self.settings)
         self.stats = MaskStats()
         self.last_outcomes: list[MaskOutcome] = []
+        # The last frame's detections this stage dropped, with why.
+        self.last_dropped: list[tuple[Detection, MaskOutcome]] = []
 
     def detect(self, image: NDArray[np.uint8]) -> list[Detection]:
         detections = self.detector.detect(image)
         if all(detection.mask is not None for detection in detections):
             self.last_outcomes = [MaskOutcome.DETECTOR] * len(detections)
+            self.last_dropped = []
             self.stats.outcomes.update(self.last_outcomes)
             return detections
         classes = self.segmenter.segment(image)
         kept, self.last_outcomes = segmenter_masks(detections, classes, self.class_ids,
                                                    self.settings)
+        self.last_dropped = [(detection, outcome) for detection, outcome
+                             in zip(detections, self.last_outcomes, strict=True)
+                             if outcome in DROPPED]
         self.stats.outcomes.update(self.last_outcomes)
         return kept

@@ -244,13 +244,19 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         support = max(config.min_depth_pixels, round(config.box_support_share * z.size))
         lines = ((cols, max(1, math.ceil((min(x2, width_px) - max(x1, 0)) / step))),
                  (rows, max(1, math.ceil((min(y2, height_px) - max(y1, 0)) / step))))
-        accept = functools.partial(spans_box, lines, config.box_min_coverage)
+        accept: Callable[[NDArray[np.bool_]], bool] = functools.partial(
+            spans_box, lines, config.box_min_coverage)
         if heights is not None and role in (ClassRole.SEAT, ClassRole.HUMAN):
             accept = _both(accept, functools.partial(rises, heights, config.min_rise_m))
         surface = nearest_surface(z, bin_width, support, config.box_gap_share, accept)
-        if surface is None:
+        if surface is not None:
+            mode, members = surface
+        elif detection.mask is not None:
+            # A class mask of a deep object (a table top running away from the camera, seen
+            # past the chairs in front of it): its largest surface, as for an instance mask.
+            mode, members = depth_mode(z, bin_width, config.mode_gap_share)
+        else:
             return DropReason.NO_SURFACE
-        mode, members = surface
     if mode > config.max_range_m:
         return DropReason.TOO_FAR
     kept = int(np.count_nonzero(members))

@@ -1,6 +1,6 @@
 """The ``seatcane`` command line: one app, a thin layer over the library, one module per
 command group (``session``: demo, live, replay; ``sim``; ``slam``; ``plans``: nav, social;
-``tools``: detect, haptics; ``study``).
+``tools``: detect, models, haptics; ``study``).
 
 Errors a user can cause (a bad venue file, a missing file, a bad option) print one clear
 message and exit with status 2 (``base.App``); anything else is a bug and keeps its
@@ -25,6 +25,7 @@ app.command()(session.demo)
 app.command()(session.live)
 app.command()(session.replay)
 app.command()(tools.detect)
+app.command()(tools.models)
 app.add_typer(sim.app, name="sim")
 app.add_typer(slam.app, name="slam")
 app.add_typer(plans.nav_app, name="nav")

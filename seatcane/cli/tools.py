@@ -16,39 +16,90 @@ haptics_app = App(help="The haptic device: ports, self-test.")
 
 def detect(
     images: Annotated[list[Path], typer.Argument(help="Image files (any format OpenCV reads).")],
+    depth: Annotated[list[Path] | None, typer.Option(
+        "--depth", help="A depth image registered to the colour image (16-bit PNG or PGM), "
+                        "one per image, in order: each detection gets its camera-frame "
+                        "position.")] = None,
+    depth_scale: Annotated[float, typer.Option(
+        help="Depth units per metre: 5000 for TUM, 1000 for millimetres.")] = 1000.0,
+    intrinsics: Annotated[str | None, typer.Option(
+        help="fx,fy,cx,cy of the colour camera (needed with --depth).")] = None,
+    segmenter: Annotated[str | None, typer.Option(
+        help="The segmenter's TFLite file, or 'none' for boxes only (default: the "
+             "configured one).")] = None,
+    camera_height: Annotated[float | None, typer.Option(
+        help="The camera's height above the floor, m (with --camera-pitch; default: the "
+             "floor is fitted to each depth image).")] = None,
+    camera_pitch: Annotated[float, typer.Option(
+        help="The camera's pitch down, degrees (with --camera-height).")] = 0.0,
     model: Annotated[Path | None, typer.Option(help="ONNX model (default: the configured one).")]
     = None,
     names: Annotated[Path | None, typer.Option(help="Class names, one a line.")] = None,
     json_out: Annotated[Path | None, typer.Option("--json", help="Write the detections here.")]
     = None,
+    png_out: Annotated[Path | None, typer.Option(
+        "--png", help="Draw boxes and masks: a file for one image, a folder for several.")]
+    = None,
     config: ConfigOption = None,
 ) -> None:
-    """Run the OpenCV detector on images; print each detection's class, score and box."""
-    import cv2
-    import numpy as np
-
+    """Run the detector (and the segmenter) on images; with depth, place each detection."""
     from seatcane.config import load_config
-    from semantics.opencv_backend import OpenCvYoloxDetector
+    from seatcane.detect_images import DetectOptions, detect_images, parse_intrinsics
 
-    settings = load_config(config).semantics.detector
-    detector = OpenCvYoloxDetector(model or settings.model_path,
-                                   names or settings.class_names_path, settings.input_size,
-                                   settings.score_threshold, settings.nms_threshold)
-    results: list[list[dict[str, object]]] = []
-    for path in images:
-        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if image is None:
-            raise SeatcaneError(f"{path}: cannot read the image")
-        detections = detector.detect(np.asarray(image, dtype=np.uint8))
-        typer.echo(f"{path}: {len(detections)} detections")
-        rows = []
-        for d in detections:
-            box = [round(v, 1) for v in d.box]
-            typer.echo(f"  {d.cls:<14} {d.score:.2f}  {box}")
-            rows.append({"class": d.cls, "score": round(d.score, 4), "box": box})
-        results.append(rows)
+    settings = load_config(config).semantics
+    detector = settings.detector.model_copy(update={
+        key: value for key, value in (("model_path", model), ("class_names_path", names))
+        if value is not None})
+    segmentation = settings.segmenter
+    if segmenter is not None:
+        segmentation = segmentation.model_copy(update=(
+            {"kind": "none"} if segmenter == "none"
+            else {"kind": "deeplab", "model_path": Path(segmenter)}))
+    if depth and len(depth) != len(images):
+        raise SeatcaneError(f"{len(images)} images but {len(depth)} --depth files: give one "
+                            "depth image per colour image, in order")
+    if depth and intrinsics is None:
+        raise SeatcaneError("--depth needs --intrinsics fx,fy,cx,cy")
+    options = DetectOptions(
+        detector=detector, segmenter=segmentation, projection=settings.projection,
+        roles=settings.roles, floor_fit=settings.floor_fit, depth_scale=depth_scale,
+        intrinsics=parse_intrinsics(intrinsics) if intrinsics else None,
+        camera_height_m=camera_height, camera_pitch_deg=camera_pitch)
+    results = detect_images(images, depth or None, options, png_out)
+    for result in results:
+        typer.echo(f"{result['image']}: {len(result['detections'])} detections")
+        for row in result["detections"]:
+            where = ""
+            if "position_m" in row:
+                x, y, z = row["position_m"]
+                where = f"  at ({x:+.2f}, {y:+.2f}, {z:.2f}) m, footprint " \
+                        f"{row['footprint_radius_m']:.2f} m"
+            elif "dropped" in row:
+                where = f"  dropped: {row['dropped']}"
+            typer.echo(f"  {row['class']:<14} {row['score']:.2f}  {row['box']}  "
+                       f"mask {row['mask_pixels']} ({row['mask']}){where}")
     if json_out is not None:
         json_out.write_text(json.dumps(results, indent=2))
+
+
+def models(config: ConfigOption = None) -> None:
+    """List the model files: where each is found, by the search order (configuration,
+    $SEATCANE_MODELS, the user data folder, ../shared/data), or that it is missing."""
+    from seatcane.config import load_config
+    from semantics.models import ModelFile, locate, search_folders
+
+    settings = load_config(config).semantics
+    configured = {ModelFile.DETECTOR: settings.detector.model_path,
+                  ModelFile.DETECTOR_NAMES: settings.detector.class_names_path,
+                  ModelFile.SEGMENTER: settings.segmenter.model_path,
+                  ModelFile.SEGMENTER_LABELS: settings.segmenter.labels_path}
+    typer.echo("search order: configuration, then " + ", ".join(
+        f"{folder} ({place.value})" for folder, place in search_folders()))
+    for file in ModelFile:
+        found = locate(file, configured.get(file))
+        where = f"{found.path}  [{found.place.value}]" if found.path is not None and \
+            found.place is not None else "MISSING (tried " + ", ".join(map(str, found.tried)) + ")"
+        typer.echo(f"{file.value:<42} {where}")
 
 
 @haptics_app.command("ports")

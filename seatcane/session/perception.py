@@ -9,6 +9,7 @@ simulator: the true object) can join it to the map without the map holding it.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -17,16 +18,39 @@ from seatcane.config import SeatcaneConfig
 from seatcane.session.state import SessionFrame
 from seatcane_common.grid import GridMap
 from seatcane_common.pinhole import PinholeLike
+from seatcane_common.planes import FloorPlane
 from seatcane_common.transforms import compose_pose2
 from semantics.projection import project_all
 from slam.grid.mapping import GridMapper
 from slam.landmarks.object_slam import ObjectSlam
 from slam.landmarks.place_recognition import keyframe_cloud
-from slam.landmarks.planar import PlanarFrame, Pose2, planar_observations, planar_pose
+from slam.landmarks.planar import (
+    PlanarFrame,
+    PlanarObservation,
+    Pose2,
+    planar_observations,
+    planar_pose,
+    rotation,
+    transform_point,
+)
 
 # The grid's "stood here" marks use every this many logged poses (ten a second: two a
 # second is ample for a walking person).
 STOOD_POSE_STRIDE = 5
+
+
+def moved_to(observations: list[PlanarObservation], then: Pose2, now: Pose2
+             ) -> list[PlanarObservation]:
+    """Observations in the level frame of the odometry pose ``then`` re-expressed in that of
+    ``now``, through the odometry between the two (a few frames: its drift is negligible)."""
+    moved = []
+    back = rotation(-now[2])
+    turn = rotation(then[2] - now[2])
+    for obs in observations:
+        world = transform_point(then, obs.xy)
+        xy = back @ (world - np.array(now[:2]))
+        moved.append(dataclasses.replace(obs, xy=xy, covariance=turn @ obs.covariance @ turn.T))
+    return moved
 
 
 class Perception:
@@ -43,10 +67,19 @@ class Perception:
         """One frame (the session's ``index``-th) into the map; True when it became a
         keyframe. The grid takes the frame's depth when ``fuse_grid`` or at a keyframe."""
         semantics = self.config.semantics
+        floor_z = self.mapper.floor.height
         observations = project_all(frame.detections, frame.depth, frame.intrinsics, frame.t,
-                                   semantics.projection, roles=semantics.roles)
+                                   semantics.projection, roles=semantics.roles,
+                                   floor=FloorPlane.from_pose(frame.T_world_camera, floor_z))
         planar = planar_observations(observations, frame.T_world_camera, index)
         odometry = planar_pose(frame.T_world_camera)
+        for earlier in frame.earlier:
+            seen = project_all(earlier.detections, earlier.depth, earlier.intrinsics,
+                               earlier.t, semantics.projection, roles=semantics.roles,
+                               floor=FloorPlane.from_pose(earlier.T_world_camera, floor_z))
+            then = planar_observations(seen, earlier.T_world_camera,
+                                       index - earlier.frames_ago)
+            planar += moved_to(then, planar_pose(earlier.T_world_camera), odometry)
         cloud = functools.partial(keyframe_cloud, frame.depth, frame.intrinsics,
                                   frame.T_world_camera, odometry[2],
                                   self.config.slam.place_recognition) \

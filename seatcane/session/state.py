@@ -37,6 +37,19 @@ FINAL_STATES = frozenset({SessionState.ARRIVED, SessionState.NO_SEAT,
 
 
 @dataclass(frozen=True)
+class EarlierDetections:
+    """Detections of an earlier frame, finished off the loop (``semantics.worker``): applied
+    at that frame's pose, with that frame's depth."""
+
+    frames_ago: int                            # 1: the frame before the one carrying them
+    depth: NDArray[np.float32]
+    intrinsics: PinholeLike
+    T_world_camera: NDArray[np.float64]
+    detections: list[Detection]
+    t: float = 0.0
+
+
+@dataclass(frozen=True)
 class SessionFrame:
     """One camera frame as the session needs it."""
 
@@ -52,6 +65,8 @@ class SessionFrame:
     # a factor of its own in the graph (the live source without a tracking camera).
     gyro_yaw: float | None = None
     gyro_yaw_sigma_rad: float = 0.0
+    # Detections of earlier frames that a detection worker finished since the last frame.
+    earlier: tuple[EarlierDetections, ...] = ()
 
 
 @dataclass(frozen=True)

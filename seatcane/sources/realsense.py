@@ -20,9 +20,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seatcane.config import SeatcaneConfig
-from seatcane.session.state import SessionFrame, SessionOutput
+from seatcane.session.state import EarlierDetections, SessionFrame, SessionOutput
 from seatcane.sources import SourceError
 from seatcane_common.pinhole import Intrinsics
+from semantics.worker import DetectionJob, DetectionWorker
 from slam.odometry.rgbd_odometry import RgbdOdometry
 
 log = logging.getLogger(__name__)
@@ -84,11 +85,17 @@ class RealSenseSource:
         stream.enable_stream(rs.stream.accel)
         stream.enable_stream(rs.stream.gyro)
         # The detector first: a missing model is reported before the camera starts.
-        self.detector = make_detector(config.semantics.detector)
+        self.detector = make_detector(config.semantics.detector,
+                                      segmenter=config.semantics.segmenter)
+        self.worker: DetectionWorker | None = None
+        self._frames = 0
         try:
             profile = self.pipeline.start(stream)
         except RuntimeError as exc:
             raise CameraError(f"the camera would not stream: {exc}") from None
+        worker = config.semantics.worker
+        if worker.enabled:
+            self.worker = DetectionWorker(self.detector, worker.max_rate_hz)
         try:
             self.depth_scale = float(
                 profile.get_device().first_depth_sensor().get_depth_scale())
@@ -152,17 +159,33 @@ class RealSenseSource:
                 self._pose = self._pose @ motion
         self._previous = current
         depth = raw.astype(np.float32) * np.float32(self.depth_scale)
-        detections = self.detector.detect(color[:, :, ::-1].copy())   # the backend takes BGR
+        bgr = color[:, :, ::-1].copy()   # the backend takes BGR
+        earlier: tuple[EarlierDetections, ...] = ()
+        if self.worker is None:
+            detections = self.detector.detect(bgr)
+        else:   # the detector on its worker: this frame's detections come with a later one
+            detections = []
+            self.worker.submit(DetectionJob(self._frames, t - self.t0, bgr,
+                                            (depth, self._pose.copy())))
+            earlier = tuple(
+                EarlierDetections(self._frames - done.job.index, done.job.context[0],
+                                  self.intrinsics, done.job.context[1], done.detections,
+                                  done.job.t)
+                for done in self.worker.results())
+        self._frames += 1
         gyro_yaw, self._gyro_yaw = self._gyro_yaw, 0.0
         return SessionFrame(t - self.t0, depth, self.intrinsics, self._pose.copy(), detections,
                             gyro_yaw=gyro_yaw if self._gyro_t is not None else None,
                             gyro_yaw_sigma_rad=math.radians(
-                                self.config.realsense.gyro_yaw_sigma_deg))
+                                self.config.realsense.gyro_yaw_sigma_deg),
+                            earlier=earlier)
 
     def apply(self, output: SessionOutput, handle_connected: bool = True) -> None:
         del output, handle_connected
 
     def close(self) -> None:
+        if self.worker is not None:
+            self.worker.close()
         self.pipeline.stop()
 
 

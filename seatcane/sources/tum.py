@@ -143,7 +143,7 @@ class TumSource:
         k = config.tum
         self.intrinsics = Intrinsics(k.width, k.height, k.fx, k.fy, k.ppx, k.ppy)
         self.detector = detector if detector is not None else \
-            make_detector(config.semantics.detector)
+            make_detector(config.semantics.detector, segmenter=config.semantics.segmenter)
         first = self.frames[0].T_world_camera
         assert first is not None
         # The world: the first camera's floor position and heading (its optical axis).
