@@ -252,15 +252,80 @@ def test_detect_cli(tmp_path: Path) -> None:
                                  str(shared_data("detector/coco80.names")), "--json", str(out)])
     assert result.exit_code == 0, result.output
     data = json.loads(out.read_text())
-    assert len(data) == 2
-    assert sum(d["class"] == "chair" for d in data[0]) == 2
-    assert any(d["class"] == "person" and len(d["box"]) == 4 for d in data[1])
+    assert [entry["image"] for entry in data] == [str(office), str(person)]
+    kept = [[d for d in entry["detections"] if "dropped" not in d] for entry in data]
+    assert sum(d["class"] == "chair" for d in kept[0]) == 2
+    assert any(d["class"] == "person" and len(d["box"]) == 4 and d["mask"] == "segmenter"
+               for d in kept[1])
     bad = tmp_path / "broken.png"
     bad.write_bytes(b"not an image")
     assert runner.invoke(app, ["detect", str(bad), "--model",
                                str(shared_data("detector/yolox_nano.onnx"))]).exit_code == 2
     missing = runner.invoke(app, ["detect", str(office), "--model", str(tmp_path / "no.onnx")])
-    assert missing.exit_code == 2 and "detector model not found" in missing.output
+    assert missing.exit_code == 2 and "model file not found" in missing.output
+
+
+def test_detect_cli_places_detections_with_depth(tmp_path: Path) -> None:
+    import json
+
+    import cv2
+    import numpy as np
+
+    from tests.conftest import shared_data
+
+    folder = shared_data("rgbd/slambook_joinmap")
+    out, drawn = tmp_path / "d.json", tmp_path / "drawn"
+    args = ["detect", str(folder / "color/5.png"), str(folder / "color/1.png"),
+            "--depth", str(folder / "depth/5.pgm"), "--depth", str(folder / "depth/1.pgm"),
+            "--depth-scale", "1000", "--intrinsics", "518,519,325.5,253.5",
+            "--json", str(out), "--png", str(drawn)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    [frame5, _] = json.loads(out.read_text())
+    # The armchair of frame 5: its back at 2.65 m (the wall behind it, in its box, at 4.3 m).
+    armchair = max((d for d in frame5["detections"] if d["class"] == "chair"),
+                   key=lambda d: d["score"])
+    assert 2.5 <= armchair["position_m"][2] <= 3.0 and armchair["mask"] == "segmenter"
+    assert armchair["mask_pixels"] > 10000
+    assert any(d.get("dropped") for d in frame5["detections"])   # the couch's "chair" box
+    assert sorted(p.name for p in drawn.iterdir()) == ["1.png", "5.png"]
+    # Bad input: a depth image of another size, too few depth files, no intrinsics, a
+    # segmenter that is not a model; an all-zero depth image is counted drops, not a crash.
+    small = tmp_path / "small.png"
+    cv2.imwrite(str(small), np.zeros((240, 320), dtype=np.uint16))
+    wrong = runner.invoke(app, ["detect", str(folder / "color/5.png"), "--depth", str(small),
+                                "--intrinsics", "518,519,325.5,253.5"])
+    assert wrong.exit_code == 2 and "must be registered" in wrong.output
+    few = runner.invoke(app, args[:5] + args[9:11])
+    assert few.exit_code == 2 and "one depth image per colour image" in few.output
+    assert "needs --intrinsics" in runner.invoke(app, args[:7]).output
+    not_model = tmp_path / "model.tflite"
+    not_model.write_bytes(b"not a model")
+    broken = runner.invoke(app, ["detect", str(folder / "color/5.png"), "--segmenter",
+                                 str(not_model)])
+    assert broken.exit_code == 2 and "not a TFLite model" in broken.output
+    zeros = tmp_path / "zeros.png"
+    cv2.imwrite(str(zeros), np.zeros((480, 640), dtype=np.uint16))
+    empty = runner.invoke(app, ["detect", str(folder / "color/5.png"), "--depth", str(zeros),
+                                "--intrinsics", "518,519,325.5,253.5", "--json", str(out)])
+    assert empty.exit_code == 0, empty.output
+    rows = json.loads(out.read_text())[0]["detections"]
+    assert rows and all("dropped" in d for d in rows)
+
+
+def test_models_cli_lists_where_each_model_is(tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "coco80.names").write_text("person\n")
+    monkeypatch.setenv("SEATCANE_MODELS", str(mine))
+    result = runner.invoke(app, ["models"])
+    assert result.exit_code == 0, result.output
+    line = next(row for row in result.output.splitlines() if row.startswith("coco80.names"))
+    assert str(mine) in line and "$SEATCANE_MODELS" in line
+    assert "development data" in next(row for row in result.output.splitlines()
+                                      if row.startswith("yolox_nano.onnx"))
 
 
 def test_dataset_cli(tmp_path: Path) -> None:
