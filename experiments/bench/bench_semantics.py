@@ -1,12 +1,15 @@
-"""Benchmark: projecting 10 detections of an 848×480 frame (budget ≤ 2 ms), and the OpenCV
-backend's inference per image on this CPU.
+"""Benchmark: projecting 10 detections of an 848×480 frame (budget ≤ 2 ms), the OpenCV
+backend's inference per image on this CPU, detector + segmenter + projection on a real
+640×480 RGB-D frame, and the rate the detection worker reaches beside the simulated session
+loop — all on one core.
 
-    .venv/bin/python experiments/bench/bench_semantics.py [--repeats N]
+    .venv/bin/python -m experiments.bench.bench_semantics [--repeats N]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 from pathlib import Path
 
@@ -14,7 +17,7 @@ import cv2
 import numpy as np
 
 from experiments.bench.pinning import pin_to_one_core
-from seatcane_common.pinhole import PinholeLike, deproject
+from seatcane_common.pinhole import Intrinsics, PinholeLike, deproject
 from semantics.backends import SimulatedBackend
 from semantics.detector import Detection
 from semantics.opencv_backend import OpenCvYoloxDetector
@@ -26,6 +29,98 @@ from sim.scene import VenueScene
 from sim.venues import load_venue
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "detector"
+JOINMAP = DATA.parent / "rgbd" / "slambook_joinmap"
+
+
+def _percentiles(times: list[float]) -> str:
+    return f"median {np.median(times):.1f} ms, p95 {np.percentile(times, 95):.1f} ms"
+
+
+def bench_real_frame(repeats: int) -> None:
+    """YOLOX-Nano, the segmenter (full and half width) and the projection on joinmap's
+    frame 5 (640×480, real Kinect depth), the floor fitted to the frame."""
+    from semantics.backends import make_detector, make_segmenter
+    from semantics.config import SegmenterSettings
+    from semantics.floor import estimate_floor
+    from semantics.masks import segmenter_class_ids, segmenter_masks
+    from semantics.models import ModelFile, find_model
+
+    image = np.asarray(cv2.imread(str(JOINMAP / "color" / "5.png")), dtype=np.uint8)
+    depth = cv2.imread(str(JOINMAP / "depth" / "5.pgm"), cv2.IMREAD_UNCHANGED
+                       ).astype(np.float32) / 1000.0
+    intrinsics = Intrinsics(640, 480, 518.0, 519.0, 325.5, 253.5)
+    detector = make_detector()
+    for label, settings in (
+            ("full-width", SegmenterSettings()),
+            ("half-width", SegmenterSettings(model_path=find_model(
+                ModelFile.SEGMENTER_HALF_WIDTH)))):
+        segmenter = make_segmenter(settings)
+        class_ids = segmenter_class_ids(segmenter.labels, settings)
+        detect, segment, place = [], [], []
+        masked: list[Detection] = []
+        for _ in range(repeats + 1):   # the first, warming up, not counted
+            start = time.perf_counter()
+            boxes = detector.detect(image)
+            middle = time.perf_counter()
+            masked, _ = segmenter_masks(boxes, segmenter.segment(image), class_ids, settings)
+            after = time.perf_counter()
+            project_all(masked, depth, intrinsics, floor=estimate_floor(depth, intrinsics))
+            end = time.perf_counter()
+            detect.append((middle - start) * 1e3)
+            segment.append((after - middle) * 1e3)
+            place.append((end - after) * 1e3)
+        detect, segment, place = detect[1:], segment[1:], place[1:]
+        total = list(np.array(detect) + np.array(segment) + np.array(place))
+        print(f"real 640×480 frame (joinmap 5), {label} segmenter: detector "
+              f"{_percentiles(detect)}; segmenter + masks {_percentiles(segment)}; floor fit "
+              f"+ projection of {len(masked)} detections {_percentiles(place)}; together "
+              f"{_percentiles(total)}")
+
+
+def bench_worker_beside_session(seconds_cap: float) -> None:
+    """The simulated session's loop on the main thread, the detection worker (YOLOX + the
+    full-width segmenter, real TUM frames) beside it, on the same core: the worker's rate,
+    and the loop's frame time against the loop alone in the same run."""
+    from seatcane.config import load_config
+    from seatcane.runners.sim_session import run_simulated_session
+    from seatcane.sources.tum import load_tum_folder
+    from semantics.backends import make_detector
+    from semantics.config import SegmenterSettings
+    from semantics.worker import DetectionJob, DetectionWorker
+
+    frames = [frame.read()[0][:, :, ::-1].copy()
+              for frame in load_tum_folder(DATA.parent / "rgbd" / "tum_fr1_rpy_tail"
+                                           ).frames[:30]]
+    detector = make_detector(segmenter=SegmenterSettings())
+    config = load_config(None).model_copy(update={"venue": "room1"})
+
+    def session_frame_times(worker: DetectionWorker | None) -> list[float]:
+        stamps: list[float] = []
+
+        def tick(_: object) -> None:
+            stamps.append(time.perf_counter())
+            if worker is not None:   # the camera's frame handed to the worker, as live
+                worker.submit(DetectionJob(len(stamps), 0.0, frames[len(stamps) % 30]))
+            if stamps[-1] - stamps[0] > seconds_cap:
+                raise _EnoughFramesError
+
+        with contextlib.suppress(_EnoughFramesError):
+            run_simulated_session(config, progress=tick)
+        return list(np.diff(stamps) * 1e3)
+
+    alone = session_frame_times(None)
+    with DetectionWorker(detector, max_rate_hz=None) as worker:
+        beside = session_frame_times(worker)
+        rate = worker.stats.rate_hz()
+        per_detection = worker.stats.busy_s / max(worker.stats.detected, 1) * 1e3
+    print(f"session loop alone: frame {_percentiles(alone)}; with the worker beside it "
+          f"(same core): frame {_percentiles(beside)}, ratio "
+          f"{np.median(beside) / np.median(alone):.2f}; the worker reached {rate:.1f} "
+          f"detections/s ({per_detection:.0f} ms each, detector + segmenter)")
+
+
+class _EnoughFramesError(Exception):
+    """Stops the session once the benchmark has seen enough frames."""
 
 
 def _median_projection(detection: Detection, depth: np.ndarray, intrinsics: PinholeLike
@@ -43,6 +138,7 @@ def _median_projection(detection: Detection, depth: np.ndarray, intrinsics: Pinh
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=50)
+    parser.add_argument("--session-seconds", type=float, default=20.0)
     args = parser.parse_args()
     pin_to_one_core()
     venue = load_venue("cafe:size=8,seed=1")
@@ -79,6 +175,9 @@ def main() -> None:
             times.append((time.perf_counter() - start) * 1e3)
         print(f"YOLOX-Nano via cv2.dnn, {path.name} {photo.shape[1]}×{photo.shape[0]}: median "
               f"{np.median(times):.1f} ms, p95 {np.percentile(times, 95):.1f} ms")
+
+    bench_real_frame(max(5, args.repeats // 5))
+    bench_worker_beside_session(args.session_seconds)
 
 
 if __name__ == "__main__":
