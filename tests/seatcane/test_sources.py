@@ -38,8 +38,10 @@ def test_a_tum_folder_gives_levelled_frames_with_real_detections() -> None:
     # Metric depth, and YOLOX-Nano on the real colour frames sees the chair and the person.
     valid = first.depth[first.depth > 0]
     assert first.depth.dtype == np.float32 and 0.4 < float(np.median(valid)) < 4
+    # (The segmenter stage drops 20 of the chair's 33 boxes in this second, all but one under
+    # 0.4: boxes it does not confirm, or sees the monitor over; 13 are kept.)
     seen = Counter(d.cls for frame in frames if frame is not None for d in frame.detections)
-    assert seen["chair"] >= FRAMES // 2 and seen["person"] >= FRAMES // 2, seen
+    assert seen["chair"] >= FRAMES // 3 and seen["person"] >= FRAMES // 2, seen
     assert source.intrinsics.width == 640 and source.intrinsics.fx == pytest.approx(517.3)
 
 
