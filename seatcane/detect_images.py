@@ -43,6 +43,7 @@ class DetectOptions:
     intrinsics: tuple[float, float, float, float] | None = None   # fx, fy, cx, cy
     camera_height_m: float | None = None   # with the pitch: the floor without fitting
     camera_pitch_deg: float = 0.0
+    remove_floor: bool = True
 
 
 def parse_intrinsics(text: str) -> tuple[float, float, float, float]:
@@ -74,9 +75,12 @@ def read_depth(path: Path, shape: tuple[int, int], scale: float) -> NDArray[np.f
 
 
 def detect_images(images: list[Path], depths: list[Path] | None, options: DetectOptions,
-                  png_out: Path | None = None) -> list[dict[str, Any]]:
+                  png_out: Path | None = None, floors: list[FloorPlane | None] | None = None
+                  ) -> list[dict[str, Any]]:
     """Each image's detections as rows (class, score, box, mask pixels and kind; with depth,
-    the position, footprint and height, or why the projection dropped it)."""
+    the position, footprint and height, or why the projection dropped it). ``floors``, one
+    per image, where the caller knows them (from the camera's pose) instead of the options'
+    mount or fit."""
     detector = make_detector(options.detector, segmenter=options.segmenter)
     results = []
     for number, path in enumerate(images):
@@ -91,7 +95,8 @@ def detect_images(images: list[Path], depths: list[Path] | None, options: Detect
                      for d, outcome in detector.last_dropped]
         if depths is not None:
             _place(rows, detections, read_depth(depths[number], image.shape[:2],
-                                                 options.depth_scale), options)
+                                                 options.depth_scale), options,
+                   floors[number] if floors is not None else _FIT)
         results.append({"image": str(path), "detections": rows})
         if png_out is not None:
             target = png_out / f"{path.stem}.png" if len(images) > 1 else png_out
@@ -112,14 +117,21 @@ def _row(detection: Detection) -> dict[str, Any]:
             "box": [round(v, 1) for v in detection.box], "mask": kind, "mask_pixels": pixels}
 
 
+_FIT = object()   # the floor from the options (none, the mount, or fitted to the frame)
+
+
 def _place(rows: list[dict[str, Any]], detections: list[Detection],
-           depth: NDArray[np.float32], options: DetectOptions) -> None:
+           depth: NDArray[np.float32], options: DetectOptions, given: object = _FIT) -> None:
     if options.intrinsics is None:
         raise SeatcaneError("--depth needs --intrinsics fx,fy,cx,cy")
     fx, fy, cx, cy = options.intrinsics
     intrinsics = Intrinsics(depth.shape[1], depth.shape[0], fx, fy, cx, cy)
     floor: FloorPlane | None
-    if options.camera_height_m is not None:
+    if isinstance(given, FloorPlane) or given is None:
+        floor = given
+    elif not options.remove_floor:
+        floor = None
+    elif options.camera_height_m is not None:
         floor = floor_from_mount(options.camera_height_m, options.camera_pitch_deg)
     else:
         floor = estimate_floor(depth, intrinsics, options.floor_fit,

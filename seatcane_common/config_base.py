@@ -4,7 +4,7 @@ and strict (an unknown key is an error, never silently ignored)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 import yaml
 from pydantic import BaseModel, ConfigDict
@@ -14,6 +14,11 @@ from seatcane_common.errors import SeatcaneError
 
 class FrozenModel(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    def updated(self, **changes: Any) -> Self:
+        """A copy with ``changes``, validated as the configuration file's values are
+        (``model_copy`` does not: ``kind="none"`` would stay a string, not the enum)."""
+        return self.model_validate({**self.model_dump(), **changes})
 
 
 def read_yaml_mapping(path: Path, error: type[SeatcaneError], what: str) -> dict[str, Any]:

@@ -26,6 +26,10 @@ class FloorPlane:
         return cls((float(up[0]), float(up[1]), float(up[2])),
                    float(T_world_camera[2, 3]) - floor_z)
 
+    def height(self, point: NDArray[np.floating]) -> float:
+        """The height above the floor of one camera-frame point."""
+        return float(np.dot(self.normal, point)) + self.height_m
+
     def heights(self, x: NDArray[np.floating], y: NDArray[np.floating],
                 z: NDArray[np.floating]) -> NDArray[np.floating]:
         """Heights above the floor of camera-frame points given by coordinate arrays."""

@@ -13,10 +13,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from semantics.config import DetectorSettings, SegmenterKind, SegmenterSettings
+from semantics.config import DetectorSettings, SegmenterKind, SegmenterSettings, SegmenterWidth
 from semantics.detector import Detection, Detector, DetectorKind, DetectorUnavailableError
 from semantics.masks import MaskedDetector
 from semantics.models import ModelFile, find_model
@@ -156,16 +157,20 @@ def make_detector(settings: DetectorSettings | None = None,
             score_threshold=settings.score_threshold),
         DetectorKind.SIMULATED: lambda: _simulated(simulated),
     }
+    if settings.kind == DetectorKind.OPENCV and settings.threads is not None:
+        cv2.setNumThreads(settings.threads)
     detector = builders[settings.kind]()
-    if settings.kind is DetectorKind.SIMULATED or segmenter is None \
-            or segmenter.kind is SegmenterKind.NONE:
+    if settings.kind == DetectorKind.SIMULATED or segmenter is None \
+            or segmenter.kind == SegmenterKind.NONE:
         return detector
     return with_segmenter(detector, segmenter)
 
 
 def make_segmenter(settings: SegmenterSettings) -> DeepLabSegmenter:
     """The configured segmenter's model, found by the search order."""
-    return DeepLabSegmenter(find_model(ModelFile.SEGMENTER, settings.model_path),
+    model = ModelFile.SEGMENTER if settings.width == SegmenterWidth.FULL \
+        else ModelFile.SEGMENTER_HALF_WIDTH
+    return DeepLabSegmenter(find_model(model, settings.model_path),
                             find_model(ModelFile.SEGMENTER_LABELS, settings.labels_path),
                             settings.threads)
 

@@ -19,8 +19,18 @@ class DetectorSettings(FrozenModel):
     model_path: Path | None = None
     class_names_path: Path | None = None
     input_size: int = Field(416, ge=32)
+    # OpenCV's threads for the DNN (process-wide: ``cv2.setNumThreads``). One keeps the
+    # detector on the worker's core: with OpenCV's default (every core) its pool ran on the
+    # loop's core too, and the loop's p95 frame time went from 51 to 139 ms beside it.
+    # None: OpenCV's default.
+    threads: int | None = Field(1, ge=1)
     score_threshold: float = Field(0.25, ge=0, le=1)
     nms_threshold: float = Field(0.45, ge=0, le=1)
+
+
+class SegmenterWidth(StrEnum):
+    FULL = "full"   # deeplabv3_mnv2_pascal_quant.tflite, 2.2 MB
+    HALF = "half"   # deeplabv3_mnv2_dm05_pascal_quant.tflite (depth multiplier 0.5), 0.76 MB
 
 
 class SegmenterKind(StrEnum):
@@ -43,7 +53,13 @@ class SegmenterSettings(FrozenModel):
     detector gives masks of its own (Mask R-CNN, the simulator)."""
 
     kind: SegmenterKind = SegmenterKind.DEEPLAB
-    model_path: Path | None = None       # None: the full-width model, by the search order
+    # Which of the two models, when ``model_path`` does not name a file: the half-width one
+    # runs at twice the rate (33 vs 69 ms a 640×480 frame on one core here), which keeps
+    # the live worker above DESIGN.md's 5 detections a second (8 vs 5 beside the session),
+    # and places the real-frame objects as well (its spill onto the floor is removed with
+    # the floor).
+    width: SegmenterWidth = SegmenterWidth.HALF
+    model_path: Path | None = None
     labels_path: Path | None = None
     threads: int = Field(1, ge=1)
     voc_classes: dict[str, str] = Field(default_factory=lambda: dict(COCO_TO_VOC))
@@ -58,6 +74,10 @@ class SegmenterSettings(FrozenModel):
     # the detector's score is below ``min_box_score`` (neither model confirms it).
     disagree_box_share: float = Field(0.45, gt=0, le=1)
     min_box_score: float = Field(0.4, ge=0, le=1)
+    # Below ``min_box_score`` the segmenter confirms a detection only with this share of its
+    # box (a 0.28 "chair" of 57×62 pixels with 15 % chair pixels, a fragment of the TUM
+    # scan's chair, landed 0.23 m off it).
+    confirm_box_share: float = Field(0.25, ge=0, le=1)
     # Boxes of two classes overlapping this much are one object (couch/chair, tv/laptop).
     duplicate_iou: float = Field(0.7, gt=0, le=1)
 
@@ -72,6 +92,13 @@ class RoleConfig(FrozenModel):
     success: tuple[str, ...] = ("dining table",)
     # Classes not worth mapping at all (the detector's sky, say); empty by default.
     ignored: tuple[str, ...] = Field(default=())
+
+
+class BoxSurface(StrEnum):
+    """Which depth cluster of a box (or a class mask) is the object."""
+
+    NEAREST = "nearest"   # the nearest that spans the box (and rises from the floor)
+    MODE = "mode"         # the largest, as for an instance mask (what the box was before)
 
 
 class FloorFitConfig(FrozenModel):
@@ -109,6 +136,7 @@ class ProjectionConfig(FrozenModel):
     # A detection without a mask (a box) is split at its nearest depth cluster holding this
     # share of its samples; a histogram bin with fewer than ``box_gap_share`` of them parts
     # two clusters.
+    box_surface: BoxSurface = BoxSurface.NEAREST
     box_support_share: float = Field(0.15, gt=0, le=1)
     box_gap_share: float = Field(0.01, ge=0, lt=1)
     # … and spanning this share of the box's columns and of its rows (what intrudes into a
@@ -120,6 +148,10 @@ class ProjectionConfig(FrozenModel):
     # Where the floor is known, a seat's or a person's surface in a box rises at least this
     # (10th–90th height percentile): a desk top across the foot of the box does not.
     min_rise_m: float = Field(0.12, ge=0)
+    # Where the floor is known, the middle of what is seen of a seat lies at most this high:
+    # the middle of a tall chair's back seen over a desk is 0.96 m up in the TUM scan; a
+    # "chair" higher stands on something (the monitor on the desk, which YOLOX names a chair).
+    max_seat_height_m: float = Field(1.05, gt=0)
     # How far behind the nearest visible surface the centre lies, in footprint radii; for a
     # box or a class mask, whose surface is taken wider (it may hold an armrest, the next
     # chair's edge), less.

@@ -150,6 +150,10 @@ def _mask_of(detection: Detection, classes: NDArray[np.uint8], class_ids: dict[s
     others = box_area - count - int(np.count_nonzero(window == 0))
     if others >= settings.disagree_box_share * box_area and others >= 2 * count:
         return MaskOutcome.DISAGREES, None
+    if detection.score < settings.min_box_score \
+            and count < settings.confirm_box_share * box_area:
+        # A detector unsure of it and a segmenter that sees little of it: neither confirms.
+        return MaskOutcome.UNCONFIRMED, None
     if count < max(settings.min_mask_pixels, settings.min_box_share * box_area):
         if detection.score < settings.min_box_score:
             return MaskOutcome.UNCONFIRMED, None

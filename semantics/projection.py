@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from seatcane_common.pinhole import PinholeLike
 from seatcane_common.planes import FloorPlane
-from semantics.config import ProjectionConfig, RoleConfig
+from semantics.config import BoxSurface, ProjectionConfig, RoleConfig
 from semantics.detector import Detection
 from semantics.errors import SemanticsError
 from semantics.roles import ClassRole, role_of
@@ -43,6 +43,7 @@ class DropReason(StrEnum):
     TOO_FAR = "too far"
     ON_FLOOR = "nothing above the floor"
     NO_SURFACE = "no surface spans the box"
+    TOO_HIGH = "too high above the floor for a seat"
     IGNORED_CLASS = "class ignored"
 
 
@@ -235,7 +236,8 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     rough = float(np.partition(sparse, sparse.size // 2)[sparse.size // 2])
     bin_width = max(config.mode_bin_m, 3.0 * config.depth_noise_k * rough * rough)
     centre_offset = config.centre_offset
-    if detection.mask is not None and detection.instance_mask:
+    if (detection.mask is not None and detection.instance_mask) \
+            or config.box_surface == BoxSurface.MODE:
         mode, members = depth_mode(z, bin_width, config.mode_gap_share)
     else:
         centre_offset = config.box_centre_offset
@@ -284,6 +286,9 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     half_depth = max(radius, 0.5 * (far - near))
     shift = near + centre_offset * half_depth - norm
     centre = np.array([sx + shift * ray[0], sy + shift * ray[1], sz + shift * ray[2]])
+    if floor is not None and role is ClassRole.SEAT \
+            and floor.height(centre) > config.max_seat_height_m:
+        return DropReason.TOO_HIGH
     sigma_depth = config.depth_noise_k * mode * mode
     sigma_pixel = config.pixel_sigma_px * mode / intrinsics.fx
     sigma_model = config.centre_sigma_share * half_depth

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import time
 from pathlib import Path
 
@@ -43,17 +44,14 @@ def bench_real_frame(repeats: int) -> None:
     from semantics.config import SegmenterSettings
     from semantics.floor import estimate_floor
     from semantics.masks import segmenter_class_ids, segmenter_masks
-    from semantics.models import ModelFile, find_model
 
     image = np.asarray(cv2.imread(str(JOINMAP / "color" / "5.png")), dtype=np.uint8)
-    depth = cv2.imread(str(JOINMAP / "depth" / "5.pgm"), cv2.IMREAD_UNCHANGED
-                       ).astype(np.float32) / 1000.0
+    depth = np.asarray(cv2.imread(str(JOINMAP / "depth" / "5.pgm"), cv2.IMREAD_UNCHANGED),
+                       dtype=np.float32) / 1000.0
     intrinsics = Intrinsics(640, 480, 518.0, 519.0, 325.5, 253.5)
     detector = make_detector()
-    for label, settings in (
-            ("full-width", SegmenterSettings()),
-            ("half-width", SegmenterSettings(model_path=find_model(
-                ModelFile.SEGMENTER_HALF_WIDTH)))):
+    for label, settings in (("full-width", SegmenterSettings(width="full")),
+                            ("half-width", SegmenterSettings(width="half"))):
         segmenter = make_segmenter(settings)
         class_ids = segmenter_class_ids(segmenter.labels, settings)
         detect, segment, place = [], [], []
@@ -77,10 +75,11 @@ def bench_real_frame(repeats: int) -> None:
               f"{_percentiles(total)}")
 
 
-def bench_worker_beside_session(seconds_cap: float) -> None:
-    """The simulated session's loop on the main thread, the detection worker (YOLOX + the
-    full-width segmenter, real TUM frames) beside it, on the same core: the worker's rate,
-    and the loop's frame time against the loop alone in the same run."""
+def bench_worker_beside_session(seconds_cap: float, cores: list[int]) -> None:
+    """The simulated session's loop on the main thread (one core), the detection worker
+    (YOLOX + the segmenter, on real TUM frames) beside it on the other core — DESIGN.md's
+    budgets leave the detector out of the loop's core: the worker's rate, and the loop's
+    frame time against the loop alone in the same run."""
     from seatcane.config import load_config
     from seatcane.runners.sim_session import run_simulated_session
     from seatcane.sources.tum import load_tum_folder
@@ -91,8 +90,7 @@ def bench_worker_beside_session(seconds_cap: float) -> None:
     frames = [frame.read()[0][:, :, ::-1].copy()
               for frame in load_tum_folder(DATA.parent / "rgbd" / "tum_fr1_rpy_tail"
                                            ).frames[:30]]
-    detector = make_detector(segmenter=SegmenterSettings())
-    config = load_config(None).model_copy(update={"venue": "room1"})
+    config = load_config(None).updated(venue="room1")
 
     def session_frame_times(worker: DetectionWorker | None) -> list[float]:
         stamps: list[float] = []
@@ -109,14 +107,22 @@ def bench_worker_beside_session(seconds_cap: float) -> None:
         return list(np.diff(stamps) * 1e3)
 
     alone = session_frame_times(None)
-    with DetectionWorker(detector, max_rate_hz=None) as worker:
-        beside = session_frame_times(worker)
-        rate = worker.stats.rate_hz()
-        per_detection = worker.stats.busy_s / max(worker.stats.detected, 1) * 1e3
-    print(f"session loop alone: frame {_percentiles(alone)}; with the worker beside it "
-          f"(same core): frame {_percentiles(beside)}, ratio "
-          f"{np.median(beside) / np.median(alone):.2f}; the worker reached {rate:.1f} "
-          f"detections/s ({per_detection:.0f} ms each, detector + segmenter)")
+    print(f"session loop alone (room1, simulated camera rendered in the loop): frame "
+          f"{_percentiles(alone)}")
+    for label in ("full", "half"):
+        detector = make_detector(segmenter=SegmenterSettings(width=label))
+        if len(cores) >= 2:   # the worker's thread is made on the second core, the loop
+            os.sched_setaffinity(0, {cores[1]})   # stays on the first
+        worker = DetectionWorker(detector, max_rate_hz=None)
+        if len(cores) >= 2:
+            os.sched_setaffinity(0, {cores[0]})
+        with worker:
+            beside = session_frame_times(worker)
+            rate = worker.stats.rate_hz()
+            per_detection = worker.stats.busy_s / max(worker.stats.detected, 1) * 1e3
+        print(f"  with the worker ({label}-width segmenter, its own core) beside it: frame "
+              f"{_percentiles(beside)}, ratio {np.median(beside) / np.median(alone):.2f}; "
+              f"the worker reached {rate:.1f} detections/s ({per_detection:.0f} ms each)")
 
 
 class _EnoughFramesError(Exception):
@@ -140,6 +146,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=50)
     parser.add_argument("--session-seconds", type=float, default=20.0)
     args = parser.parse_args()
+    cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     pin_to_one_core()
     venue = load_venue("cafe:size=8,seed=1")
     camera = SimCamera(VenueScene(venue), rng=np.random.default_rng(0))
@@ -177,7 +184,7 @@ def main() -> None:
               f"{np.median(times):.1f} ms, p95 {np.percentile(times, 95):.1f} ms")
 
     bench_real_frame(max(5, args.repeats // 5))
-    bench_worker_beside_session(args.session_seconds)
+    bench_worker_beside_session(args.session_seconds, cores)
 
 
 if __name__ == "__main__":

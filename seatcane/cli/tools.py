@@ -32,6 +32,8 @@ def detect(
              "floor is fitted to each depth image).")] = None,
     camera_pitch: Annotated[float, typer.Option(
         help="The camera's pitch down, degrees (with --camera-height).")] = 0.0,
+    no_floor: Annotated[bool, typer.Option(
+        "--no-floor", help="Do not remove the floor before projecting.")] = False,
     model: Annotated[Path | None, typer.Option(help="ONNX model (default: the configured one).")]
     = None,
     names: Annotated[Path | None, typer.Option(help="Class names, one a line.")] = None,
@@ -47,12 +49,12 @@ def detect(
     from seatcane.detect_images import DetectOptions, detect_images, parse_intrinsics
 
     settings = load_config(config).semantics
-    detector = settings.detector.model_copy(update={
+    detector = settings.detector.updated(**{
         key: value for key, value in (("model_path", model), ("class_names_path", names))
         if value is not None})
     segmentation = settings.segmenter
     if segmenter is not None:
-        segmentation = segmentation.model_copy(update=(
+        segmentation = segmentation.updated(**(
             {"kind": "none"} if segmenter == "none"
             else {"kind": "deeplab", "model_path": Path(segmenter)}))
     if depth and len(depth) != len(images):
@@ -64,7 +66,7 @@ def detect(
         detector=detector, segmenter=segmentation, projection=settings.projection,
         roles=settings.roles, floor_fit=settings.floor_fit, depth_scale=depth_scale,
         intrinsics=parse_intrinsics(intrinsics) if intrinsics else None,
-        camera_height_m=camera_height, camera_pitch_deg=camera_pitch)
+        camera_height_m=camera_height, camera_pitch_deg=camera_pitch, remove_floor=not no_floor)
     results = detect_images(images, depth or None, options, png_out)
     for result in results:
         typer.echo(f"{result['image']}: {len(result['detections'])} detections")

@@ -32,6 +32,7 @@ from semantics.floor import estimate_floor
 from semantics.projection import Observation, project
 from tests.conftest import shared_data
 
+SEGMENTER = SegmenterSettings()
 JOINMAP_INTRINSICS = Intrinsics(640, 480, 518.0, 519.0, 325.5, 253.5)   # MANIFEST.md
 TUM_INTRINSICS = Intrinsics(640, 480, 517.3, 516.5, 318.6, 255.3)
 # The joinmap poses' world is the Kinect's: y points down, so the floor plane is x–z.
@@ -42,15 +43,16 @@ HEAD_CHAIR_XZ = (-1.48, 3.8)
 # lie at z = 0.75 ± 0.03 over the scan, the floor's at 0.0).
 TUM_CHAIR_XY = (-1.55, -0.3)
 TUM_PERSON_XY = (-0.9, 0.67)
-# The desk top, from the points 0.70–0.80 m above the floor over the scan (x, y ranges).
-TUM_DESK = ((-0.6, 0.8), (-0.1, 0.6))
+# The desk, L-shaped: the footprint of the points 0.70–0.80 m above the floor over the scan
+# (every tenth frame's, on a 0.1 m raster), as two rectangles (x range, y range).
+TUM_DESK = (((-0.6, 1.0), (-0.1, 0.75)), ((0.25, 1.0), (0.75, 1.5)))
 
 
 @functools.cache
 def _joinmap() -> list[tuple[int, Observation, NDArray[np.float64], NDArray[np.float32]]]:
     """(frame, observation, world position, depth image) of every detection kept."""
     folder = shared_data("rgbd/slambook_joinmap")
-    detector = make_detector(segmenter=SegmenterSettings())
+    detector = make_detector(segmenter=SEGMENTER)
     poses = [list(map(float, line.split()))
              for line in (folder / "pose.txt").read_text().splitlines() if line.strip()]
     found = []
@@ -122,7 +124,7 @@ def test_joinmap_couch_is_not_a_chair() -> None:
 @functools.cache
 def _tum() -> list[tuple[str, NDArray[np.float64]]]:
     folder = load_tum_folder(shared_data("rgbd/tum_fr1_rpy_tail"))
-    detector = make_detector(segmenter=SegmenterSettings())
+    detector = make_detector(segmenter=SEGMENTER)
     found = []
     # Every third frame (97 of 290, 10 a second): the test's time, not its result.
     for frame in folder.frames[::3]:
@@ -154,7 +156,8 @@ def test_tum_seated_person_is_a_person_at_one_floor_position() -> None:
 
 @pytest.mark.parametrize("role_class", ["chair", "person", "couch"])
 def test_tum_nothing_is_mapped_inside_the_desk(role_class: str) -> None:
-    (x0, x1), (y0, y1) = TUM_DESK
-    inside = [world for cls, world in _tum()
-              if cls == role_class and x0 < world[0] < x1 and y0 < world[1] < y1]
+    # (Before the seat-height limit, the monitor — which YOLOX called a chair in a blurred
+    # frame, and the segmenter half called a chair too — was mapped here, 1.14 m up.)
+    inside = [world for cls, world in _tum() if cls == role_class and any(
+        x0 < world[0] < x1 and y0 < world[1] < y1 for (x0, x1), (y0, y1) in TUM_DESK)]
     assert inside == []
