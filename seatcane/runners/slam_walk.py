@@ -23,6 +23,7 @@ import numpy as np
 
 from seatcane.config import SeatcaneConfig, resolve_simulation, simulation, write_config
 from seatcane.runners.evaluation import at_times
+from seatcane_common.planes import FloorPlane
 from semantics.backends import SimulatedBackend
 from semantics.projection import project_all
 from sim.groundtruth import object_positions
@@ -103,8 +104,12 @@ def run_slam_variants(venue: Venue, config: SeatcaneConfig,
         detections = detector.detect(image)
         for index, detection in enumerate(detections):
             truth[observation_id(shot.index, index)] = detection.true_object_id
+        # The floor as the session's perception removes it (the configured floor height: a
+        # runner keeps no grid to refine it).
         observations = project_all(detections, image.depth, image.intrinsics, shot.t,
-                                   semantics.projection, roles=semantics.roles)
+                                   semantics.projection, roles=semantics.roles,
+                                   floor=FloorPlane.from_pose(shot.T_world_camera,
+                                                              config.grid.floor_height_m))
         planar = planar_observations(observations, shot.T_world_camera, shot.index)
         odometry_pose = planar_pose(shot.T_world_camera)
         # Made only if a backend keeps the frame as a keyframe, once per setting however

@@ -71,16 +71,19 @@ def test_cross_class_duplicates_go_to_the_class_the_segmenter_sees() -> None:
     assert resolve_duplicates([chair, apart], 0.7, classes, IDS) == [True, True]
 
 
-def test_the_real_segmenter_labels_a_real_photo() -> None:
-    segmenter = make_segmenter(SegmenterSettings())
+@pytest.mark.parametrize(("width", "chair_pixels"), [("full", 23314), ("half", 27340)])
+def test_the_real_segmenter_labels_a_real_photo(width: str, chair_pixels: int) -> None:
+    segmenter = make_segmenter(SegmenterSettings(width=width))
     image = cv2.imread(str(shared_data("rgbd/slambook_joinmap/color/5.png")))
     classes = segmenter.segment(np.asarray(image, dtype=np.uint8))
     assert classes.shape == (480, 640) and classes.dtype == np.uint8
-    # The armchair's box (YOLOX's, frame 5): the segmenter's chair pixels there (README:
-    # 23,314 with the full-width model; ±10 % for the runtime's rounding).
+    # The armchair's box (YOLOX's, frame 5): the segmenter's chair pixels there (full width:
+    # 23,314, as shared/data/segmenter/README.md says; half width, which spills onto the
+    # floor under the seat: 27,340, measured here); ±10 % for another runtime's rounding.
     chair = segmenter.class_id("chair")
     assert chair == CHAIR
-    assert 21000 <= int(np.count_nonzero(classes[97:354, 299:498] == chair)) <= 25600
+    found = int(np.count_nonzero(classes[97:354, 299:498] == chair))
+    assert 0.9 * chair_pixels <= found <= 1.1 * chair_pixels
 
 
 def test_a_file_that_is_not_a_segmenter_is_a_clear_error(tmp_path: Path) -> None:

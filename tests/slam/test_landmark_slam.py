@@ -335,3 +335,27 @@ def test_a_gyro_in_the_graph_holds_the_heading_that_rgbd_odometry_loses() -> Non
         results[with_gyro] = ate_rmse(estimate, [(t, truths[t]) for t, _ in estimate])
     print(f"\ngyro: ATE {results[True]:.3f} m with the gyro, {results[False]:.3f} m without")
     assert results[True] <= 0.5 * results[False]
+
+
+def test_a_person_beside_a_chair_stays_a_person() -> None:
+    """A person seated 0.25 m from a chair (closer than two chairs of a table): two
+    landmarks, one a person and one a chair, never merged — not while tracking, not when the
+    map is settled."""
+    rng = np.random.default_rng(8)
+    seen = Sightings()
+    chair, person = np.array([2.0, 0.0]), np.array([2.0, 0.25])
+    slam = ObjectSlam()
+    for k in range(40):
+        pose = (0.0, 0.0, math.radians(1.5 * k) - 0.3)
+        observations = seen({"chair": (float(chair[0]), float(chair[1]))}, pose, rng)
+        local = np.array(between_pose2(pose, (float(person[0]), float(person[1]), 0.0))[:2])
+        observations.append(PlanarObservation(
+            "person", local + rng.normal(0.0, SIGMA, 2), np.eye(2) * SIGMA**2, "human",
+            observation_id=seen.tag("person")))
+        slam.step(PlanarFrame(0.1 * k, pose, observations))
+    slam.finish()
+    live = slam.live_landmarks()
+    assert sorted(lm.cls for lm in live) == ["chair", "person"]
+    sources = landmark_sources(slam, seen.truth)
+    for lm in live:
+        assert set(sources[lm.id]) == {lm.cls}   # no observation of the other one in it
