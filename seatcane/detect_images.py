@@ -5,6 +5,7 @@ command, so that what it prints is what the session's perception computes."""
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,7 +40,7 @@ class DetectOptions:
     projection: ProjectionConfig
     roles: RoleConfig
     floor_fit: FloorFitConfig
-    depth_scale: float = 1000.0            # depth units per metre
+    depth_scale: float                     # depth units per metre
     intrinsics: tuple[float, float, float, float] | None = None   # fx, fy, cx, cy
     camera_height_m: float | None = None   # with the pitch: the floor without fitting
     camera_pitch_deg: float = 0.0
@@ -51,7 +52,8 @@ def parse_intrinsics(text: str) -> tuple[float, float, float, float]:
         values = tuple(float(part) for part in text.split(","))
     except ValueError:
         raise SeatcaneError(f"--intrinsics {text!r}: expected fx,fy,cx,cy (numbers)") from None
-    if len(values) != 4 or values[0] <= 0 or values[1] <= 0:
+    if len(values) != 4 or not all(math.isfinite(v) for v in values) or values[0] <= 0 \
+            or values[1] <= 0:
         raise SeatcaneError(f"--intrinsics {text!r}: expected fx,fy,cx,cy with fx, fy > 0")
     return values[0], values[1], values[2], values[3]
 
@@ -66,6 +68,9 @@ def read_depth(path: Path, shape: tuple[int, int], scale: float) -> NDArray[np.f
         raise SeatcaneError(f"{path}: cannot read the depth image")
     if raw.ndim != 2:
         raise SeatcaneError(f"{path}: a depth image has one channel, this one {raw.shape[2]}")
+    if raw.dtype not in (np.uint16, np.float32):
+        raise SeatcaneError(f"{path}: a depth image is 16-bit (or 32-bit float), this one is "
+                            f"{raw.dtype}: an 8-bit image cannot hold depth")
     if raw.shape != shape:
         raise SeatcaneError(f"{path}: the depth image is {raw.shape[1]}×{raw.shape[0]}, the "
                             f"colour image {shape[1]}×{shape[0]}: they must be registered")
@@ -94,14 +99,21 @@ def detect_images(images: list[Path], depths: list[Path] | None, options: Detect
             rows += [{**_row(d), "dropped": outcome.value}
                      for d, outcome in detector.last_dropped]
         if depths is not None:
-            _place(rows, detections, read_depth(depths[number], image.shape[:2],
-                                                 options.depth_scale), options,
-                   floors[number] if floors is not None else _FIT)
+            depth = read_depth(depths[number], image.shape[:2], options.depth_scale)
+            intrinsics = _intrinsics(options, depth)
+            floor = floors[number] if floors is not None \
+                else choose_floor(depth, intrinsics, options)
+            _place(rows, detections, depth, intrinsics, floor, options)
         results.append({"image": str(path), "detections": rows})
         if png_out is not None:
-            target = png_out / f"{path.stem}.png" if len(images) > 1 else png_out
             if len(images) > 1:
                 png_out.mkdir(parents=True, exist_ok=True)
+                # Two images of one name (color/1.png, other/1.png) must not overwrite.
+                stem = path.stem if [p.stem for p in images].count(path.stem) == 1 \
+                    else f"{number:03d}_{path.stem}"
+                target = png_out / f"{stem}.png"
+            else:
+                target = png_out
             _draw(image, detections, target)
     return results
 
@@ -117,27 +129,31 @@ def _row(detection: Detection) -> dict[str, Any]:
             "box": [round(v, 1) for v in detection.box], "mask": kind, "mask_pixels": pixels}
 
 
-_FIT = object()   # the floor from the options (none, the mount, or fitted to the frame)
-
-
-def _place(rows: list[dict[str, Any]], detections: list[Detection],
-           depth: NDArray[np.float32], options: DetectOptions, given: object = _FIT) -> None:
+def _intrinsics(options: DetectOptions, depth: NDArray[np.float32]) -> Intrinsics:
     if options.intrinsics is None:
         raise SeatcaneError("--depth needs --intrinsics fx,fy,cx,cy")
     fx, fy, cx, cy = options.intrinsics
-    intrinsics = Intrinsics(depth.shape[1], depth.shape[0], fx, fy, cx, cy)
-    floor: FloorPlane | None
-    if isinstance(given, FloorPlane) or given is None:
-        floor = given
-    elif not options.remove_floor:
-        floor = None
-    elif options.camera_height_m is not None:
-        floor = floor_from_mount(options.camera_height_m, options.camera_pitch_deg)
-    else:
-        floor = estimate_floor(depth, intrinsics, options.floor_fit,
-                               up_from_pitch(options.camera_pitch_deg))
-        if floor is None:
-            log.info("no floor found in the depth image: projecting without removing it")
+    return Intrinsics(depth.shape[1], depth.shape[0], fx, fy, cx, cy)
+
+
+def choose_floor(depth: NDArray[np.float32], intrinsics: Intrinsics, options: DetectOptions
+                 ) -> FloorPlane | None:
+    """The floor to remove: none if asked, the mount's if given, else fitted to the frame
+    (none when no plane fits)."""
+    if not options.remove_floor:
+        return None
+    if options.camera_height_m is not None:
+        return floor_from_mount(options.camera_height_m, options.camera_pitch_deg)
+    floor = estimate_floor(depth, intrinsics, options.floor_fit,
+                           up_from_pitch(options.camera_pitch_deg))
+    if floor is None:
+        log.info("no floor found in the depth image: projecting without removing it")
+    return floor
+
+
+def _place(rows: list[dict[str, Any]], detections: list[Detection],
+           depth: NDArray[np.float32], intrinsics: Intrinsics, floor: FloorPlane | None,
+           options: DetectOptions) -> None:
     for index, (row, detection) in enumerate(zip(rows, detections, strict=False)):
         result = project(detection, depth, intrinsics, detection_id=index,
                          config=options.projection, roles=options.roles, floor=floor)

@@ -13,7 +13,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -157,8 +156,6 @@ def make_detector(settings: DetectorSettings | None = None,
             score_threshold=settings.score_threshold),
         DetectorKind.SIMULATED: lambda: _simulated(simulated),
     }
-    if settings.kind == DetectorKind.OPENCV and settings.threads is not None:
-        cv2.setNumThreads(settings.threads)
     detector = builders[settings.kind]()
     if settings.kind == DetectorKind.SIMULATED or segmenter is None \
             or segmenter.kind == SegmenterKind.NONE:
@@ -168,11 +165,15 @@ def make_detector(settings: DetectorSettings | None = None,
 
 def make_segmenter(settings: SegmenterSettings) -> DeepLabSegmenter:
     """The configured segmenter's model, found by the search order."""
-    model = ModelFile.SEGMENTER if settings.width == SegmenterWidth.FULL \
-        else ModelFile.SEGMENTER_HALF_WIDTH
-    return DeepLabSegmenter(find_model(model, settings.model_path),
+    return DeepLabSegmenter(find_model(segmenter_file(settings), settings.model_path),
                             find_model(ModelFile.SEGMENTER_LABELS, settings.labels_path),
                             settings.threads)
+
+
+def segmenter_file(settings: SegmenterSettings) -> ModelFile:
+    """The model file of the configured width."""
+    return ModelFile.SEGMENTER if settings.width == SegmenterWidth.FULL \
+        else ModelFile.SEGMENTER_HALF_WIDTH
 
 
 def with_segmenter(detector: Detector, settings: SegmenterSettings) -> MaskedDetector:

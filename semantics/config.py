@@ -5,7 +5,7 @@ from __future__ import annotations
 from enum import StrEnum
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from seatcane_common.config_base import FrozenModel
 from semantics.detector import DetectorKind
@@ -19,11 +19,6 @@ class DetectorSettings(FrozenModel):
     model_path: Path | None = None
     class_names_path: Path | None = None
     input_size: int = Field(416, ge=32)
-    # OpenCV's threads for the DNN (process-wide: ``cv2.setNumThreads``). One keeps the
-    # detector on the worker's core: with OpenCV's default (every core) its pool ran on the
-    # loop's core too, and the loop's p95 frame time went from 51 to 139 ms beside it.
-    # None: OpenCV's default.
-    threads: int | None = Field(1, ge=1)
     score_threshold: float = Field(0.25, ge=0, le=1)
     nms_threshold: float = Field(0.45, ge=0, le=1)
 
@@ -115,6 +110,16 @@ class FloorFitConfig(FrozenModel):
     max_height_m: float = Field(2.5, gt=0)
     attempts: int = Field(4, ge=1)              # planes set aside before giving up
 
+    @model_validator(mode="after")
+    def _consistent(self) -> FloorFitConfig:
+        if self.min_height_m >= self.max_height_m:
+            raise ValueError(f"min_height_m {self.min_height_m} must be below max_height_m "
+                             f"{self.max_height_m}")
+        if self.min_inliers > self.max_points:
+            raise ValueError(f"min_inliers {self.min_inliers} exceeds max_points "
+                             f"{self.max_points}: no floor could ever be found")
+        return self
+
 
 class ProjectionConfig(FrozenModel):
     """Masks + depth → observations (``semantics.projection``)."""
@@ -179,6 +184,11 @@ class WorkerSettings(FrozenModel):
     # YOLOX-Nano and the segmenter take about 100 ms a 640×480 frame together on one core
     # here; ten a second is what a scan needs (the camera turns 3–6° a frame at 30 Hz).
     max_rate_hz: float | None = Field(10.0, gt=0)
+    # OpenCV's threads (process-wide: ``cv2.setNumThreads``) while the worker runs. One keeps
+    # the detector on the worker's core: with OpenCV's default (every core) its pool ran on
+    # the loop's core too, and the loop's p95 frame time went from 51 to 139 ms beside it
+    # (bench_semantics). None: OpenCV's default.
+    opencv_threads: int | None = Field(1, ge=1)
 
 
 class SemanticsConfig(FrozenModel):

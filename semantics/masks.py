@@ -179,17 +179,19 @@ class MaskedDetector:
         self.last_dropped: list[tuple[Detection, MaskOutcome]] = []
 
     def detect(self, image: NDArray[np.uint8]) -> list[Detection]:
+        """The detections with their masks; what became of each (``last_outcomes``, and
+        ``last_dropped``: those dropped, with why) stays readable until the next call. One
+        thread calls it (the loop's, or the detection worker's)."""
+        self.last_outcomes, self.last_dropped = [], []
         detections = self.detector.detect(image)
         if all(detection.mask is not None for detection in detections):
-            self.last_outcomes = [MaskOutcome.DETECTOR] * len(detections)
-            self.last_dropped = []
-            self.stats.outcomes.update(self.last_outcomes)
-            return detections
-        classes = self.segmenter.segment(image)
-        kept, self.last_outcomes = segmenter_masks(detections, classes, self.class_ids,
-                                                   self.settings)
+            outcomes = [MaskOutcome.DETECTOR] * len(detections)
+            kept = detections
+        else:
+            kept, outcomes = segmenter_masks(detections, self.segmenter.segment(image),
+                                             self.class_ids, self.settings)
+        self.stats.outcomes.update(outcomes)
+        self.last_outcomes = outcomes
         self.last_dropped = [(detection, outcome) for detection, outcome
-                             in zip(detections, self.last_outcomes, strict=True)
-                             if outcome in DROPPED]
-        self.stats.outcomes.update(self.last_outcomes)
+                             in zip(detections, outcomes, strict=True) if outcome in DROPPED]
         return kept

@@ -244,8 +244,8 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         # A box, or a class mask (which holds the neighbouring chair too): the nearest
         # surface that spans the box (and, for what stands on the floor, rises from it).
         support = max(config.min_depth_pixels, round(config.box_support_share * z.size))
-        lines = ((cols, max(1, math.ceil((min(x2, width_px) - max(x1, 0)) / step))),
-                 (rows, max(1, math.ceil((min(y2, height_px) - max(y1, 0)) / step))))
+        lines = ((cols, _lattice_lines(left, step, lattice.shape[1], x1, x2, width_px)),
+                 (rows, _lattice_lines(top, step, lattice.shape[0], y1, y2, height_px)))
         accept: Callable[[NDArray[np.bool_]], bool] = functools.partial(
             spans_box, lines, config.box_min_coverage)
         if heights is not None and role in (ClassRole.SEAT, ClassRole.HUMAN):
@@ -366,6 +366,15 @@ def _truncated(window: NDArray[np.bool_], top: int, left: int, shape: tuple[int,
                 or (near_bottom > 0 and window[rows - near_bottom:].any())
                 or (near_left > 0 and window[:, :near_left].any())
                 or (near_right > 0 and window[:, cols - near_right:].any()))
+
+
+def _lattice_lines(origin: int, step: int, count: int, low: float, high: float,
+                   size: int) -> int:
+    """How many of the lattice's ``count`` lines (at ``origin + k·step``) lie in the box's
+    span [low, high) of an image ``size`` pixels across (at least one)."""
+    start, stop = max(int(low), 0), min(math.ceil(high), size)
+    positions = origin + step * np.arange(count)
+    return max(1, int(np.count_nonzero((positions >= start) & (positions < stop))))
 
 
 def _both(first: Callable[[NDArray[np.bool_]], bool],

@@ -51,7 +51,11 @@ def _interpreter_class() -> Any:
         raise SegmenterUnavailableError(
             "the segmenter needs the TFLite runtime: pip install ai-edge-litert (or set "
             "semantics.segmenter.kind: none to project detector boxes without masks)")
-    return importlib.import_module("ai_edge_litert.interpreter").Interpreter
+    try:
+        return importlib.import_module("ai_edge_litert.interpreter").Interpreter
+    except (ImportError, AttributeError) as exc:   # installed, but broken
+        raise SegmenterUnavailableError(
+            f"the TFLite runtime (ai-edge-litert) does not load: {exc}") from exc
 
 
 class DeepLabSegmenter:
@@ -69,8 +73,13 @@ class DeepLabSegmenter:
         except (ValueError, RuntimeError) as exc:
             raise SegmenterUnavailableError(
                 f"{model} is not a TFLite model the runtime can load: {exc}") from exc
-        [source] = self.interpreter.get_input_details()
+        inputs = self.interpreter.get_input_details()
         outputs = self.interpreter.get_output_details()
+        if len(inputs) != 1:
+            raise SegmenterUnavailableError(
+                f"{model} is not a DeepLab segmenter: it takes {len(inputs)} inputs, not one "
+                "image")
+        [source] = inputs
         shape = tuple(int(v) for v in source["shape"])
         if (len(shape) != 4 or shape[0] != 1 or shape[1] != shape[2] or shape[3] != 3
                 or source["dtype"] != np.uint8 or len(outputs) != 1

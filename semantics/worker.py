@@ -101,18 +101,24 @@ class DetectionWorker:
         """Wait until the waiting frame (if any) is done; then :meth:`results`."""
         deadline = time.monotonic() + timeout_s
         with self._condition:
-            while (self._pending is not None or self._busy) and self._error is None:
+            while (self._pending is not None or self._busy) and self._error is None \
+                    and not self._closed and self._thread.is_alive():
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     raise SemanticsError(f"the detector did not finish within {timeout_s} s")
                 self._condition.wait(remaining)
         return self.results()
 
-    def close(self) -> None:
+    def close(self, timeout_s: float = 10.0) -> None:
+        """Stop the worker: a frame still waiting is dropped (counted as replaced), one in
+        the detector is finished first (up to ``timeout_s``)."""
         with self._condition:
             self._closed = True
+            if self._pending is not None:
+                self._pending = None
+                self.stats.replaced += 1
             self._condition.notify_all()
-        self._thread.join(timeout=10.0)
+        self._thread.join(timeout=timeout_s)
 
     def __enter__(self) -> DetectionWorker:
         return self

@@ -106,11 +106,14 @@ def bench_worker_beside_session(seconds_cap: float, cores: list[int]) -> None:
             run_simulated_session(config, progress=tick)
         return list(np.diff(stamps) * 1e3)
 
+    worker_settings = config.semantics.worker
     alone = session_frame_times(None)
     print(f"session loop alone (room1, simulated camera rendered in the loop): frame "
           f"{_percentiles(alone)}")
     for label in ("full", "half"):
         detector = make_detector(segmenter=SegmenterSettings(width=label))
+        if worker_settings.opencv_threads is not None:   # as the live source sets it
+            cv2.setNumThreads(worker_settings.opencv_threads)
         if len(cores) >= 2:   # the worker's thread is made on the second core, the loop
             os.sched_setaffinity(0, {cores[1]})   # stays on the first
         worker = DetectionWorker(detector, max_rate_hz=None)

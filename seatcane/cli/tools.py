@@ -28,8 +28,8 @@ def detect(
         help="The segmenter's TFLite file, or 'none' for boxes only (default: the "
              "configured one).")] = None,
     camera_height: Annotated[float | None, typer.Option(
-        help="The camera's height above the floor, m (with --camera-pitch; default: the "
-             "floor is fitted to each depth image).")] = None,
+        min=0.0, help="The camera's height above the floor, m (with --camera-pitch; "
+                      "default: the floor is fitted to each depth image).")] = None,
     camera_pitch: Annotated[float, typer.Option(
         help="The camera's pitch down, degrees (with --camera-height).")] = 0.0,
     no_floor: Annotated[bool, typer.Option(
@@ -88,15 +88,20 @@ def models(config: ConfigOption = None) -> None:
     """List the model files: where each is found, by the search order (configuration,
     $SEATCANE_MODELS, the user data folder, ../shared/data), or that it is missing."""
     from seatcane.config import load_config
+    from semantics.backends import segmenter_file
     from semantics.models import ModelFile, locate, search_folders
 
     settings = load_config(config).semantics
+    segmenter = segmenter_file(settings.segmenter)
+    # A configured segmenter path stands for the file of the configured width.
     configured = {ModelFile.DETECTOR: settings.detector.model_path,
                   ModelFile.DETECTOR_NAMES: settings.detector.class_names_path,
-                  ModelFile.SEGMENTER: settings.segmenter.model_path,
+                  segmenter: settings.segmenter.model_path,
                   ModelFile.SEGMENTER_LABELS: settings.segmenter.labels_path}
     typer.echo("search order: configuration, then " + ", ".join(
         f"{folder} ({place.value})" for folder, place in search_folders()))
+    typer.echo(f"segmenter: {settings.segmenter.kind.value}, {settings.segmenter.width.value} "
+               f"width ({segmenter.value})")
     for file in ModelFile:
         found = locate(file, configured.get(file))
         where = f"{found.path}  [{found.place.value}]" if found.path is not None and \

@@ -93,9 +93,6 @@ class RealSenseSource:
             profile = self.pipeline.start(stream)
         except RuntimeError as exc:
             raise CameraError(f"the camera would not stream: {exc}") from None
-        worker = config.semantics.worker
-        if worker.enabled:
-            self.worker = DetectionWorker(self.detector, worker.max_rate_hz)
         try:
             self.depth_scale = float(
                 profile.get_device().first_depth_sensor().get_depth_scale())
@@ -113,6 +110,14 @@ class RealSenseSource:
         self._gyro_t: float | None = None
         self._gyro_yaw = 0.0
         self.t0: float | None = None
+        worker = config.semantics.worker
+        if worker.enabled:   # last: nothing after it can fail and leave its thread behind
+            if worker.opencv_threads is not None:
+                # Process-wide: OpenCV's pool on every core would take the loop's core too.
+                import cv2
+
+                cv2.setNumThreads(worker.opencv_threads)
+            self.worker = DetectionWorker(self.detector, worker.max_rate_hz)
 
     def frame(self) -> SessionFrame:
         rs = self._rs

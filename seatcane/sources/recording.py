@@ -9,9 +9,17 @@ Format version 1, a folder:
   (uint16, millimetres, 0 = none: the D4xx's own unit, so nothing is lost), ``pose`` (4×4
   float64, the odometry's ``T_world_camera``), ``connected`` (the handle), ``touched`` (the
   cane on the goal seat), ``gyro`` (heading change since the previous frame and its σ, NaN
-  when none), and per detection
-  ``classes``, ``scores``, ``boxes`` (N×4), ``masks`` (N×H×W bool, empty when the backend
-  gives none), ``true_ids`` ("" when unknown);
+  when none), and per detection ``classes``, ``scores``, ``boxes`` (N×4), ``true_ids``
+  ("" when unknown), ``masks`` (M×H×W bool: the masks of the detections that have one),
+  ``has_mask`` (N bool: which those are, in order) and ``instance`` (N bool: whether each
+  mask is an instance's, or a class mask cut by the box, projected as a box is); and the
+  detections of earlier frames that a detection worker finished by this one
+  (``SessionFrame.earlier``), under the same keys prefixed ``earlier_``, with
+  ``earlier_frames_ago``, ``earlier_counts`` (how many detections each earlier frame has)
+  and ``earlier_t``: their depth and pose are those of the frame they were seen in, recorded
+  ``frames_ago`` frames before. Recordings written before ``has_mask``, ``instance`` and the
+  ``earlier_`` keys read as masks for all detections or none, instance masks, and no
+  earlier detections;
 - ``outputs.jsonl``: one line per frame: state, motors, code, pattern name, sentences.
 
 Replay feeds the frames to a new session built from ``config.yaml`` and compares its outputs
@@ -27,9 +35,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from seatcane.config import ConfigError, SeatcaneConfig, load_config, write_config
-from seatcane.session.state import SessionFrame, SessionOutput
+from seatcane.session.state import EarlierDetections, SessionFrame, SessionOutput
 from seatcane.sources import SourceError
 from seatcane_common.pinhole import Intrinsics, PinholeLike
 from semantics.detector import Detection
@@ -62,27 +71,25 @@ class RecordingWriter:
         self._outputs = (self.folder / "outputs.jsonl").open("w", encoding="utf-8")
 
     def write(self, frame: SessionFrame, output: SessionOutput) -> None:
-        detections = frame.detections
         shape = frame.depth.shape[:2]
-        # Masks when the backend gave one for every detection (the usual case), else none.
-        with_masks = detections and all(d.mask is not None for d in detections)
-        masks = np.array([d.mask for d in detections], dtype=bool) if with_masks \
-            else np.zeros((0, *shape), dtype=bool)
+        earlier = [d for seen in frame.earlier for d in seen.detections]
         depth = np.where(np.isfinite(frame.depth), frame.depth, 0.0)
-        np.savez_compressed(
-            self.folder / "frames" / f"{self.count:06d}.npz",
-            t=np.float64(frame.t),
-            depth_mm=np.round(depth * 1000.0).clip(0, 65535).astype(np.uint16),
-            pose=np.asarray(frame.T_world_camera, dtype=np.float64),
-            connected=np.bool_(frame.haptics_connected),
-            touched=np.bool_(frame.goal_touched),
-            gyro=np.array([np.nan if frame.gyro_yaw is None else frame.gyro_yaw,
-                           frame.gyro_yaw_sigma_rad]),
-            classes=np.array([d.cls for d in detections], dtype=str),
-            scores=np.array([d.score for d in detections], dtype=np.float64),
-            boxes=np.array([d.box for d in detections], dtype=np.float64).reshape(-1, 4),
-            masks=masks,
-            true_ids=np.array([d.true_object_id or "" for d in detections], dtype=str))
+        arrays: dict[str, Any] = {
+            "t": np.float64(frame.t),
+            "depth_mm": np.round(depth * 1000.0).clip(0, 65535).astype(np.uint16),
+            "pose": np.asarray(frame.T_world_camera, dtype=np.float64),
+            "connected": np.bool_(frame.haptics_connected),
+            "touched": np.bool_(frame.goal_touched),
+            "gyro": np.array([np.nan if frame.gyro_yaw is None else frame.gyro_yaw,
+                              frame.gyro_yaw_sigma_rad]),
+            **_packed(frame.detections, shape),
+            **_packed(earlier, shape, "earlier_"),
+            "earlier_frames_ago": np.array([seen.frames_ago for seen in frame.earlier],
+                                           dtype=np.int64),
+            "earlier_counts": np.array([len(seen.detections) for seen in frame.earlier],
+                                       dtype=np.int64),
+            "earlier_t": np.array([seen.t for seen in frame.earlier], dtype=np.float64)}
+        np.savez_compressed(self.folder / "frames" / f"{self.count:06d}.npz", **arrays)
         self._outputs.write(json.dumps(output_record(output)) + "\n")
         self.count += 1
 
@@ -105,7 +112,7 @@ class Recording:
         path = self.folder / "frames" / f"{index:06d}.npz"
         try:
             with np.load(path) as data:
-                return self._frame(data)
+                return self._frame(data, index)
         except FileNotFoundError:
             raise RecordingError(f"{path}: missing (the recording has {self.frames} "
                                  "frames)") from None
@@ -113,21 +120,74 @@ class Recording:
             raise RecordingError(f"{path}: not a frame of a seatcane recording ({exc})") \
                 from None
 
-    def _frame(self, data: Any) -> SessionFrame:
-        masks = data["masks"]
-        detections = [
-            Detection(str(cls), float(score), (float(b[0]), float(b[1]), float(b[2]),
-                                               float(b[3])),
-                      masks[i] if len(masks) else None, str(true_id) or None)
-            for i, (cls, score, b, true_id) in enumerate(zip(
-                data["classes"], data["scores"], data["boxes"], data["true_ids"],
-                strict=True))]
+    def _frame(self, data: Any, index: int) -> SessionFrame:
         gyro = data["gyro"]
-        return SessionFrame(float(data["t"]),
-                            data["depth_mm"].astype(np.float32) / np.float32(1000.0),
-                            self.intrinsics, np.asarray(data["pose"], dtype=np.float64),
-                            detections, bool(data["connected"]), bool(data["touched"]),
-                            None if np.isnan(gyro[0]) else float(gyro[0]), float(gyro[1]))
+        return SessionFrame(float(data["t"]), _depth(data), self.intrinsics,
+                            np.asarray(data["pose"], dtype=np.float64), _unpacked(data),
+                            bool(data["connected"]), bool(data["touched"]),
+                            None if np.isnan(gyro[0]) else float(gyro[0]), float(gyro[1]),
+                            earlier=self._earlier(data, index))
+
+    def _earlier(self, data: Any, index: int) -> tuple[EarlierDetections, ...]:
+        if "earlier_frames_ago" not in data:
+            return ()
+        detections = _unpacked(data, "earlier_")
+        earlier = []
+        start = 0
+        for frames_ago, count, t in zip(data["earlier_frames_ago"], data["earlier_counts"],
+                                        data["earlier_t"], strict=True):
+            seen_at = index - int(frames_ago)
+            if not 0 <= seen_at < index:
+                raise RecordingError(f"frame {index}: detections of frame {seen_at}, which "
+                                     "the recording does not hold before it")
+            with np.load(self.folder / "frames" / f"{seen_at:06d}.npz") as then:
+                depth, pose = _depth(then), np.asarray(then["pose"], dtype=np.float64)
+            earlier.append(EarlierDetections(int(frames_ago), depth, self.intrinsics, pose,
+                                             detections[start:start + int(count)], float(t)))
+            start += int(count)
+        return tuple(earlier)
+
+
+def _packed(detections: list[Detection], shape: tuple[int, ...], prefix: str = ""
+            ) -> dict[str, NDArray[Any]]:
+    # The masks of the detections that have one (the segmenter stage leaves some as boxes).
+    masked = [d.mask for d in detections if d.mask is not None]
+    masks = np.array(masked, dtype=bool) if masked else np.zeros((0, *shape), dtype=bool)
+    return {f"{prefix}has_mask": np.array([d.mask is not None for d in detections],
+                                          dtype=bool),
+            f"{prefix}classes": np.array([d.cls for d in detections], dtype=str),
+            f"{prefix}scores": np.array([d.score for d in detections], dtype=np.float64),
+            f"{prefix}boxes": np.array([d.box for d in detections],
+                                       dtype=np.float64).reshape(-1, 4),
+            f"{prefix}masks": masks,
+            f"{prefix}true_ids": np.array([d.true_object_id or "" for d in detections],
+                                          dtype=str),
+            f"{prefix}instance": np.array([d.instance_mask for d in detections], dtype=bool)}
+
+
+def _unpacked(data: Any, prefix: str = "") -> list[Detection]:
+    masks = data[f"{prefix}masks"]
+    count = len(data[f"{prefix}classes"])
+    instance = data[f"{prefix}instance"] if f"{prefix}instance" in data \
+        else np.ones(count, dtype=bool)
+    # Older recordings: masks for every detection or for none.
+    has_mask = data[f"{prefix}has_mask"] if f"{prefix}has_mask" in data \
+        else np.full(count, len(masks) > 0)
+    if int(np.count_nonzero(has_mask)) != len(masks):
+        raise ValueError(f"{len(masks)} masks for {int(np.count_nonzero(has_mask))} masked "
+                         "detections")
+    which = np.cumsum(has_mask) - 1
+    return [Detection(str(cls), float(score), (float(b[0]), float(b[1]), float(b[2]),
+                                               float(b[3])),
+                      masks[which[i]] if has_mask[i] else None, str(true_id) or None,
+                      bool(instance[i]))
+            for i, (cls, score, b, true_id) in enumerate(zip(
+                data[f"{prefix}classes"], data[f"{prefix}scores"], data[f"{prefix}boxes"],
+                data[f"{prefix}true_ids"], strict=True))]
+
+
+def _depth(data: Any) -> NDArray[np.float32]:
+    return np.asarray(data["depth_mm"], dtype=np.float32) / np.float32(1000.0)
 
 
 def load_recording(folder: Path | str) -> Recording:

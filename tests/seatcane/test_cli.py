@@ -298,7 +298,15 @@ def test_detect_cli_places_detections_with_depth(tmp_path: Path) -> None:
     assert wrong.exit_code == 2 and "must be registered" in wrong.output
     few = runner.invoke(app, args[:5] + args[9:11])
     assert few.exit_code == 2 and "one depth image per colour image" in few.output
-    assert "needs --intrinsics" in runner.invoke(app, args[:7]).output
+    no_intrinsics = runner.invoke(app, args[:7])
+    assert no_intrinsics.exit_code == 2 and "needs --intrinsics" in no_intrinsics.output
+    nan = runner.invoke(app, [args[0], args[1], *args[3:5], "--intrinsics",
+                              "nan,519,325.5,253.5"])
+    assert nan.exit_code == 2 and "fx,fy,cx,cy" in nan.output
+    eight_bit = tmp_path / "eight.png"
+    cv2.imwrite(str(eight_bit), np.zeros((480, 640), dtype=np.uint8))
+    shallow = runner.invoke(app, [args[0], args[1], "--depth", str(eight_bit), *args[9:11]])
+    assert shallow.exit_code == 2 and "8-bit" in shallow.output
     not_model = tmp_path / "model.tflite"
     not_model.write_bytes(b"not a model")
     broken = runner.invoke(app, ["detect", str(folder / "color/5.png"), "--segmenter",
@@ -326,6 +334,17 @@ def test_models_cli_lists_where_each_model_is(tmp_path: Path,
     assert str(mine) in line and "$SEATCANE_MODELS" in line
     assert "development data" in next(row for row in result.output.splitlines()
                                       if row.startswith("yolox_nano.onnx"))
+    # A configured segmenter stands for the file of the configured width (half by default).
+    mine_model = tmp_path / "seg.tflite"
+    mine_model.write_bytes(b"x")
+    config = tmp_path / "c.yaml"
+    config.write_text(f"semantics:\n  segmenter:\n    model_path: {mine_model}\n")
+    shown = runner.invoke(app, ["models", "--config", str(config)])
+    assert shown.exit_code == 0, shown.output
+    half = next(row for row in shown.output.splitlines()
+                if row.startswith("deeplabv3_mnv2_dm05_pascal_quant.tflite"))
+    assert str(mine_model) in half and "configuration" in half
+    assert "half width" in shown.output
 
 
 def test_dataset_cli(tmp_path: Path) -> None:

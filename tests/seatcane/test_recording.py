@@ -85,3 +85,50 @@ def test_a_recording_is_a_source_the_loop_runs_to_the_same_decisions(
                           observers=[lambda s, f, out: outputs.append(output_record(out))])
     assert outputs == source.recording.outputs
     assert source.frame() is None and session.state.value == "arrived"
+
+
+def test_detections_finished_off_the_loop_are_recorded_with_their_frame(
+        tmp_path: Path) -> None:
+    """A live frame carries no detections of its own and those of earlier frames (the
+    detection worker's); the recording keeps them and which frame they were seen in, and
+    gives them back with that frame's depth and pose, and their masks' kind."""
+    import numpy as np
+
+    from seatcane.session.state import EarlierDetections, SessionFrame, SessionOutput, SessionState
+    from seatcane.sources.recording import RecordingWriter
+    from seatcane_common.pinhole import Intrinsics
+    from semantics.detector import Detection
+
+    intrinsics = Intrinsics(8, 6, 5.0, 5.0, 4.0, 3.0)
+
+    def pose(x: float) -> np.ndarray:
+        matrix = np.eye(4)
+        matrix[0, 3] = x
+        return matrix
+
+    def depth(value: float) -> np.ndarray:
+        return np.full((6, 8), value, dtype=np.float32)
+
+    mask = np.zeros((6, 8), dtype=bool)
+    mask[1:4, 2:5] = True
+    chair = Detection("chair", 0.8, (2.0, 1.0, 5.0, 4.0), mask, instance_mask=False)
+    person = Detection("person", 0.6, (0.0, 0.0, 3.0, 6.0))
+    frames = [SessionFrame(0.0, depth(1.0), intrinsics, pose(0.0), []),
+              SessionFrame(0.1, depth(2.0), intrinsics, pose(0.5), []),
+              SessionFrame(0.2, depth(3.0), intrinsics, pose(1.0), [], earlier=(
+                  EarlierDetections(2, depth(1.0), intrinsics, pose(0.0), [chair], 0.0),
+                  EarlierDetections(1, depth(2.0), intrinsics, pose(0.5), [person], 0.1)))]
+    writer = RecordingWriter(tmp_path, load_config(), intrinsics, "test")
+    for frame in frames:
+        writer.write(frame, SessionOutput(SessionState.SCANNING, (0.0, 0.0)))
+    writer.close()
+    recording = load_recording(tmp_path)
+    assert recording.frame(0).earlier == ()
+    [first, second] = recording.frame(2).earlier
+    assert (first.frames_ago, second.frames_ago) == (2, 1)
+    assert float(first.depth[0, 0]) == 1.0 and first.T_world_camera[0, 3] == 0.0
+    assert float(second.depth[0, 0]) == 2.0 and second.T_world_camera[0, 3] == 0.5
+    [again] = first.detections
+    assert again.cls == "chair" and not again.instance_mask and again.mask is not None
+    assert np.array_equal(again.mask, mask)
+    assert second.detections[0].cls == "person" and second.detections[0].mask is None

@@ -106,6 +106,19 @@ def test_a_missing_runtime_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> 
                         lambda name, *a: None if name == "ai_edge_litert" else real(name, *a))
     with pytest.raises(SegmenterUnavailableError, match="pip install ai-edge-litert"):
         make_segmenter(SegmenterSettings())
+    monkeypatch.setattr(importlib.util, "find_spec", real)
+    import importlib as loader
+
+    load = loader.import_module
+
+    def broken(name: str, *args: object) -> object:
+        if name.startswith("ai_edge_litert"):
+            raise ImportError("libtensorflowlite.so: cannot open shared object file")
+        return load(name, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(loader, "import_module", broken)
+    with pytest.raises(SegmenterUnavailableError, match="does not load"):
+        make_segmenter(SegmenterSettings())
 
 
 def test_models_are_found_in_the_documented_order(tmp_path: Path,
@@ -168,18 +181,25 @@ def test_a_box_is_placed_at_its_nearest_surface_not_its_largest() -> None:
 
 
 def test_the_floor_is_removed_before_the_nearest_surface() -> None:
-    # A level camera 0.5 m up: the floor plane y = 0.5 in its frame. Floor pixels in the box
-    # below the object (1.0–1.6 m away) would otherwise be its nearest surface.
-    depth = _room()
-    rows = np.arange(120, dtype=np.float32)[:, None].repeat(160, axis=1)
-    below = rows >= 90
-    depth[below] = 0.5 * K.fy / (rows[below] - K.ppy)   # the floor's depth on each row
-    box = Detection("person", 0.9, (60.0, 40.0, 100.0, 110.0))
+    # A level camera 0.5 m up (the floor plane y = 0.5 in its frame), the chair of _room
+    # standing on the floor 2 m away (its legs' feet on row 85), the floor seen between and
+    # below them. Without the floor removed, the floor at the chair's feet joins its surface.
+    tall = Intrinsics(160, 160, 100.0, 100.0, 80.0, 60.0)
+    depth = np.full((160, 160), 4.0, dtype=np.float32)
+    depth[:120] = _room()
+    rows = np.arange(160, dtype=np.float32)[:, None].repeat(160, axis=1)
+    ground = (rows > 60) & (depth >= 4.0) | (rows >= 90)
+    depth[ground] = np.minimum(4.0, 0.5 * tall.fy / np.maximum(rows[ground] - tall.ppy, 1e-3))
+    box = Detection("chair", 0.9, (60.0, 40.0, 100.0, 86.0))
     floor = floor_from_mount(0.5, 0.0)
-    seen = project(box, depth, K, floor=floor)
-    assert isinstance(seen, Observation)
+    seen = project(box, depth, tall, floor=floor)
+    without = project(box, depth, tall)
+    assert isinstance(seen, Observation) and isinstance(without, Observation)
     assert seen.position[2] == pytest.approx(2.0 + 0.6 * 0.36, abs=0.05)
-    fitted = estimate_floor(depth, K)
+    # The floor's rows at the chair's depth add to its visible height (0.88 against 0.72 m
+    # here; 0.1 m: well above a lattice row's 2 cm).
+    assert without.height_m > seen.height_m + 0.1
+    fitted = estimate_floor(depth, tall)
     assert fitted is not None and fitted.height_m == pytest.approx(0.5, abs=0.03)
     assert estimate_floor(np.full((120, 160), 3.0, dtype=np.float32), K) is None  # a wall
 
@@ -228,8 +248,11 @@ def test_the_worker_never_keeps_the_loop_waiting() -> None:
     assert detector.thread == "detection"
     # The newest frame is always detected; the waiting ones were replaced.
     assert done[-1].job.index == 29 and done[-1].job.context == 29
-    assert worker.stats.replaced == 30 - worker.stats.detected
-    assert [r.job.index for r in done] == sorted(r.job.index for r in done)
+    # Every frame handed over was detected or replaced by a newer one, none queued: with
+    # 50 ms a detection, two or three of the 30 were (the first, perhaps one mid-way, the
+    # last), never most of them.
+    assert worker.stats.replaced + worker.stats.detected == 30
+    assert worker.stats.detected <= 5
 
 
 def test_the_worker_keeps_its_rate_and_reports_a_failure() -> None:
@@ -256,6 +279,29 @@ def test_the_worker_keeps_its_rate_and_reports_a_failure() -> None:
         DetectionWorker(detector, max_rate_hz=0.0)
 
 
+def test_closing_the_worker_drops_the_waiting_frame_and_drain_returns() -> None:
+    detector = _SlowDetector(0.2)
+    worker = DetectionWorker(detector)
+    worker.submit(DetectionJob(0, 0.0, _frame(0)))
+    time.sleep(0.05)                       # frame 0 in the detector
+    worker.submit(DetectionJob(1, 0.0, _frame(1)))   # frame 1 waiting
+    start = time.perf_counter()
+    worker.close()
+    done = worker.drain(timeout_s=5.0)
+    # close waits for the detection under way (≤ 0.2 s), not for the waiting frame, and
+    # drain then returns at once (1 s: generous for a loaded machine).
+    assert time.perf_counter() - start < 1.0
+    assert [r.job.index for r in done] == [0] and worker.stats.replaced == 1
+    with pytest.raises(SemanticsError, match="closed"):
+        worker.submit(DetectionJob(2, 0.0, _frame(2)))
+
+
 def test_projection_settings_are_typed() -> None:
+    from semantics.config import FloorFitConfig
+
     with pytest.raises(ValueError):
         ProjectionConfig(box_min_coverage=2.0)
+    with pytest.raises(ValueError, match="must be below"):
+        FloorFitConfig(min_height_m=3.0)
+    with pytest.raises(ValueError, match="no floor could ever be found"):
+        FloorFitConfig(max_points=100)

@@ -116,9 +116,9 @@ def test_joinmap_no_chair_lands_behind_the_room() -> None:
 def test_joinmap_couch_is_not_a_chair() -> None:
     # YOLOX names the couch of frame 5 "chair" and "couch" over one box; the segmenter sees
     # sofa there. Its position (camera frame 5, x 1.6 m right, 3.8–4.0 m ahead):
-    for frame, seen, _, _ in _joinmap():
-        if frame == 5 and seen.position[0] > 1.2:
-            assert seen.cls == "couch", seen
+    there = [seen.cls for frame, seen, _, _ in _joinmap()
+             if frame == 5 and seen.position[0] > 1.2]
+    assert there == ["couch"]
 
 
 @functools.cache

@@ -1,0 +1,72 @@
+"""The session's perception: detections of an earlier frame (finished off the loop) are
+applied at that frame's pose and depth, and tagged with that frame's index."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from seatcane.config import load_config
+from seatcane.session.perception import Perception, moved_to
+from seatcane.session.state import EarlierDetections, SessionFrame
+from seatcane_common.pinhole import Intrinsics
+from seatcane_common.transforms import pose2_to_transform
+from semantics.detector import Detection
+from slam.landmarks.planar import PlanarFrame, PlanarObservation, observation_id
+
+K = Intrinsics(160, 120, 100.0, 100.0, 80.0, 60.0)
+
+
+def test_moved_to_re_expresses_an_observation_in_the_later_pose() -> None:
+    # Seen 2 m ahead from (0, 0, 0), the object is at (2, 0) in the world; from the later
+    # pose, (1, 0) facing +y, it lies 1 m to the right: (0, -1) in that level frame.
+    covariance = np.diag([0.04, 0.01])
+    seen = PlanarObservation("chair", np.array([2.0, 0.0]), covariance, "seat")
+    [moved] = moved_to([seen], (0.0, 0.0, 0.0), (1.0, 0.0, math.pi / 2))
+    assert moved.xy == pytest.approx([0.0, -1.0], abs=1e-12)
+    # The along-ray variance, once along x, now lies along the later frame's y.
+    assert np.diag(moved.covariance) == pytest.approx([0.01, 0.04], abs=1e-12)
+
+
+def _camera(x: float, yaw: float) -> np.ndarray:
+    """A level camera at (x, 0), 1 m up, its optical axis along ``yaw``."""
+    optical = np.array([[0.0, 0.0, 1.0, 0.0], [-1.0, 0.0, 0.0, 0.0], [0.0, -1.0, 0.0, 0.0],
+                        [0.0, 0.0, 0.0, 1.0]])   # optical (x right, y down, z ahead) → body
+    body = pose2_to_transform(x, 0.0, yaw)
+    body[2, 3] = 1.0
+    return body @ optical
+
+
+def test_earlier_detections_are_applied_at_their_own_frame(monkeypatch: pytest.MonkeyPatch
+                                                           ) -> None:
+    config = load_config()
+    perception = Perception(config, K)
+    fed: list[PlanarFrame] = []
+    step = perception.slam.step
+
+    def spy(frame: PlanarFrame) -> None:
+        fed.append(frame)
+        step(frame)
+
+    monkeypatch.setattr(perception.slam, "step", spy)
+    # A chair-sized box 2 m ahead of the first camera (its mask, an instance's).
+    depth = np.full((120, 160), 6.0, dtype=np.float32)
+    depth[40:80, 60:100] = 2.0
+    mask = np.zeros((120, 160), dtype=bool)
+    mask[40:80, 60:100] = True
+    chair = Detection("chair", 0.9, (60.0, 40.0, 100.0, 80.0), mask)
+    first, later = _camera(0.0, 0.0), _camera(1.0, math.pi / 2)
+    empty = np.zeros((120, 160), dtype=np.float32)
+    perception.step(SessionFrame(0.0, depth, K, first, []), 0, fuse_grid=False)
+    perception.step(SessionFrame(0.1, empty, K, later, []), 1, fuse_grid=False)
+    perception.step(SessionFrame(0.2, empty, K, later, [], earlier=(
+        EarlierDetections(2, depth, K, first, [chair], 0.0),)), 2, fuse_grid=False)
+    [observation] = fed[2].observations
+    assert observation.observation_id == observation_id(0, 0)   # frame 0's, not frame 2's
+    # Its centre lies one footprint radius (0.36 m: half the 5–95 % spread of its 0.8 m
+    # width) behind its surface, 2.36 m ahead of the first camera; from the later pose, (1, 0)
+    # facing +y, that is 1.36 m to the right, level with it (2 cm: a lattice sample's worth).
+    assert observation.xy[0] == pytest.approx(0.0, abs=0.02)
+    assert observation.xy[1] == pytest.approx(-1.36, abs=0.02)
