@@ -36,6 +36,11 @@ class SessionConfig(FrozenModel):
     """The session loop (``seatcane/session/``)."""
 
     verbal_overview: bool = True                      # the paper's study: on and off
+    # BLAS (OpenBLAS, NumPy's) threads while the loop runs. Its matrices are small; a second
+    # BLAS thread only spins on the other core — the detection worker's — and took it: beside
+    # the worker the loop's p95 frame went from 41 to 110–150 ms and the worker ran at 6–9
+    # detections a second; with one, 42 ms and 9.5–15.5 (bench_semantics). None: BLAS's own.
+    blas_threads: int | None = Field(1, ge=1)
     speech: bool = True                               # speak (espeak-ng) or print only
     select_every_s: float = Field(1.0, gt=0)          # seat scoring while scanning
     # A seat landmark's footprint: a chair's half-diagonal (0.32 m) plus its position's error

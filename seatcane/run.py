@@ -9,6 +9,7 @@ tracking lost), when the source has no more frames, or at the paper's cut-offs.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -72,8 +73,9 @@ def run_session(config: SeatcaneConfig, source: FrameSource, *, source_name: str
     try:
         if record_dir is not None:
             recorder = RecordingWriter(record_dir, config, source.intrinsics, source_name)
-        _loop(source, session, speaker, haptics, recorder,
-              _with_viewer(progress, viewer, session), limit, observers)
+        with blas_threads(config.session.blas_threads):
+            _loop(source, session, speaker, haptics, recorder,
+                  _with_viewer(progress, viewer, session), limit, observers)
     finally:
         speaker.close()
         if recorder is not None:
@@ -83,6 +85,16 @@ def run_session(config: SeatcaneConfig, source: FrameSource, *, source_name: str
     if viewer is not None:
         viewer.draw(session)
     return session
+
+
+def blas_threads(limit: int | None) -> contextlib.AbstractContextManager[object]:
+    """BLAS limited to ``limit`` threads while the block runs (process-wide; restored after);
+    no change for None."""
+    if limit is None:
+        return contextlib.nullcontext()
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=limit, user_api="blas")
 
 
 def _loop(source: FrameSource, session: Session, speaker: Speaker,

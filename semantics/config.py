@@ -48,12 +48,12 @@ class SegmenterSettings(FrozenModel):
     detector gives masks of its own (Mask R-CNN, the simulator)."""
 
     kind: SegmenterKind = SegmenterKind.DEEPLAB
-    # Which of the two models, when ``model_path`` does not name a file: the half-width one
-    # runs at twice the rate (33 vs 69 ms a 640×480 frame on one core here), which keeps
-    # the live worker above DESIGN.md's 5 detections a second (8 vs 5 beside the session),
-    # and places the real-frame objects as well (its spill onto the floor is removed with
-    # the floor).
-    width: SegmenterWidth = SegmenterWidth.HALF
+    # Which of the two models, when ``model_path`` does not name a file. The full-width one
+    # places the real-frame objects tighter (p90 of the TUM chair's spread 0.13 against
+    # 0.17 m; joinmap's head-of-table chair 0.12 against 0.20 m) and keeps the live worker
+    # at 9.7 detections a second beside the session loop (the half-width one: 15.5; 69 vs
+    # 34 ms a 640×480 frame on one core; DESIGN.md asks for 5).
+    width: SegmenterWidth = SegmenterWidth.FULL
     model_path: Path | None = None
     labels_path: Path | None = None
     threads: int = Field(1, ge=1)
