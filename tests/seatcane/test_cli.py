@@ -334,11 +334,12 @@ def test_models_cli_lists_where_each_model_is(tmp_path: Path,
     assert str(mine) in line and "$SEATCANE_MODELS" in line
     assert "development data" in next(row for row in result.output.splitlines()
                                       if row.startswith("yolox_nano.onnx"))
-    # A configured segmenter stands for the file of the configured width (half by default).
+    # A configured segmenter stands for the file of the configured width.
     mine_model = tmp_path / "seg.tflite"
     mine_model.write_bytes(b"x")
     config = tmp_path / "c.yaml"
-    config.write_text(f"semantics:\n  segmenter:\n    model_path: {mine_model}\n")
+    config.write_text(f"semantics:\n  segmenter:\n    width: half\n"
+                      f"    model_path: {mine_model}\n")
     shown = runner.invoke(app, ["models", "--config", str(config)])
     assert shown.exit_code == 0, shown.output
     half = next(row for row in shown.output.splitlines()
