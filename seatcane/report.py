@@ -3,13 +3,15 @@
 The grid (free / occupied / unknown) with the plan as in the paper's Fig. 3 (the planner's
 tree white, unpruned path orange, pruned path cyan, the heading at the start magenta), the
 seats with their scores (the chosen one ringed in green), the walked trajectory (yellow) and
-the contacts (red crosses). Drawn in the session's world frame.
+the contacts (red crosses). Drawn in the session's world frame, under a title (the final
+state and the goal) and over a legend of every colour and mark (``LEGEND``).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -25,6 +27,73 @@ if TYPE_CHECKING:
     from seatcane.sources.sim import SimSource
 
 SCALE = 6   # pixels per grid cell
+
+
+class Mark(StrEnum):
+    """How each legend entry is drawn."""
+
+    FILL = "fill"
+    LINE = "line"
+    RING = "ring"
+    CROSS = "cross"
+
+
+# Every colour and mark of the picture (BGR), in the legend's order: the grid's states and
+# the plan as ``navigation.draw`` draws them, then the run's marks drawn here.
+LEGEND: tuple[tuple[str, tuple[int, int, int], Mark], ...] = (
+    ("free", (70, 20, 60), Mark.FILL),
+    ("occupied", (230, 230, 230), Mark.FILL),
+    ("unknown", (120, 120, 120), Mark.FILL),
+    ("planner tree", (255, 255, 255), Mark.LINE),
+    ("path before pruning", (0, 140, 255), Mark.LINE),
+    ("pruned path", (255, 255, 0), Mark.LINE),
+    ("heading at the start", (255, 0, 255), Mark.LINE),
+    ("walked", (0, 220, 255), Mark.LINE),
+    ("seat (its score)", (0, 200, 255), Mark.RING),
+    ("chosen seat", (0, 255, 0), Mark.RING),
+    ("contact", (0, 0, 255), Mark.CROSS),
+)
+LEGEND_ROW_PX = 22
+TITLE_PX = 30
+PANEL = (32, 32, 32)
+
+
+def legend_swatch_centre(index: int) -> tuple[int, int]:
+    """Where legend entry ``index``'s swatch is centred in the legend panel (x, y)."""
+    column, row = divmod(index, 6)
+    return (14 + 200 * column, 12 + LEGEND_ROW_PX * row)
+
+
+def legend_panel(width: int) -> NDArray[np.uint8]:
+    rows = 6
+    panel = np.full((rows * LEGEND_ROW_PX + 4, max(width, 400), 3), PANEL, dtype=np.uint8)
+    for index, (label, colour, mark) in enumerate(LEGEND):
+        x, y = legend_swatch_centre(index)
+        if mark is Mark.FILL:
+            cv2.rectangle(panel, (x - 8, y - 7), (x + 8, y + 7), colour, -1)
+        elif mark is Mark.LINE:
+            cv2.line(panel, (x - 9, y), (x + 9, y), colour, 3)
+        elif mark is Mark.RING:
+            cv2.circle(panel, (x, y), 7, colour, 2, cv2.LINE_AA)
+        else:
+            cv2.drawMarker(panel, (x, y), colour, cv2.MARKER_TILTED_CROSS, 14, 2)
+        cv2.putText(panel, label, (x + 16, y + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+                    (235, 235, 235), 1, cv2.LINE_AA)
+    return panel
+
+
+def titled(image: NDArray[np.uint8], title: str) -> NDArray[np.uint8]:
+    """The picture with a title bar above and the legend below."""
+    width = image.shape[1]
+    legend = legend_panel(width)
+    width = max(width, legend.shape[1])
+    canvas = np.full((TITLE_PX + image.shape[0] + legend.shape[0], width, 3), PANEL,
+                     dtype=np.uint8)
+    canvas[TITLE_PX:TITLE_PX + image.shape[0], :image.shape[1]] = image
+    canvas[TITLE_PX + image.shape[0]:, :legend.shape[1]] = legend
+    cv2.putText(canvas, title[:110], (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+                (255, 255, 255), 1, cv2.LINE_AA)
+    return canvas
 
 
 def save_run_png(session: Session, source: SimSource | None, path: Path) -> Path:
@@ -63,6 +132,12 @@ def save_run_png(session: Session, source: SimSource | None, path: Path) -> Path
                         cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
     if session.goal is not None:
         cv2.circle(image, px(*session.goal.position), 15, (0, 255, 0), 3, cv2.LINE_AA)
+    goal = session.goal
+    title = f"seatcane: {session.state.value}" + (
+        f", goal L{goal.landmark_id} ({goal.cls})" if goal is not None else ", no goal") + \
+        f"; {grid.shape[1] * grid.resolution:.1f} x {grid.shape[0] * grid.resolution:.1f} m, " \
+        f"north up"
+    image = titled(image, title)
     if not cv2.imwrite(str(path), image):
         raise OSError(f"cannot write {path}")
     return path

@@ -24,6 +24,8 @@ from seatcane.session import Session, SessionFrame, SessionOutput, SessionState
 from seatcane.sources import FrameSource
 from seatcane.sources.recording import RecordingWriter
 from seatcane.speech import Speaker, make_speaker
+from semantics.roles import ClassRole
+from social.scoring import explain_choice, ranking_rows
 
 if TYPE_CHECKING:
     from seatcane.viewer import Viewer
@@ -151,6 +153,33 @@ def _play(haptics: HapticOutput, output: SessionOutput) -> None:
         haptics.stop()
 
 
+def choice_report(session: Session) -> dict[str, Any]:
+    """The seat ranking at the choice — every candidate with its terms, and where its
+    landmark is — and one sentence on why (``ranking``, ``explanation``)."""
+    selection = session.log.selection
+    if selection is None:   # no choice made: the last scoring, if any, still says why
+        selection = session.last_selection
+    if selection is None:
+        return {"ranking": [], "explanation": "No seat was scored: no seat was mapped."}
+    landmarks = session.slam.landmarks
+    rows = ranking_rows(selection)
+    for row in rows:
+        landmark_id = session.scored_landmark(str(row["id"]))
+        landmark = None if landmark_id is None else landmarks.get(landmark_id)
+        if landmark is not None:
+            row["landmark_id"] = landmark.id
+            row["class"] = landmark.cls
+            row["position"] = [round(float(v), 3) for v in landmark.mean]
+            row["observations"] = landmark.observations
+    live = session.slam.live_landmarks()
+    counts = {role: sum(1 for lm in live if lm.role == role.value)
+              for role in (ClassRole.HUMAN, ClassRole.OCCUPIED, ClassRole.SUCCESS)}
+    return {"ranking": rows,
+            "explanation": explain_choice(selection, counts[ClassRole.HUMAN],
+                                          counts[ClassRole.OCCUPIED],
+                                          counts[ClassRole.SUCCESS])}
+
+
 def session_report(config: SeatcaneConfig, session: Session) -> dict[str, Any]:
     """What the session decided and said, and how fast it ran: any source's run."""
     log_ = session.log
@@ -167,6 +196,7 @@ def session_report(config: SeatcaneConfig, session: Session) -> dict[str, Any]:
         "states": [{"t": t, "state": state} for t, state in log_.states],
         "said": [{"t": t, "sentence": s} for t, s in log_.said],
         "final_state": session.state.value,
+        **choice_report(session),
         "timing_ms": {"frame_p50": float(np.median(frame_ms)),
                       "frame_p95": float(np.percentile(frame_ms, 95)),
                       "plan": float(np.median(log_.plan_ms)) if log_.plan_ms else None},

@@ -70,5 +70,12 @@ class SocialConfig(FrozenModel):
     policy: PolicyKind = PolicyKind.COVERAGE
     scan_timeout_s: float = Field(20.0, gt=0)   # user-selectable, as the paper suggests
     accept_score: float = 1.0                   # the paper's "satisfactory goal" threshold
+    # A seat good on its own terms, not only the best of those seen (``social.policy``): no
+    # stranger this near (Hall's personal distance ends at 1.2 m; within 1 m the intimacy
+    # term, −6/d², outweighs any convenience: a stranger standing 0.8 m from each of two
+    # chairs made the better of them "good" by the relative test), available, and anchored
+    # (a wall or a table within arm's length) or this close to the user.
+    stranger_clearance_m: float = Field(1.0, ge=0)
+    close_enough_m: float = Field(2.0, ge=0)
     min_coverage: float = Field(0.9, ge=0, le=1)  # share of the 360° around the user seen
     coverage: CoverageConfig = Field(default_factory=CoverageConfig)

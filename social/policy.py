@@ -17,7 +17,7 @@ import numpy as np
 
 from seatcane_common.grid import CellState, GridMap
 from social.config import CoverageConfig, PolicyKind, SocialConfig
-from social.scoring import Selection
+from social.scoring import SeatScore, Selection
 
 
 def coverage(grid: GridMap, user: tuple[float, float, float],
@@ -43,6 +43,7 @@ class DecisionReason(StrEnum):
     NO_SEAT_YET = "no seat yet"
     TIMED_OUT_NO_SEAT = "time-out: no seat found"
     GOOD_SEAT = "a seat passes the score threshold"
+    ONLY_POOR_SEATS = "scanning: the best seat so far is poor on its own terms"
     GOOD_SEAT_SURROUNDINGS_SEEN = "a good seat, and the surroundings seen"
     TIMED_OUT_BEST_SO_FAR = "time-out: the best seat so far"
     LOOKING_FOR_BETTER = "scanning for a better seat"
@@ -60,6 +61,30 @@ class Decision:
                                DecisionReason.TIMED_OUT_BEST_SO_FAR)
 
 
+class Shortfall(StrEnum):
+    """Why a seat is not good on its own terms (``good_on_its_own``)."""
+
+    NOT_AVAILABLE = "taken or not yet certain"
+    STRANGER_NEAR = "a stranger within personal distance"
+    NOT_ANCHORED_AND_FAR = "neither anchored nor near"
+
+
+def good_on_its_own(score: SeatScore, config: SocialConfig | None = None
+                    ) -> Shortfall | None:
+    """None when the seat is good on its own terms — available, no stranger within
+    ``stranger_clearance_m``, and anchored or within ``close_enough_m`` of the user —
+    else what it lacks. The score threshold judges a seat against the others seen; this
+    judges it alone, so that the better of two poor seats is not taken for a good one."""
+    config = config or SocialConfig()
+    if not score.available:
+        return Shortfall.NOT_AVAILABLE
+    if score.nearest_stranger_m < config.stranger_clearance_m:
+        return Shortfall.STRANGER_NEAR
+    if score.wall_counter == 0 and score.to_user_m > config.close_enough_m:
+        return Shortfall.NOT_ANCHORED_AND_FAR
+    return None
+
+
 def decide(selection: Selection, elapsed_s: float, seen: float,
            config: SocialConfig | None = None) -> Decision:
     """Keep scanning, or go to ``selection.chosen``."""
@@ -75,8 +100,14 @@ def decide(selection: Selection, elapsed_s: float, seen: float,
             return Decision(True, reason.GOOD_SEAT)
         return Decision(timed_out, reason.TIMED_OUT_BEST_SO_FAR if timed_out
                         else reason.LOOKING_FOR_BETTER)
+    chosen = next(s for s in selection.ranking if s.id == selection.chosen)
     if good and seen >= config.min_coverage:
-        return Decision(True, reason.GOOD_SEAT_SURROUNDINGS_SEEN)
+        if good_on_its_own(chosen, config) is None:
+            return Decision(True, reason.GOOD_SEAT_SURROUNDINGS_SEEN)
+        # The best of poor seats: the turn goes on, and the camera's range with it, until
+        # the time-out (beyond the paper, which would stop here).
+        return Decision(timed_out, reason.TIMED_OUT_BEST_SO_FAR if timed_out
+                        else reason.ONLY_POOR_SEATS)
     if timed_out:
         return Decision(True, reason.TIMED_OUT_BEST_SO_FAR)
     return Decision(False, reason.SURROUNDINGS_UNSEEN)

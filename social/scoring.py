@@ -190,6 +190,8 @@ class SeatScore:
     proximity: float | None       # softmax share among the candidates (None: not one)
     score: float | None           # anchor_weight·anchor + proximity_weight·proximity
     rays: NDArray[np.bool_] = field(repr=False)  # the green/red rays of Fig. 3
+    to_user_m: float = float("inf")
+    nearest_stranger_m: float = float("inf")   # the nearest mapped person (inf: none)
 
     @property
     def available(self) -> bool:
@@ -271,8 +273,12 @@ def score_seats(grid: GridMap, objects: Sequence[MapObject], user: tuple[float, 
         if i in candidates:
             share = float(proximity_share[candidates.index(i)])
             total = config.anchor_weight * float(anchors[i]) + config.proximity_weight * share
+        here = np.array(seat.position)
         scores.append(SeatScore(seat.id, verdicts[i], int(counters[i]), float(anchors[i]),
-                                terms[i], share, total, hits[i]))
+                                terms[i], share, total, hits[i],
+                                float(np.linalg.norm(here - user_xy)),
+                                float(np.linalg.norm(humans - here, axis=1).min())
+                                if len(humans) else float("inf")))
     ranked = sorted((s for s in scores if s.score is not None),
                     key=lambda s: (-(s.score or 0.0), s.id))
     rest = [s for s in scores if s.score is None]
@@ -293,3 +299,46 @@ def explain(score: SeatScore) -> str:
             f"room's, proximity share {score.proximity or 0.0:.0%} (near the user "
             f"{terms.convenience:+.2f}, strangers {terms.intimacy:+.2f}, belongings "
             f"{terms.occupied:+.2f}, tables {terms.success:+.2f})")
+
+
+def ranking_rows(selection: Selection) -> list[dict[str, object]]:
+    """Every candidate of a selection as a plain row: its verdict, score and each term (for
+    ``run.json`` and the viewer)."""
+    rows: list[dict[str, object]] = []
+    for rank, seat in enumerate(selection.ranking, start=1):
+        terms = seat.terms
+        rows.append({
+            "rank": rank, "id": seat.id, "chosen": seat.id == selection.chosen,
+            "verdict": seat.verdict.value, "score": seat.score,
+            "anchor": {"wall_counter": seat.wall_counter, "share": seat.anchor},
+            "proximity": {"share": seat.proximity, "convenience": terms.convenience,
+                          "intimacy": terms.intimacy, "occupied": terms.occupied,
+                          "success": terms.success, "total": terms.total},
+            "to_user_m": seat.to_user_m,
+            "nearest_stranger_m": None if not np.isfinite(seat.nearest_stranger_m)
+            else seat.nearest_stranger_m})
+    return rows
+
+
+def explain_choice(selection: Selection, people: int, belongings: int, tables: int) -> str:
+    """One sentence: why this seat (or why none), from the selection's ranking and what the
+    map held (``people``, ``belongings``, ``tables`` counted)."""
+    counted = (f"{people} {'person' if people == 1 else 'people'}, {belongings} "
+               f"belonging{'' if belongings == 1 else 's'} and {tables} "
+               f"table{'' if tables == 1 else 's'} mapped")
+    if selection.chosen is None:
+        return f"No seat chosen ({selection.reason}); {counted}."
+    chosen = next(s for s in selection.ranking if s.id == selection.chosen)
+    anchored = f"anchored (wall counter {chosen.wall_counter}, {chosen.anchor:.0%} of the " \
+               f"seats' anchoring)" if chosen.wall_counter > 0 else "not anchored"
+    stranger = "no stranger mapped" if not np.isfinite(chosen.nearest_stranger_m) else \
+        f"the nearest stranger {chosen.nearest_stranger_m:.1f} m away"
+    others = [s for s in selection.ranking if s.id != chosen.id]
+    runner = ""
+    if others:
+        second = others[0]
+        why = second.verdict.value if second.score is None else f"score {second.score:.2f}"
+        runner = f"; next, {second.id}: {why}"
+    return (f"Chose {chosen.id} (score {chosen.score or 0.0:.2f}): {anchored}, "
+            f"{chosen.to_user_m:.1f} m from the user, {stranger}; {counted}{runner}.")
+

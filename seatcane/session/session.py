@@ -94,6 +94,7 @@ class Session:
         self._optimistic = False   # the current path goes through unseen space
         # The scorer's ids of the last map scored, to the landmarks they stand for.
         self._scored: dict[str, int] = {}
+        self.last_selection: Selection | None = None   # the latest scoring, for reports
 
     @property
     def slam(self) -> ObjectSlam:
@@ -331,7 +332,12 @@ class Session:
         self._scored = {obj.id: landmark.id for landmark, obj in objects}
         kept = [obj for landmark, obj in objects
                 if not (obj.kind is ClassRole.SEAT and landmark.id in self._excluded)]
-        return score_seats(grid, kept, user, self.config.social)
+        self.last_selection = score_seats(grid, kept, user, self.config.social)
+        return self.last_selection
+
+    def scored_landmark(self, score_id: str) -> int | None:
+        """The landmark a scored object (``L<id>``) stands for."""
+        return self._scored.get(score_id)
 
     def _seat_taken(self, t: float, say: list[str]) -> SessionOutput:
         assert self.goal is not None

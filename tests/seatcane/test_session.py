@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import cv2
+import numpy as np
 import pytest
 
 from seatcane.config import SeatcaneConfig, load_config
@@ -69,6 +70,22 @@ def test_the_demo_finds_the_preferred_seat_and_reaches_it(room: str, seed: int,
     assert load_config(tmp_path / "config.yaml").venue == room
     picture = cv2.imread(str(tmp_path / "map.png"))
     assert picture is not None and picture.std() > 10   # drawn, not blank
+    # The legend under the map, drawn as the report draws it; its "chosen seat" entry a
+    # green ring (the ring's right edge, 7 px from its centre), as the goal is drawn above.
+    from seatcane.report import LEGEND, legend_panel, legend_swatch_centre
+
+    panel = legend_panel(picture.shape[1])
+    assert np.array_equal(picture[-panel.shape[0]:, :panel.shape[1]], panel)
+    x, y = legend_swatch_centre([label for label, _, _ in LEGEND].index("chosen seat"))
+    ring = panel[y - 1:y + 2, x + 6:x + 9].reshape(-1, 3)
+    assert any(tuple(int(c) for c in pixel) == (0, 255, 0) for pixel in ring)
+    # The choice explained: every candidate ranked with its terms, the chosen one first
+    # among them, and one sentence naming it.
+    ranking = report["ranking"]
+    assert ranking and ranking[0]["chosen"] and ranking[0]["landmark_id"] == \
+        report["goal"]["landmark_id"]
+    assert {"verdict", "score", "anchor", "proximity", "position", "class"} <= set(ranking[0])
+    assert report["explanation"].startswith(f"Chose {ranking[0]['id']} ")
 
 
 def test_no_verbal_overview_says_nothing_before_the_walk(tmp_path: Path) -> None:
@@ -90,6 +107,7 @@ def test_a_venue_without_a_chair_ends_in_no_seat_found() -> None:
     # After the scan time-out, and said so.
     assert run.report["scan_time_s"] >= run.session.config.social.scan_timeout_s
     assert "No free seat found" in speaker.said[-1]
+    assert run.report["ranking"] == [] and "no seat" in run.report["explanation"].lower()
 
 
 def test_a_person_sitting_down_on_the_goal_sends_the_user_to_the_next_seat() -> None:

@@ -237,6 +237,37 @@ def test_policies() -> None:
     assert coverage(blank, venue.start.pose, near) == 0.0
 
 
+def test_the_best_of_poor_seats_is_not_good_enough() -> None:
+    """The lounge case: two chairs, a stranger standing 0.8 m from each. The better of them
+    (the one in the corner) passes the relative threshold, but not the test of a seat on its
+    own terms, so the scan goes on until its time-out even with the surroundings seen; a
+    free anchored chair alone is good at once."""
+    from social.policy import Shortfall, good_on_its_own
+
+    crowded = parse_venue(ROOM + "objects: [{id: a, class: chair, pose: [0.45, 5.55, -0.785]},"
+                          " {id: b, class: chair, pose: [4.5, 4.0, -1.57]},"
+                          " {id: p, class: person, pose: [1.25, 5.55, 3.14]},"
+                          " {id: q, class: person, pose: [4.5, 4.8, -1.57]}]\n")
+    config = SocialConfig(policy=PolicyKind.COVERAGE)
+    selection = score_venue(crowded)
+    best = selection.ranking[0]
+    assert (best.score or 0.0) >= config.accept_score          # the relative test passes
+    assert best.nearest_stranger_m == pytest.approx(0.8, abs=1e-6)
+    assert good_on_its_own(best, config) is Shortfall.STRANGER_NEAR
+    waiting = decide(selection, 5.0, 1.0, config)
+    assert not waiting.go and waiting.reason is DecisionReason.ONLY_POOR_SEATS
+    assert decide(selection, 25.0, 1.0, config).reason is DecisionReason.TIMED_OUT_BEST_SO_FAR
+    assert decide(selection, 5.0, 1.0, SocialConfig(policy=PolicyKind.PAPER)).go  # the paper
+    corner = parse_venue(ROOM + "objects: [{id: c, class: chair, pose: [0.45, 5.55, -0.785]}]\n")
+    alone = score_venue(corner)
+    assert good_on_its_own(alone.ranking[0], config) is None
+    assert decide(alone, 5.0, 1.0, config).go
+    # Neither anchored nor near: a free-standing chair 3 m off, alone.
+    middle = parse_venue(ROOM + "objects: [{id: m, class: chair, pose: [3.0, 4.0, -1.57]}]\n")
+    assert good_on_its_own(score_venue(middle).ranking[0], config) \
+        is Shortfall.NOT_ANCHORED_AND_FAR
+
+
 def test_minimum_score_and_explanation() -> None:
     from social.scoring import explain
 
