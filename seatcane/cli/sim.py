@@ -50,13 +50,16 @@ def sim_render(
 
 @app.command("generate")
 def sim_generate(
-    kind: Annotated[str, typer.Argument(help="cafe or floor")],
+    kind: Annotated[str, typer.Argument(help="cafe, floor, row, lounge or classroom")],
     out: Annotated[Path, typer.Option(help="Venue YAML file to write.")],
     seed: Annotated[int, typer.Option(help="Random seed of the layout.")] = 0,
-    size: Annotated[int | None, typer.Option(help="Tables (cafe) or rooms per side (floor).")]
-    = None,
+    size: Annotated[int | None, typer.Option(
+        help="Tables (cafe), rooms per side (floor), chairs (row), groups (lounge) or rows "
+             "of desks (classroom).")] = None,
 ) -> None:
-    """Write a generated venue (a café, or a floor with a corridor loop) as YAML."""
+    """Write a generated venue as YAML, with the seat the ground-truth scorer prefers from
+    its start as ``expected.preferred``."""
+    from seatcane.runners.social_venue import with_expected_seat
     from sim.venues.generate import GENERATORS, write_venue_yaml
 
     if kind not in GENERATORS:
@@ -64,5 +67,5 @@ def sim_generate(
     params: dict[str, int] = {"seed": seed}
     if size is not None:
         params["size"] = size
-    venue = write_venue_yaml(GENERATORS[kind](**params), out)
+    venue = write_venue_yaml(with_expected_seat(GENERATORS[kind](**params)), out)
     typer.echo(f"wrote {out}: {len(venue.objects)} objects, {len(venue.seats())} seats")

@@ -6,6 +6,7 @@ from semantics.config import RoleConfig
 from semantics.roles import role_of
 from sim.groundtruth import rasterize_venue
 from sim.venues import Venue
+from sim.venues.loader import venue_from_dict
 from social.config import SocialConfig
 from social.scoring import MapObject, Selection, score_seats
 
@@ -48,3 +49,14 @@ def selection_json(selection: Selection) -> dict[str, object]:
             for s in selection.ranking
         ],
     }
+
+
+def with_expected_seat(data: dict[str, object], config: SocialConfig | None = None,
+                       roles: RoleConfig | None = None) -> dict[str, object]:
+    """Generated venue data with ``expected.preferred``: the seat the ground-truth scorer
+    chooses from the start pose (none when it chooses none)."""
+    chosen = score_venue(venue_from_dict(dict(data)), config=config, roles=roles).chosen
+    if chosen is None:
+        return dict(data)
+    return {**data, "expected": {"preferred": [chosen]}}
+

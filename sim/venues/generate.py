@@ -22,6 +22,7 @@ from shapely.geometry import LineString, Point
 from shapely.geometry.base import BaseGeometry
 
 from sim.errors import VenueError
+from sim.venues.families import classroom, lounge, row
 from sim.venues.loader import load_venue_file, venue_from_dict
 from sim.venues.model import Venue, VenueObject
 
@@ -268,11 +269,15 @@ def _furnish_room(objects: list[dict[str, Any]], room: str, x0: float, y_low: fl
                         "size": [0.5, 0.5, 0.5]})
 
 
-GENERATORS: dict[str, Callable[..., VenueData]] = {"cafe": cafe, "floor": floor}
+GENERATORS: dict[str, Callable[..., VenueData]] = {
+    "cafe": cafe, "floor": floor, "row": row, "lounge": lounge, "classroom": classroom}
 # What a spec may set, and as what: ``cafe:size=12,seed=3,cell=3.2,loop=1``.
 GENERATOR_PARAMETERS: dict[str, dict[str, type]] = {
     "cafe": {"size": int, "seed": int, "cell": float, "loop": bool},
     "floor": {"size": int, "seed": int},
+    "row": {"size": int, "seed": int},
+    "lounge": {"size": int, "seed": int},
+    "classroom": {"size": int, "seed": int},
 }
 
 
@@ -311,5 +316,5 @@ def write_venue_yaml(data: VenueData, path: Path) -> Venue:
     return load_venue_file(path)
 
 
-__all__ = ["GENERATORS", "VenueObject", "cafe", "floor", "generate_from_spec",
-           "write_venue_yaml"]
+__all__ = ["GENERATORS", "VenueObject", "cafe", "classroom", "floor", "generate_from_spec",
+           "lounge", "row", "write_venue_yaml"]

@@ -145,6 +145,13 @@ def test_generate_writes_a_valid_venue(tmp_path: Path) -> None:
     assert again.exit_code == 0, again.output
     unknown = runner.invoke(app, ["sim", "generate", "mall", "--out", str(out)])
     assert unknown.exit_code == 2
+    # The new families, with the ground-truth scorer's seat as the expected one.
+    lounge = tmp_path / "lounge.yaml"
+    made = runner.invoke(app, ["sim", "generate", "lounge", "--out", str(lounge), "--seed", "3"])
+    assert made.exit_code == 0, made.output
+    from sim.venues import load_venue
+
+    assert load_venue(lounge).expected_preferred == ("couch_left",)
 
 
 def test_config_round_trip_and_errors(tmp_path: Path) -> None:

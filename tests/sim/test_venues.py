@@ -306,3 +306,52 @@ def test_cafe_loop_walks_the_free_band_along_the_walls() -> None:
             # shoulder half-width (0.25 m) with room to spare.
             assert obj.footprint().distance(route) > 0.4, obj.id
     assert not generate_from_spec("cafe:size=8,seed=1").route   # opt-in: scans stay scans
+
+
+@pytest.mark.parametrize("family", ["row", "lounge", "classroom"])
+def test_the_new_families_are_valid_and_seeded_for_every_seed(family: str) -> None:
+    """Valid by construction: every seed and size loads (the loader checks overlaps, walls,
+    parents); the same seed gives the same venue, another seed another."""
+    from sim.venues.families import classroom, lounge, row
+
+    make = {"row": row, "lounge": lounge, "classroom": classroom}[family]
+    sizes = (3, 8, 14) if family == "row" else (1, 2, 4)
+    for size in sizes:
+        for seed in range(12):
+            venue = generate_from_spec(f"{family}:size={size},seed={seed}")
+            assert len(venue.seats()) >= 3
+            free = [s for s in venue.seats() if s.id not in venue.occupied_seats()]
+            assert len(free) >= 2, (family, size, seed)
+    assert make(seed=5) == make(seed=5) and make(seed=5) != make(seed=6)
+
+
+def test_a_row_has_its_strangers_together_at_one_end() -> None:
+    for seed in range(20):
+        venue = generate_from_spec(f"row:size=8,seed={seed}")
+        order = [s.id for s in sorted(venue.seats(), key=lambda s: s.x)]
+        people = sorted(order.index(o.parent) for o in venue.objects if o.cls == "person")
+        assert 1 <= len(people) <= 3
+        assert people == list(range(len(people))) or people == list(range(8 - len(people), 8))
+
+
+def test_lounge_strangers_stand_right_beside_an_armchair() -> None:
+    for seed in range(10):
+        venue = generate_from_spec(f"lounge:size=2,seed={seed}")
+        standing = [o for o in venue.objects if o.cls == "person" and o.posture == "standing"]
+        chairs = [o for o in venue.objects if o.cls == "chair"]
+        assert standing
+        for person in standing:
+            nearest = min(math.hypot(person.x - c.x, person.y - c.y) for c in chairs)
+            assert 0.6 - 1e-6 <= nearest <= 0.8 + 1e-6
+
+
+def test_a_classroom_has_two_chairs_behind_every_desk_facing_the_front() -> None:
+    venue = generate_from_spec("classroom:size=3,seed=1")
+    desks = [o for o in venue.objects if o.cls == "dining table"]
+    chairs = [o for o in venue.objects if o.cls == "chair"]
+    assert len(desks) == 9 and len(chairs) == 18
+    for desk in desks:
+        behind = [c for c in chairs if abs(c.y - desk.y - 0.55) < 1e-6
+                  and abs(c.x - desk.x) <= 0.3 + 1e-6]
+        assert len(behind) == 2
+        assert all(abs(c.yaw + math.pi / 2) < 1e-3 for c in behind)   # facing the front
