@@ -102,11 +102,23 @@ class VenueDesign(FrozenModel):
     sim: dict[str, Any] = Field(default_factory=dict)
 
 
+class ChoiceDesign(FrozenModel):
+    """The session's seat against the ground truth's, over generated venues of several
+    families and the paper's rooms."""
+
+    venues: int = Field(21, ge=1)      # trials, the families in turn
+    families: tuple[str, ...] = (*PAPER_ROOMS, "cafe:size=4", "row:size=8", "lounge:size=2",
+                                 "classroom:size=2")
+    # The simulator's settings for every trial (as the association design's).
+    sim: dict[str, Any] = Field(default_factory=dict)
+
+
 class StudyConfig(FrozenModel):
     seed: int = 0                      # every trial's seed derives from it and the trial's key
     pilot: PilotDesign = Field(default_factory=PilotDesign)
     association: AssociationDesign = Field(default_factory=AssociationDesign)
     venues: VenueDesign = Field(default_factory=VenueDesign)
+    choice: ChoiceDesign = Field(default_factory=ChoiceDesign)
 
 
 def load_study_config(path: Path | None = None, overrides: dict[str, Any] | None = None

@@ -19,8 +19,8 @@ from typing import Any
 
 import yaml
 
-from experiments.studies import association, pilot, venues
-from experiments.studies.config import AssociationDesign, PilotDesign, VenueDesign
+from experiments.studies import association, choice, pilot, venues
+from experiments.studies.config import AssociationDesign, ChoiceDesign, PilotDesign, VenueDesign
 from experiments.studies.runner import (
     Row,
     RunOptions,
@@ -111,6 +111,25 @@ def run_venue_study(out_dir: Path, design: VenueDesign | None = None, *, seed: i
     files.append(venues.write_csv(data, out_dir / "venues.csv"))
     files.extend(venues.plot(rows, data, out_dir))
     return StudyOutput(data, venues.table(data), rows, files)
+
+
+def run_choice_study(out_dir: Path, design: ChoiceDesign | None = None, *, seed: int = 0,
+                     json_path: Path | None = None, options: RunOptions | None = None,
+                     progress: Callable[[StudyProgress], None] | None = None) -> StudyOutput:
+    design = design or ChoiceDesign()
+    for family in design.families:   # a bad family fails here, not in every trial
+        choice.trial_venue(family, 0)
+    trials = choice.choice_trials(design, seed)
+    rows = run_trials(choice.run_choice_trial, trials, out_dir / RESULTS_FILE, options,
+                      progress)
+    files = [_write_design({"study": choice.STUDY, "seed": seed,
+                            **design.model_dump(mode="json")}, out_dir)]
+    data = choice.report(rows)
+    files.append(out_dir / RESULTS_FILE)
+    files.append(_write_json(data, json_path or out_dir / "choice.json"))
+    files.append(choice.write_csv(data, out_dir / "choice.csv"))
+    files.extend(choice.plot(data, out_dir))
+    return StudyOutput(data, choice.table(data), rows, files)
 
 
 def _check_walkable(spec: str) -> None:

@@ -247,3 +247,33 @@ def study_venues(
         output = run_venue_study(out, study.venues, seed=study.seed, json_path=json_out,
                                  options=options, progress=progress)
     _finish(output)
+
+
+@app.command("choice")
+def study_choice(
+    venues: Annotated[int | None, typer.Option(
+        help="Trials: venues (and starts), the families in turn (default: the design's).",
+        min=1)] = None,
+    family: Annotated[list[str] | None, typer.Option(
+        help="A venue family: room1…room3, or a generator without its seed, e.g. "
+             "'row:size=8' (repeatable; default: the rooms, a café, a row, a lounge, a "
+             "classroom).")] = None,
+    seed: Seed = None,
+    out: Annotated[Path, typer.Option(help="Folder for the study's files.")]
+    = Path("studies/choice"),
+    json_out: JsonOut = None,
+    design: Design = None,
+    workers: Workers = None, scheduler: Scheduler = None, resume: Resume = False,
+    retry_failed: RetryFailed = False, force: Force = False,
+) -> None:
+    """The session's seat against the one the ground truth's scorer picks, over generated
+    venues and the paper's rooms: agreement, regret, time to the seat, strangers mapped."""
+    from experiments.studies.drive import run_choice_study
+
+    options = _options(workers, scheduler, resume, retry_failed, force)
+    study = _design(design, seed, "choice", {"venues": venues, "families": family or None})
+    with _progress_bar("choice trials") as progress:
+        output = run_choice_study(out, study.choice, seed=study.seed, json_path=json_out,
+                                  options=options, progress=progress)
+    _finish(output)
+

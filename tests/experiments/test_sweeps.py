@@ -175,3 +175,29 @@ def test_the_design_is_printed_and_read_back(tmp_path: Path) -> None:
                                  str(tmp_path / "x")])
     assert result.exit_code == 2 and "broken.yaml" in result.output and "seeds" in result.output
     assert load_study_config(overrides={"venues": {"seeds": 3}}).venues.seeds == 3
+
+
+def test_choice_study_compares_the_sessions_seat_with_the_truths(tmp_path: Path) -> None:
+    """Two trials — a paper room, whose expected seat is the paper's, and a generated row,
+    whose expected seat is the ground-truth scorer's — through the study's machinery; every
+    trial's choice, its explanation and the people counted."""
+    from experiments.studies.config import ChoiceDesign
+    from experiments.studies.drive import run_choice_study
+
+    design = ChoiceDesign(venues=2, families=("room3", "row:size=5"), sim=SMALL_CAMERA)
+    output = run_choice_study(tmp_path, design, options=RunOptions(workers=2))
+    rows = {row["key"]: row for row in output.rows}
+    assert set(rows) == {"room3/r0", "row:size=5/r0"}
+    for row in rows.values():
+        assert row["status"] == "ok", row
+        result = row["result"]
+        assert result["expected"] and result["explanation"]
+        assert 0 <= result["people_mapped"] <= result["people_in_reach"]
+    assert rows["room3/r0"]["result"]["agrees"]        # the paper's room: its seat
+    summary = output.data["summary"]
+    assert set(summary) == {"room3", "row:size=5", "all"} and summary["all"]["trials"] == 2
+    assert "agreement" in output.table and (tmp_path / "choice.csv").exists()
+    with pytest.raises(StudyError, match="room9: not a venue family"):
+        run_choice_study(tmp_path / "bad", ChoiceDesign(families=("room9",)))
+    with pytest.raises(StudyError, match="the study sets the seed"):
+        run_choice_study(tmp_path / "bad", ChoiceDesign(families=("row:seed=3",)))
