@@ -66,6 +66,11 @@ class SocialConfig(FrozenModel):
     # A mapped person's cells (within this of their position) are not anchors.
     person_radius_m: float = Field(0.4, gt=0)
     max_position_sigma_m: float = Field(0.25, gt=0)  # too uncertain to walk to
+    # Larger seats are larger targets, and their centre, seen from a part of them, is less
+    # certain: a couch 0.4 m off is still the couch (in the lounge venues, couches stayed
+    # "too uncertain" when the scan chose).
+    max_position_sigma_by_class_m: dict[str, float] = Field(
+        default_factory=lambda: {"couch": 0.5, "bench": 0.4})
     min_observations: int = Field(3, ge=1)
     policy: PolicyKind = PolicyKind.COVERAGE
     scan_timeout_s: float = Field(20.0, gt=0)   # user-selectable, as the paper suggests

@@ -173,7 +173,8 @@ def availability(seat: MapObject, objects: Sequence[MapObject],
         return Verdict.TOO_FEW_SIGHTINGS
     if seat.covariance is not None:
         sigma = float(np.sqrt(np.max(np.linalg.eigvalsh(np.asarray(seat.covariance)))))
-        if sigma > config.max_position_sigma_m:
+        if sigma > config.max_position_sigma_by_class_m.get(seat.cls,
+                                                          config.max_position_sigma_m):
             return Verdict.UNCERTAIN
     return Verdict.AVAILABLE
 

@@ -281,3 +281,14 @@ def test_minimum_score_and_explanation() -> None:
     taken = next(s for s in selection.ranking if s.id == "c2")
     assert explain(taken) == "c2: taken: a person sits on it"
     assert best.rays.shape == (SocialConfig().anchor.n_rays,)  # the viewer's green/red rays
+
+
+def test_a_large_seat_may_be_less_certain_than_a_chair() -> None:
+    """σ 0.4 m: too uncertain to walk to a chair, not a couch (a 1.8 m target)."""
+    covariance = np.eye(2) * 0.4**2
+    chair = MapObject("c", "chair", (1.0, 1.0), covariance=covariance, observations=10)
+    couch = MapObject("s", "couch", (3.0, 1.0), covariance=covariance, observations=10)
+    assert availability(chair, []) is Verdict.UNCERTAIN
+    assert availability(couch, []) is Verdict.AVAILABLE
+    wide = MapObject("s", "couch", (3.0, 1.0), covariance=np.eye(2) * 0.6**2, observations=10)
+    assert availability(wide, []) is Verdict.UNCERTAIN
