@@ -28,6 +28,7 @@ from seatcane.config import load_config
 from seatcane.detect_images import DetectOptions, detect_images
 from seatcane.sources.tum import load_tum_folder
 from seatcane_common.planes import FloorPlane
+from semantics.masks import box_iou
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "rgbd"
 JOINMAP_OBJECTS = {"armchair": ("chair", (-2.6, 4.15)),
@@ -37,16 +38,8 @@ TUM_OBJECTS = {"empty office chair": ("chair", (-1.45, -0.3)),
 BEFORE_YAML = "semantics:\n  projection:\n    box_surface: mode\n  segmenter:\n    kind: none\n"
 
 
-Seen = list[tuple[int, str, tuple[float, ...], np.ndarray]]   # frame, class, box, floor xy
-
-
-def _iou(a: tuple[float, ...], b: tuple[float, ...]) -> float:
-    w = min(a[2], b[2]) - max(a[0], b[0])
-    h = min(a[3], b[3]) - max(a[1], b[1])
-    if w <= 0 or h <= 0:
-        return 0.0
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - w * h
-    return w * h / union
+Box = tuple[float, float, float, float]
+Seen = list[tuple[int, str, Box, np.ndarray]]   # frame, class, box, floor xy
 
 
 def _spread(points: list[np.ndarray]) -> tuple[int, float, float]:
@@ -65,7 +58,7 @@ def spreads(now: Seen, before: Seen, objects: dict[str, tuple[str, tuple[float, 
         mine = [(frame, box, xy) for frame, c, box, xy in now
                 if c == cls and np.hypot(*(xy - anchor)) < 0.6]
         then = [xy for frame, c, box, xy in before if c == cls and any(
-            f == frame and _iou(box, b) > 0.9 for f, b, _ in mine)]
+            f == frame and box_iou(box, b) > 0.9 for f, b, _ in mine)]
         table[name] = (_spread(then), _spread([xy for _, _, xy in mine]))
     return table
 

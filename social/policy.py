@@ -89,18 +89,17 @@ def decide(selection: Selection, elapsed_s: float, seen: float,
            config: SocialConfig | None = None) -> Decision:
     """Keep scanning, or go to ``selection.chosen``."""
     config = config or SocialConfig()
-    best = selection.ranking[0].score if selection.chosen is not None else None
+    chosen = selection.chosen_score
     timed_out = elapsed_s >= config.scan_timeout_s
     reason = DecisionReason
-    if selection.chosen is None:
+    if chosen is None:
         return Decision(False, reason.TIMED_OUT_NO_SEAT if timed_out else reason.NO_SEAT_YET)
-    good = best is not None and best >= config.accept_score
+    good = chosen.score is not None and chosen.score >= config.accept_score
     if config.policy is PolicyKind.PAPER:
         if good:
             return Decision(True, reason.GOOD_SEAT)
         return Decision(timed_out, reason.TIMED_OUT_BEST_SO_FAR if timed_out
                         else reason.LOOKING_FOR_BETTER)
-    chosen = next(s for s in selection.ranking if s.id == selection.chosen)
     if good and seen >= config.min_coverage:
         if good_on_its_own(chosen, config) is None:
             return Decision(True, reason.GOOD_SEAT_SURROUNDINGS_SEEN)

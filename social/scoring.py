@@ -205,6 +205,11 @@ class Selection:
     ranking: list[SeatScore]      # candidates best first, then the rest
     reason: str = ""
 
+    @property
+    def chosen_score(self) -> SeatScore | None:
+        """The chosen seat's score, when a seat is chosen."""
+        return next((s for s in self.ranking if s.id == self.chosen), None)
+
 
 def _near(seat: MapObject, objects: Sequence[MapObject], radius: float) -> list[MapObject]:
     """The objects within ``radius`` of the seat (a vectorised pre-filter for availability)."""
@@ -302,22 +307,27 @@ def explain(score: SeatScore) -> str:
             f"{terms.occupied:+.2f}, tables {terms.success:+.2f})")
 
 
-def ranking_rows(selection: Selection) -> list[dict[str, object]]:
-    """Every candidate of a selection as a plain row: its verdict, score and each term (for
-    ``run.json`` and the viewer)."""
+def ranking_rows(selection: Selection, rays: bool = False) -> list[dict[str, object]]:
+    """Every candidate of a selection as a plain row — its verdict, score and each term — for
+    ``run.json``, ``seatcane social score --json`` and the viewer; with ``rays``, the anchor
+    rays that hit (Fig. 3's green and red)."""
     rows: list[dict[str, object]] = []
     for rank, seat in enumerate(selection.ranking, start=1):
         terms = seat.terms
-        rows.append({
+        row: dict[str, object] = {
             "rank": rank, "id": seat.id, "chosen": seat.id == selection.chosen,
-            "verdict": seat.verdict.value, "score": seat.score,
-            "anchor": {"wall_counter": seat.wall_counter, "share": seat.anchor},
-            "proximity": {"share": seat.proximity, "convenience": terms.convenience,
-                          "intimacy": terms.intimacy, "occupied": terms.occupied,
-                          "success": terms.success, "total": terms.total},
+            "verdict": seat.verdict.value, "available": seat.available, "score": seat.score,
+            "anchor": seat.anchor, "wall_counter": seat.wall_counter,
+            "proximity": seat.proximity,
+            "terms": {"convenience": terms.convenience, "intimacy": terms.intimacy,
+                      "occupied": terms.occupied, "success": terms.success,
+                      "total": terms.total},
             "to_user_m": seat.to_user_m,
             "nearest_stranger_m": None if not np.isfinite(seat.nearest_stranger_m)
-            else seat.nearest_stranger_m})
+            else seat.nearest_stranger_m}
+        if rays:
+            row["rays_hit"] = [bool(v) for v in seat.rays]
+        rows.append(row)
     return rows
 
 
@@ -327,9 +337,9 @@ def explain_choice(selection: Selection, people: int, belongings: int, tables: i
     counted = (f"{people} {'person' if people == 1 else 'people'}, {belongings} "
                f"belonging{'' if belongings == 1 else 's'} and {tables} "
                f"table{'' if tables == 1 else 's'} mapped")
-    if selection.chosen is None:
+    chosen = selection.chosen_score
+    if chosen is None:
         return f"No seat chosen ({selection.reason}); {counted}."
-    chosen = next(s for s in selection.ranking if s.id == selection.chosen)
     anchored = f"anchored (wall counter {chosen.wall_counter}, {chosen.anchor:.0%} of the " \
                f"seats' anchoring)" if chosen.wall_counter > 0 else "not anchored"
     stranger = "no stranger mapped" if not np.isfinite(chosen.nearest_stranger_m) else \

@@ -69,7 +69,9 @@ def detect(
         camera_height_m=camera_height, camera_pitch_deg=camera_pitch, remove_floor=not no_floor)
     results = detect_images(images, depth or None, options, png_out)
     for result in results:
-        typer.echo(f"{result['image']}: {len(result['detections'])} detections")
+        dropped = sum(1 for row in result["detections"] if "dropped" in row)
+        typer.echo(f"{result['image']}: {len(result['detections'])} detections"
+                   + (f", {dropped} dropped" if dropped else ""))
         for row in result["detections"]:
             where = ""
             if "position_m" in row:

@@ -8,7 +8,7 @@ from sim.groundtruth import rasterize_venue
 from sim.venues import Venue
 from sim.venues.loader import venue_from_dict
 from social.config import SocialConfig
-from social.scoring import MapObject, Selection, score_seats
+from social.scoring import MapObject, Selection, ranking_rows, score_seats
 
 # The ground truth is rasterised finer than the mapped grid (5 cm is the grid's default too).
 TRUTH_RESOLUTION_M = 0.05
@@ -36,19 +36,8 @@ def score_venue(venue: Venue, user: tuple[float, float, float] | None = None,
 
 
 def selection_json(selection: Selection) -> dict[str, object]:
-    return {
-        "chosen": selection.chosen,
-        "reason": selection.reason,
-        "ranking": [
-            {"id": s.id, "score": s.score, "anchor": s.anchor, "proximity": s.proximity,
-             "available": s.available, "verdict": s.verdict.value,
-             "wall_counter": s.wall_counter,
-             "terms": {"convenience": s.terms.convenience, "intimacy": s.terms.intimacy,
-                       "occupied": s.terms.occupied, "success": s.terms.success},
-             "rays_hit": [bool(v) for v in s.rays]}
-            for s in selection.ranking
-        ],
-    }
+    return {"chosen": selection.chosen, "reason": selection.reason,
+            "ranking": ranking_rows(selection, rays=True)}
 
 
 def with_expected_seat(data: dict[str, object], config: SocialConfig | None = None,

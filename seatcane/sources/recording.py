@@ -30,7 +30,8 @@ max_iterations``), not time — recording sets it — or plans would depend on t
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from collections import OrderedDict
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +45,7 @@ from seatcane_common.pinhole import Intrinsics, PinholeLike
 from semantics.detector import Detection
 
 FORMAT = "seatcane-recording"
+RECENT_FRAMES = 30   # a second of frames: more than a detection worker falls behind
 VERSION = 1
 
 
@@ -107,6 +109,10 @@ class Recording:
     intrinsics: Intrinsics
     frames: int
     outputs: list[dict[str, Any]]
+    # The depth and pose of the frames read last, for the detections that later frames
+    # carry of them (a worker finishes a few frames behind): not read from disk twice.
+    _recent: OrderedDict[int, tuple[NDArray[np.float32], NDArray[np.float64]]] = field(
+        default_factory=OrderedDict, repr=False)
 
     def frame(self, index: int) -> SessionFrame:
         path = self.folder / "frames" / f"{index:06d}.npz"
@@ -122,8 +128,11 @@ class Recording:
 
     def _frame(self, data: Any, index: int) -> SessionFrame:
         gyro = data["gyro"]
-        return SessionFrame(float(data["t"]), _depth(data), self.intrinsics,
-                            np.asarray(data["pose"], dtype=np.float64), _unpacked(data),
+        depth, pose = _depth(data), np.asarray(data["pose"], dtype=np.float64)
+        self._recent[index] = (depth, pose)
+        while len(self._recent) > RECENT_FRAMES:
+            self._recent.popitem(last=False)
+        return SessionFrame(float(data["t"]), depth, self.intrinsics, pose, _unpacked(data),
                             bool(data["connected"]), bool(data["touched"]),
                             None if np.isnan(gyro[0]) else float(gyro[0]), float(gyro[1]),
                             earlier=self._earlier(data, index))
@@ -140,8 +149,11 @@ class Recording:
             if not 0 <= seen_at < index:
                 raise RecordingError(f"frame {index}: detections of frame {seen_at}, which "
                                      "the recording does not hold before it")
-            with np.load(self.folder / "frames" / f"{seen_at:06d}.npz") as then:
-                depth, pose = _depth(then), np.asarray(then["pose"], dtype=np.float64)
+            if seen_at in self._recent:
+                depth, pose = self._recent[seen_at]
+            else:   # read out of order (a single frame asked for)
+                with np.load(self.folder / "frames" / f"{seen_at:06d}.npz") as then:
+                    depth, pose = _depth(then), np.asarray(then["pose"], dtype=np.float64)
             earlier.append(EarlierDetections(int(frames_ago), depth, self.intrinsics, pose,
                                              detections[start:start + int(count)], float(t)))
             start += int(count)
