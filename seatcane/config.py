@@ -8,6 +8,7 @@ back with ``--config`` reproduces the run.
 
 from __future__ import annotations
 
+from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -22,6 +23,7 @@ from seatcane_common.errors import SeatcaneError
 from semantics.config import SemanticsConfig
 from slam.grid.config import GridConfig
 from slam.landmarks.config import SlamConfig
+from slam.odometry.config import TrackingConfig
 from social.config import SocialConfig
 
 if TYPE_CHECKING:
@@ -83,6 +85,32 @@ class RealSenseConfig(FrozenModel):
     odometry_depth_max_m: float = Field(4.0, gt=0)
 
 
+class PoseMode(StrEnum):
+    """Where a real source's camera poses come from."""
+
+    ODOMETRY = "odometry"          # the camera's own RGB-D odometry: what a live cane has
+    GROUNDTRUTH = "groundtruth"    # the source's motion capture (evaluating the mapping)
+
+
+class SourceConfig(FrozenModel):
+    """How a real source (``tum:``, ``bag:``, ``realsense``) is read
+    (``seatcane/sources/camera.py``); ``seatcane run``'s options set these."""
+
+    poses: PoseMode = PoseMode.ODOMETRY
+    # fx, fy, cx, cy for a source that does not carry them (a TUM folder without its
+    # intrinsics.txt); None: the folder's file, else the ``tum`` section.
+    intrinsics: tuple[float, float, float, float] | None = None
+    # Frames at the recording's rate, dropped when the loop is late (a live camera's way),
+    # the detector on its worker. Off: every frame, detected inline (reproducible).
+    realtime: bool = False
+    # The camera's height above the floor at the first frame; None: the floor's distance in
+    # that frame where a floor is seen, else the source's default (the cane's mount, or a
+    # hand-held camera's ``tum.camera_height_m``).
+    camera_height_m: float | None = Field(None, gt=0)
+    # A RealSense source records what it streams to this .db3 (librealsense's recorder).
+    record_file: str | None = None
+
+
 class TumConfig(FrozenModel):
     """A TUM RGB-D folder as a source (``seatcane/sources/tum.py``): the folder does not say
     which camera took it. The defaults are the benchmark's published freiburg1 calibration
@@ -95,6 +123,10 @@ class TumConfig(FrozenModel):
     fy: float = Field(516.5, gt=0)
     ppx: float = 318.6
     ppy: float = 255.3
+    # TUM's sequences are hand-held by a standing person (the mocap puts the camera 1.3–1.6 m
+    # up) and the first frame rarely sees the floor (a desk top is the lowest plane): the
+    # height the odometry starts from, which the grid's floor estimate then refines.
+    camera_height_m: float = Field(1.4, gt=0)
 
 
 class SeatcaneConfig(FrozenModel):
@@ -116,6 +148,8 @@ class SeatcaneConfig(FrozenModel):
     session: SessionConfig = Field(default_factory=SessionConfig)
     realsense: RealSenseConfig = Field(default_factory=RealSenseConfig)
     tum: TumConfig = Field(default_factory=TumConfig)
+    source: SourceConfig = Field(default_factory=SourceConfig)
+    odometry: TrackingConfig = Field(default_factory=TrackingConfig)
 
 
 def load_config(path: Path | None = None, overrides: dict[str, Any] | None = None, *,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -63,11 +64,14 @@ def run_session(config: SeatcaneConfig, source: FrameSource, *, source_name: str
                 speaker: Speaker | None = None, haptics: HapticOutput | None = None,
                 progress: Callable[[Progress], None] | None = None,
                 record_dir: Path | None = None, viewer: Viewer | None = None,
-                observers: Sequence[Observer] = (), settle: bool = False) -> Session:
+                observers: Sequence[Observer] = (), settle: bool = False,
+                conclude: bool = False) -> Session:
     """The session on ``source`` until it is done; with ``record_dir``, every frame and
     output is recorded there (give a :func:`reproducible_config`). With ``settle``, the map
     is settled at the end (``ObjectSlam.finish``): for a report against the truth; the user
-    has no use for it once the walk is over."""
+    has no use for it once the walk is over. With ``conclude``, a source whose frames end
+    while the session scans (a recording: it cannot walk) has the seat chosen, the path
+    planned and announced from its last pose (``Session.conclude``)."""
     session = Session(config, source.intrinsics)
     limit = config.social.scan_timeout_s + config.session.navigation_timeout_s + RUN_MARGIN_S
     speaker = speaker or make_speaker(config.session.speech)
@@ -76,8 +80,11 @@ def run_session(config: SeatcaneConfig, source: FrameSource, *, source_name: str
         if record_dir is not None:
             recorder = RecordingWriter(record_dir, config, source.intrinsics, source_name)
         with blas_threads(config.session.blas_threads):
-            _loop(source, session, speaker, haptics, recorder,
-                  _with_viewer(progress, viewer, session), limit, observers)
+            last_t = _loop(source, session, speaker, haptics, recorder,
+                           _with_viewer(progress, viewer, session), limit, observers)
+            if conclude and not session.done and last_t is not None:
+                for sentence in session.conclude(last_t).say:
+                    speaker.say(sentence)
     finally:
         speaker.close()
         if recorder is not None:
@@ -102,12 +109,15 @@ def blas_threads(limit: int | None) -> contextlib.AbstractContextManager[object]
 def _loop(source: FrameSource, session: Session, speaker: Speaker,
           haptics: HapticOutput | None, recorder: RecordingWriter | None,
           progress: Callable[[Progress], None] | None, limit_s: float,
-          observers: Sequence[Observer]) -> None:
-    """Frames in, outputs out, until the session is done, the source ends or ``limit_s``."""
+          observers: Sequence[Observer]) -> float | None:
+    """Frames in, outputs out, until the session is done, the source ends or ``limit_s``;
+    the last frame's time."""
+    last_t = None
     while not session.done:
         frame = source.frame()
         if frame is None or frame.t > limit_s:
             break
+        last_t = frame.t
         if haptics is not None and not haptics.connected:
             frame = replace(frame, haptics_connected=False)
         output = session.step(frame)
@@ -117,12 +127,17 @@ def _loop(source: FrameSource, session: Session, speaker: Speaker,
             speaker.say(sentence)
         if haptics is not None:
             _play(haptics, output)
+        out_s = time.perf_counter()
+        session.log.output_wall_s.append(out_s)
+        if frame.received_s is not None:
+            session.log.latency_ms.append((out_s - frame.received_s) * 1e3)
         if recorder is not None:
             recorder.write(frame, output)
         source.apply(output, haptics is None or haptics.connected)
         if progress is not None:
             progress(Progress(frame.t, session.state, session.seats_seen(),
                               session.log.scan_coverage))
+    return last_t
 
 
 def _with_viewer(progress: Callable[[Progress], None] | None, viewer: Viewer | None,

@@ -1,5 +1,5 @@
 """The ``seatcane`` command line: one app, a thin layer over the library, one module per
-command group (``session``: demo, live, replay; ``sim``; ``slam``; ``plans``: nav, social;
+command group (``session``: demo, run, live, replay; ``sim``; ``slam``; ``plans``: nav, social;
 ``tools``: detect, models, haptics; ``study``).
 
 Errors a user can cause (a bad venue file, a missing file, a bad option) print one clear
@@ -22,6 +22,7 @@ from seatcane.cli.base import App
 app = App(add_completion=False,
           help="Perceptive robotic cane: find a socially preferred seat and get there.")
 app.command()(session.demo)
+app.command()(session.run)
 app.command()(session.live)
 app.command()(session.replay)
 app.command()(tools.detect)

@@ -195,14 +195,26 @@ class Session:
             return self._guide(t, say)
         return self._output(t, self._sequence_motors(t), say=say)
 
-    def _select(self, t: float, say: list[str]) -> SessionOutput:
+    def conclude(self, t: float) -> SessionOutput:
+        """The frames ended while scanning (a recording cannot walk): choose from the map as
+        it stands — as at the scan's time-out — then plan and announce from the last pose."""
+        say: list[str] = []
+        if self.state is not SessionState.SCANNING or self._t0 is None:
+            return self._output(t, (0.0, 0.0), say=say)
+        self.log.concluded_t = t
+        return self._select(t, say, frames_ended=True)
+
+    def _select(self, t: float, say: list[str], frames_ended: bool = False) -> SessionOutput:
         assert self._t0 is not None
         grid = self.grid()
         user = self.user_pose()
         selection = self._score(grid, user)
         seen = coverage(grid, user, self.config.social.coverage)
         self.log.scan_coverage = seen
-        decision = decide(selection, t - self._t0, seen, self.config.social)
+        elapsed = t - self._t0
+        if frames_ended:   # no more frames to scan with: what the time-out would decide
+            elapsed = max(elapsed, self.config.social.scan_timeout_s)
+        decision = decide(selection, elapsed, seen, self.config.social)
         if not decision.go:
             if decision.timed_out:
                 self._enter(SessionState.NO_SEAT, t)
@@ -210,7 +222,7 @@ class Session:
                 say.append(Message.NO_SEAT)
             return self._output(t, (0.0, 0.0), say=say)
         reachable = self._first_reachable(selection)
-        timed_out = t - self._t0 >= self.config.social.scan_timeout_s
+        timed_out = elapsed >= self.config.social.scan_timeout_s
         if reachable is None and not timed_out:
             # A seat worth going to, but no way to it through what is seen so far (a shadow
             # behind a table, a doorway not yet in view): scan on rather than give up.

@@ -67,6 +67,9 @@ class SessionFrame:
     gyro_yaw_sigma_rad: float = 0.0
     # Detections of earlier frames that a detection worker finished since the last frame.
     earlier: tuple[EarlierDetections, ...] = ()
+    # time.perf_counter() when the camera delivered the frame (a real source's): the loop
+    # measures the frame → motor command latency from it.
+    received_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -107,3 +110,9 @@ class SessionLog:
     start_t: float | None = None
     end_t: float | None = None
     scan_coverage: float = 0.0
+    # The frames ended while scanning, and the choice was made from the map then.
+    concluded_t: float | None = None
+    # The loop's: when each frame's output was out (time.perf_counter()), and the frame →
+    # motor command latency of the frames a camera stamped on arrival.
+    output_wall_s: list[float] = field(default_factory=list)
+    latency_ms: list[float] = field(default_factory=list)

@@ -2,7 +2,8 @@
 
 A source is named by a spec, ``NAME`` or ``NAME:ARGUMENT``: ``sim:VENUE`` (the simulator;
 the venue by name, generator spec or file), ``realsense[:SERIAL]`` (a D4xx on the cane),
-``recording:DIR`` (a session recording played back), ``tum:DIR`` (a TUM RGB-D folder).
+``recording:DIR`` (a session recording played back), ``tum:DIR`` (a TUM RGB-D folder),
+``bag:FILE`` (a RealSense recording, .db3 or .bag, played back by librealsense).
 Each opener is imported only when its source is opened, so a live run loads no simulator
 and ``import seatcane.sources`` loads nothing heavy; ``register_source`` adds one.
 """
@@ -48,6 +49,7 @@ _SOURCES: dict[str, str | SourceOpener] = {
     "realsense": "seatcane.sources.realsense:open_realsense",
     "recording": "seatcane.sources.recording:open_recording",
     "tum": "seatcane.sources.tum:open_tum",
+    "bag": "seatcane.sources.realsense:open_bag",
 }
 
 

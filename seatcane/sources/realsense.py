@@ -1,32 +1,47 @@
-"""The live source: a RealSense D4xx on the cane (pyrealsense2, the ``realsense`` extra).
+"""A RealSense D4xx on the cane, live or played back from a recording (pyrealsense2, the
+``realsense`` extra): ``realsense[:SERIAL]`` and ``bag:FILE``.
 
-Colour and depth at 848×480, 30 Hz, depth aligned to colour; the IMU's accelerometer levels
-the first frame (the world's z is up, its x the camera's first heading on the floor),
-Open3D RGB-D odometry between frames carries the pose on, and the gyro's rate about the
-vertical, integrated between frames, enters the factor graph as heading factors beside it
-(librealsense dropped the T265's pose stream in 2.54.1, so there is no tracking camera).
-Detections come from the configured detector (YOLOX through OpenCV DNN by default).
-Untested without a camera here: the tests cover the clear errors (no pyrealsense2, no
-camera) and the levelling; the gyro's factor is tested in ``slam``.
+Live: colour and depth at 848×480, 30 Hz, the accelerometer and gyro; ``record_file``
+(``seatcane run --source realsense --record FILE``) has librealsense record the streams to a
+``.db3`` as they come. A recording (``.db3``, rosbag2 — what librealsense 2.59 records — or a
+legacy ROS1 ``.bag``) is played through librealsense's own playback
+(``enable_device_from_file``): at the recorded rate with ``--realtime``, else every frame in
+turn. After the device is opened both are the same code: depth aligned to colour, pairs
+whose colour and depth stamps are more than half a frame apart skipped (a playback's syncer
+hands out a depth frame with the colour before it first), each depth frame used once. The
+accelerometer levels the first frame and then the tilt (``sources.camera``); the gyro's rate
+about the vertical, integrated between frames, enters the factor graph as heading factors
+(librealsense dropped the T265's pose stream in 2.54.1: there is no tracking camera).
+
+Without a camera here, the tests cover the clear errors and play back ``.db3`` files made
+from the real TUM frames (``seatcane.sources.bag_writer``).
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import time
+from collections import deque
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from seatcane.config import SeatcaneConfig
-from seatcane.session.state import EarlierDetections, SessionFrame, SessionOutput
+from seatcane.config import PoseMode, SeatcaneConfig
+from seatcane.session.state import SessionFrame, SessionOutput
 from seatcane.sources import SourceError
+from seatcane.sources.camera import ACCELEROMETER_WINDOW_S, CameraFrames, CameraStart, RawFrame
 from seatcane_common.pinhole import Intrinsics
-from semantics.worker import DetectionJob, DetectionWorker
-from slam.odometry.rgbd_odometry import RgbdOdometry
+from slam.errors import SlamError
+from slam.odometry.tracker import level_pose
 
 log = logging.getLogger(__name__)
+
+# A playback that delivers nothing for this long has ended (or its file is broken).
+PLAYBACK_WAIT_MS = 2000
+LIVE_WAIT_MS = 5000
 
 
 class CameraError(SourceError):
@@ -36,25 +51,33 @@ class CameraError(SourceError):
 def levelling_pose(accel_camera: NDArray[np.floating], height_m: float) -> NDArray[np.float64]:
     """``T_world_camera`` of the first frame from the accelerometer at rest (optical frame:
     x right, y down, z forward; at rest it reads the specific force, which points up)."""
-    up = np.array(accel_camera, dtype=np.float64)   # a copy: the caller's stays as it was
-    norm = float(np.linalg.norm(up))
+    reading = np.asarray(accel_camera, dtype=np.float64)
+    norm = float(np.linalg.norm(reading))
     if not math.isfinite(norm) or norm < 1.0:
-        raise CameraError(f"the accelerometer reads {up.tolist()}: not at rest under gravity")
-    up /= norm
-    forward = np.array([0.0, 0.0, 1.0]) - up[2] * up   # the optical axis on the floor
-    if np.linalg.norm(forward) < 1e-3:
-        raise CameraError("the camera points straight up or down: no heading to start from")
-    forward /= np.linalg.norm(forward)
-    left = np.cross(up, forward)
-    pose = np.eye(4)
-    pose[:3, :3] = np.vstack([forward, left, up])   # rows: world axes in camera coordinates
-    pose[2, 3] = height_m
-    return pose
+        raise CameraError(f"the accelerometer reads {reading.tolist()}: not at rest under "
+                          "gravity")
+    try:
+        return level_pose(reading, height_m)
+    except SlamError as exc:
+        raise CameraError(str(exc)) from None
+
+
+def _registered(depth: Any, color: Any) -> bool:
+    """Depth already in the colour camera's pixels: the same intrinsics, no extrinsic."""
+    a, b = depth.get_intrinsics(), color.get_intrinsics()
+    same = (a.width, a.height) == (b.width, b.height) and all(
+        abs(getattr(a, name) - getattr(b, name)) < 1e-6 for name in ("fx", "fy", "ppx", "ppy"))
+    try:
+        extrinsics = depth.get_extrinsics_to(color)
+    except RuntimeError:
+        return False
+    return same and np.allclose(extrinsics.rotation, np.eye(3).ravel(), atol=1e-9) \
+        and np.allclose(extrinsics.translation, 0.0, atol=1e-9)
 
 
 def _import_realsense() -> Any:
     try:
-        import pyrealsense2 as rs  # type: ignore[import-not-found, unused-ignore]
+        import pyrealsense2 as rs  # type: ignore[import-not-found, import-untyped, unused-ignore]
     except ImportError:
         raise CameraError("pyrealsense2 is not installed: pip install 'seatcane[realsense]'") \
             from None
@@ -62,138 +85,195 @@ def _import_realsense() -> Any:
 
 
 class RealSenseSource:
-    """Frames from a connected D4xx; ``apply`` does nothing (the user feels the handle)."""
+    """Frames from a D4xx, or from a recording of one; ``apply`` does nothing (the user
+    feels the handle)."""
 
-    def __init__(self, config: SeatcaneConfig, serial: str | None = None) -> None:
+    def __init__(self, config: SeatcaneConfig, serial: str | None = None,
+                 file: Path | str | None = None) -> None:
         from semantics.backends import make_detector
 
         rs = _import_realsense()
-        devices = rs.context().query_devices()
-        if len(devices) == 0:
-            raise CameraError("no RealSense camera is connected (check the USB 3 cable)")
-        self.config = config
-        camera = config.realsense
         self._rs = rs
-        self.pipeline = rs.pipeline()
+        self.config = config
+        self.file = None if file is None else Path(file)
+        camera = config.realsense
+        if self.file is None and len(rs.context().query_devices()) == 0:
+            raise CameraError("no RealSense camera is connected (check the USB 3 cable)")
         stream = rs.config()
-        if serial is not None:
-            stream.enable_device(serial)
-        stream.enable_stream(rs.stream.depth, camera.width, camera.height, rs.format.z16,
-                             camera.fps)
-        stream.enable_stream(rs.stream.color, camera.width, camera.height, rs.format.rgb8,
-                             camera.fps)
-        stream.enable_stream(rs.stream.accel)
-        stream.enable_stream(rs.stream.gyro)
+        if self.file is not None:
+            if not self.file.is_file():
+                raise SourceError(f"{self.file}: no such recording")
+            if self.file.suffix not in (".db3", ".bag"):
+                raise SourceError(f"{self.file}: a RealSense recording is a .db3 (rosbag2) or "
+                                  "a .bag (ROS1) file")
+            stream.enable_device_from_file(str(self.file), repeat_playback=False)
+            what = str(self.file)
+        else:
+            if serial is not None:
+                stream.enable_device(serial)
+            stream.enable_stream(rs.stream.depth, camera.width, camera.height, rs.format.z16,
+                                 camera.fps)
+            stream.enable_stream(rs.stream.color, camera.width, camera.height,
+                                 rs.format.rgb8, camera.fps)
+            stream.enable_stream(rs.stream.accel)
+            stream.enable_stream(rs.stream.gyro)
+            if config.source.record_file is not None:
+                stream.enable_record_to_file(config.source.record_file)
+            what = "the camera"
         # The detector first: a missing model is reported before the camera starts.
         self.detector = make_detector(config.semantics.detector,
                                       segmenter=config.semantics.segmenter)
-        self.worker: DetectionWorker | None = None
-        self._frames = 0
+        if config.source.poses is PoseMode.GROUNDTRUTH:
+            raise SourceError("a RealSense stream carries no ground truth: use --poses "
+                              "odometry")
+        self.pipeline = rs.pipeline()
         try:
             profile = self.pipeline.start(stream)
         except RuntimeError as exc:
-            raise CameraError(f"the camera would not stream: {exc}") from None
+            raise (CameraError if self.file is None else SourceError)(
+                f"{what}: would not stream: {exc}") from None
         try:
+            self.playback = None
+            if self.file is not None:
+                self.playback = profile.get_device().as_playback()
+                self.playback.set_real_time(config.source.realtime)
+            kinds = {s.stream_type() for s in profile.get_streams()}
+            for needed, name in ((rs.stream.depth, "depth"), (rs.stream.color, "colour")):
+                if needed not in kinds:
+                    raise SourceError(f"{what}: has no {name} stream")
             self.depth_scale = float(
                 profile.get_device().first_depth_sensor().get_depth_scale())
-            self.align = rs.align(rs.stream.color)
-            k = profile.get_stream(rs.stream.color).as_video_stream_profile().get_intrinsics()
+            color_stream = profile.get_stream(rs.stream.color).as_video_stream_profile()
+            depth_stream = profile.get_stream(rs.stream.depth).as_video_stream_profile()
+            k = color_stream.get_intrinsics()
+            # Depth registered to colour already (the same intrinsics, no offset: a recording
+            # of registered frames) needs no aligning, which would only resample it.
+            self.align = None if _registered(depth_stream, color_stream) \
+                else rs.align(rs.stream.color)
             self.intrinsics = Intrinsics.of(k)
-            self.odometry = RgbdOdometry(self.intrinsics, depth_scale=1.0 / self.depth_scale,
-                                         depth_max_m=camera.odometry_depth_max_m)
+            worker = config.semantics.worker
+            live_rate = worker.max_rate_hz if config.source.realtime and worker.enabled \
+                else None
+            if live_rate is not None and worker.opencv_threads is not None:
+                import cv2  # process-wide: OpenCV's pool would take the loop's core too
+
+                cv2.setNumThreads(worker.opencv_threads)
+            self.camera = CameraFrames(
+                self.intrinsics, 1.0 / self.depth_scale, PoseMode.ODOMETRY, self.detector,
+                config.odometry, config.source.camera_height_m, config.cane.mount_height_m,
+                worker_rate_hz=live_rate,
+                gyro_yaw_sigma_rad=math.radians(camera.gyro_yaw_sigma_deg))
         except BaseException:
             self.pipeline.stop()   # nobody else holds the source to close it
             raise
-        self._previous: object | None = None
-        self._pose: NDArray[np.float64] | None = None
-        self._accel: list[NDArray[np.float64]] = []
+        # (stamp s, reading): enough for the levelling at start and the window after.
+        self._accel: deque[tuple[float, NDArray[np.float64]]] = deque(
+            maxlen=max(camera.levelling_samples, 1000))
         self._gyro_t: float | None = None
         self._gyro_yaw = 0.0
-        self.t0: float | None = None
-        worker = config.semantics.worker
-        if worker.enabled:   # last: nothing after it can fail and leave its thread behind
-            if worker.opencv_threads is not None:
-                # Process-wide: OpenCV's pool on every core would take the loop's core too.
-                import cv2
+        self._last_depth: int | None = None
+        self._period_ms = 1e3 / camera.fps
+        self.frames_read = 0
+        self.skipped = 0
 
-                cv2.setNumThreads(worker.opencv_threads)
-            self.worker = DetectionWorker(self.detector, worker.max_rate_hz)
+    @property
+    def start(self) -> CameraStart | None:
+        return self.camera.start
 
-    def frame(self) -> SessionFrame:
+    @property
+    def dropped(self) -> int:
+        return self.skipped
+
+    def _motion(self, frames: Any) -> None:
         rs = self._rs
+        accel = frames.first_or_default(rs.stream.accel)
+        if accel:
+            data = accel.as_motion_frame().get_motion_data()
+            self._accel.append((accel.get_timestamp() / 1e3,
+                                np.array([data.x, data.y, data.z])))
+        gyro = frames.first_or_default(rs.stream.gyro)
+        pose = self.camera.tracker.pose
+        if gyro and pose is not None:
+            data = gyro.as_motion_frame().get_motion_data()
+            stamp = gyro.get_timestamp() / 1e3
+            if self._gyro_t is not None:
+                # The rate about the world's vertical: the camera-frame rate onto the world's
+                # z axis as seen from the camera (the pose's third row).
+                self._gyro_yaw += float(pose[2, :3] @ np.array([data.x, data.y, data.z])) \
+                    * (stamp - self._gyro_t)
+            self._gyro_t = stamp
+
+    def _up(self, t: float) -> NDArray[np.float64] | None:
+        """The accelerometer's mean over the window before ``t`` (a live start waits for
+        ``levelling_samples`` readings, the user holding still)."""
+        recent = [r for stamp, r in self._accel if t - ACCELEROMETER_WINDOW_S < stamp <= t]
+        return np.mean(recent, axis=0) if recent else None
+
+    def _wait(self) -> Any | None:
+        try:
+            return self.pipeline.wait_for_frames(
+                PLAYBACK_WAIT_MS if self.playback is not None else LIVE_WAIT_MS)
+        except RuntimeError as exc:   # unplugged, the file's end, or a broken file
+            if self.playback is not None:
+                if self.frames_read == 0:
+                    raise SourceError(f"{self.file}: no frame could be read from it ({exc})") \
+                        from None
+                return None
+            raise CameraError(f"the camera stopped streaming: {exc}") from None
+
+    def frame(self) -> SessionFrame | None:
+        depth_frame = color_frame = None
+        number = None
         while True:
-            try:
-                frames = self.align.process(self.pipeline.wait_for_frames())
-            except RuntimeError as exc:   # unplugged, or no frame within librealsense's wait
-                raise CameraError(f"the camera stopped streaming: {exc}") from None
-            accel = frames.first_or_default(rs.stream.accel)
-            if accel:
-                data = accel.as_motion_frame().get_motion_data()
-                self._accel.append(np.array([data.x, data.y, data.z]))
-            gyro = frames.first_or_default(rs.stream.gyro)
-            if gyro and self._pose is not None:
-                data = gyro.as_motion_frame().get_motion_data()
-                stamp = gyro.get_timestamp() / 1e3
-                if self._gyro_t is not None:
-                    # The rate about the world's vertical: the camera-frame rate onto the
-                    # world's z axis as seen from the camera (the pose's third row).
-                    up = self._pose[2, :3]
-                    self._gyro_yaw += float(up @ np.array([data.x, data.y, data.z])) \
-                        * (stamp - self._gyro_t)
-                self._gyro_t = stamp
+            frames = self._wait()
+            if frames is None:
+                return None
+            received = time.perf_counter()
+            self._motion(frames)
             depth_frame, color_frame = frames.get_depth_frame(), frames.get_color_frame()
             if not depth_frame or not color_frame:
                 continue
-            if self._pose is None and len(self._accel) < self.config.realsense.levelling_samples:
+            number = depth_frame.get_frame_number()
+            if number == self._last_depth:
+                continue   # a frame the playback's syncer hands out again
+            if abs(depth_frame.get_timestamp() - color_frame.get_timestamp()) \
+                    > self._period_ms / 2:
+                continue   # the colour of another moment
+            if self.camera.tracker.pose is None and self.playback is None \
+                    and len(self._accel) < self.config.realsense.levelling_samples:
                 continue   # hold still: the first pose needs gravity
             break
-        t = frames.get_timestamp() / 1e3
-        self.t0 = t if self.t0 is None else self.t0
+        self._last_depth = number
+        self.frames_read += 1
+        t = depth_frame.get_timestamp() / 1e3
+        if self.align is not None:
+            frames = self.align.process(frames)
+            depth_frame, color_frame = frames.get_depth_frame(), frames.get_color_frame()
         raw = np.asanyarray(depth_frame.get_data()).copy()
         color = np.asanyarray(color_frame.get_data()).copy()
-        current = self.odometry.frame(color, raw)
-        if self._pose is None:
-            samples = self.config.realsense.levelling_samples
-            self._pose = levelling_pose(np.mean(self._accel[-samples:], axis=0),
-                                        self.config.cane.mount_height_m)
-        elif self._previous is not None:
-            motion = self.odometry.motion(self._previous, current)
-            if motion is None:
-                log.warning("RGB-D odometry lost at t=%.2f s", t - self.t0)
-            else:
-                self._pose = self._pose @ motion
-        self._previous = current
-        depth = raw.astype(np.float32) * np.float32(self.depth_scale)
-        bgr = color[:, :, ::-1].copy()   # the backend takes BGR
-        earlier: tuple[EarlierDetections, ...] = ()
-        if self.worker is None:
-            detections = self.detector.detect(bgr)
-        else:   # the detector on its worker: this frame's detections come with a later one
-            detections = []
-            self.worker.submit(DetectionJob(self._frames, t - self.t0, bgr,
-                                            (depth, self._pose.copy())))
-            earlier = tuple(
-                EarlierDetections(self._frames - done.job.index, done.job.context[0],
-                                  self.intrinsics, done.job.context[1], done.detections,
-                                  done.job.t)
-                for done in self.worker.results())
-        self._frames += 1
+        up = self._up(t)
+        if up is not None and self.camera.tracker.pose is None:
+            levelling_pose(up, 1.0)   # a clear error when the reading is no gravity
         gyro_yaw, self._gyro_yaw = self._gyro_yaw, 0.0
-        return SessionFrame(t - self.t0, depth, self.intrinsics, self._pose.copy(), detections,
-                            gyro_yaw=gyro_yaw if self._gyro_t is not None else None,
-                            gyro_yaw_sigma_rad=math.radians(
-                                self.config.realsense.gyro_yaw_sigma_deg),
-                            earlier=earlier)
+        return self.camera.frame(RawFrame(
+            t, color, raw, up, gyro_yaw if self._gyro_t is not None else None,
+            received_s=received))
 
     def apply(self, output: SessionOutput, handle_connected: bool = True) -> None:
         del output, handle_connected
 
     def close(self) -> None:
-        if self.worker is not None:
-            self.worker.close()
+        self.camera.close()
         self.pipeline.stop()
 
 
 def open_realsense(argument: str | None, config: SeatcaneConfig) -> RealSenseSource:
     """``realsense[:SERIAL]``: the camera with that serial number (default: the only one)."""
     return RealSenseSource(config, serial=argument)
+
+
+def open_bag(argument: str | None, config: SeatcaneConfig) -> RealSenseSource:
+    """``bag:FILE``: a RealSense recording (.db3 or .bag) played back."""
+    if argument is None:
+        raise SourceError("bag: needs the file, e.g. bag:runs/cafe.db3")
+    return RealSenseSource(config, file=argument)

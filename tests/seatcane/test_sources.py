@@ -28,13 +28,16 @@ def test_a_tum_folder_gives_levelled_frames_with_real_detections() -> None:
     assert all(frame is not None for frame in frames)
     first = frames[0]
     assert first is not None
-    # The world of DESIGN.md: the first camera on its origin, facing along x, z up (the
-    # motion capture's vertical kept: the camera is held about 1.5 m up).
+    # The world of DESIGN.md: the first camera on its origin, facing along x, z up (levelled
+    # by the accelerometer), held 1.4 m up (the hand-held default: the first frame's lowest
+    # plane is the desk).
     x, y, yaw = planar_pose(first.T_world_camera)
     assert (x, y) == pytest.approx((0.0, 0.0), abs=1e-9) and yaw == pytest.approx(0.0, abs=1e-9)
-    assert 1.0 < first.T_world_camera[2, 3] < 2.0
+    assert first.T_world_camera[2, 3] == pytest.approx(1.4)
     stamps = [frame.t for frame in frames if frame is not None]
-    assert stamps[0] == 0.0 and np.allclose(np.diff(stamps), 1 / 30, atol=0.01)
+    # 30 Hz, less the colour frames the association list pairs with no depth frame.
+    gaps = np.diff(stamps)
+    assert stamps[0] == 0.0 and gaps.min() > 0.025 and gaps.max() < 0.075
     # Metric depth, and YOLOX-Nano on the real colour frames sees the chair and the person.
     valid = first.depth[first.depth > 0]
     assert first.depth.dtype == np.float32 and 0.4 < float(np.median(valid)) < 4
@@ -50,7 +53,7 @@ def test_the_session_runs_on_the_tum_folder_until_its_frames_end() -> None:
     config = load_config(overrides={"session": {"speech": False}})
     source = open_source(f"tum:{shared_data('rgbd/tum_fr1_rpy_tail')}", config)
     session = run_session(config, source, source_name="tum", speaker=TextSpeaker())
-    assert len(session.log.frame_ms) == len(source.frames) == 290
+    assert len(session.log.frame_ms) == len(source.frames) == 274   # the association list's
     assert session.state is SessionState.SCANNING
     mapped = Counter(lm.cls for lm in session.slam.live_landmarks() if lm.observations >= 20)
     assert mapped["chair"] >= 1 and mapped["person"] >= 1, mapped

@@ -1,0 +1,114 @@
+"""Benchmark: the cane's own poses on the real TUM scan, and the session at camera rate.
+
+``odometry``: the tracker the real sources use (``slam.odometry.tracker``: frame-to-keyframe
+RGB-D odometry on images decimated by 4, levelled by the accelerometer) against Open3D's
+RGB-D odometry alone at full resolution, frame to frame, its defaults (the baseline) — the
+time per frame on one core (median, p95) and the ATE of each against the motion capture
+(evo, both aligned the same way: SE(3) Umeyama, no scale), with their ratio.
+
+``realtime``: ``seatcane run --source tum:… --realtime`` on this machine — frames arrive at
+30 Hz whether the loop is ready or not, the detector on its worker — and the figures a live
+cane needs: frames processed and detections per second, frame → motor command latency
+p50/p99 (budget p99 ≤ 50 ms), the worst stall between processed frames, frames dropped.
+
+    .venv/bin/python -m experiments.bench.bench_real [odometry] [realtime] [--frames N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+TAIL = Path(__file__).resolve().parents[3] / "shared" / "data" / "rgbd" / "tum_fr1_rpy_tail"
+TUM_INTRINSICS = (517.3, 516.5, 318.6, 255.3)
+
+
+def _stats(times: list[float]) -> str:
+    return f"median {np.median(times):6.1f} ms, p95 {np.percentile(times, 95):6.1f} ms"
+
+
+def bench_odometry(frames: int | None) -> None:
+    from experiments.bench.pinning import pin_to_one_core
+    from seatcane.sources.tum import TUM_DEPTH_UNITS_PER_M, load_tum_folder
+    from seatcane_common.pinhole import Intrinsics
+    from slam.eval.trajectory import ate_se3
+    from slam.odometry.config import TrackingConfig
+    from slam.odometry.rgbd_odometry import RgbdOdometry
+    from slam.odometry.tracker import CameraTracker, level_pose
+
+    pin_to_one_core()
+    folder = load_tum_folder(TAIL)
+    tum = [f for f in folder.frames if f.T_world_camera is not None][:frames]
+    images = [f.read() for f in tum]
+    stamps = [f.t for f in tum]
+    truth = [f.T_world_camera for f in tum if f.T_world_camera is not None]
+    intrinsics = Intrinsics(640, 480, *TUM_INTRINSICS)
+
+    # Ours, as the real sources run it.
+    tracker = CameraTracker(intrinsics, TUM_DEPTH_UNITS_PER_M, TrackingConfig())
+    up = folder.up_at(stamps[0])
+    assert up is not None
+    tracker.start(level_pose(up, 1.4))
+    ours, ours_ms = [], []
+    for (rgb, raw), t in zip(images, stamps, strict=True):
+        begin = time.perf_counter()
+        ours.append(tracker.step(rgb, raw, folder.up_at(t)))
+        ours_ms.append((time.perf_counter() - begin) * 1e3)
+
+    # Open3D alone: full resolution, its default options, frame to frame.
+    baseline = RgbdOdometry(intrinsics, depth_scale=TUM_DEPTH_UNITS_PER_M)
+    pose = np.eye(4)
+    theirs, theirs_ms = [pose], []
+    previous = baseline.frame(*images[0])
+    for rgb, raw in images[1:]:
+        begin = time.perf_counter()
+        current = baseline.frame(rgb, raw)
+        motion = baseline.motion(previous, current)
+        theirs_ms.append((time.perf_counter() - begin) * 1e3)
+        pose = pose @ (motion if motion is not None else np.eye(4))
+        theirs.append(pose)
+        previous = current
+
+    ours_ate = ate_se3(stamps, ours, truth)
+    theirs_ate = ate_se3(stamps, theirs, truth)
+    print(f"TUM fr1_rpy tail, {len(tum)} frames, one core ({os.cpu_count()} on the machine)")
+    print(f"  tracker (decimated ×4, keyframes):   {_stats(ours_ms)}, ATE {ours_ate:.4f} m "
+          f"({tracker.keyframes} keyframes, {tracker.failures} failures)")
+    print(f"  Open3D RGB-D odometry, full res:     {_stats(theirs_ms)}, ATE {theirs_ate:.4f} m")
+    print(f"  ratio: ATE {ours_ate / theirs_ate:.2f}× the baseline's (budget ≤ 1.5×), time "
+          f"{np.percentile(ours_ms, 95) / np.percentile(theirs_ms, 95):.3f}× "
+          f"(p95; budget ≤ 20 ms)")
+
+
+def bench_realtime(frames: int | None) -> None:
+    from seatcane.run_source import RunOptions, realtime_figures, run_source
+
+    del frames
+    out = Path("runs/bench_realtime")
+    result = run_source(f"tum:{TAIL}", RunOptions(
+        out=out, realtime=True, intrinsics=TUM_INTRINSICS, speech=False))
+    figures = realtime_figures(result.session, result.source_stats)
+    print(f"--realtime on the TUM tail ({os.cpu_count()} cores, the loop and the detector "
+          "each on its own thread):")
+    for key, value in figures.items():
+        print(f"  {key:<28} {value}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("parts", nargs="*", default=["odometry", "realtime"],
+                        choices=["odometry", "realtime"])
+    parser.add_argument("--frames", type=int, default=None, help="the first N frames only")
+    args = parser.parse_args()
+    if "odometry" in args.parts:
+        bench_odometry(args.frames)
+    if "realtime" in args.parts:
+        bench_realtime(args.frames)
+
+
+if __name__ == "__main__":
+    main()
