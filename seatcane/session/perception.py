@@ -16,6 +16,7 @@ import numpy as np
 
 from seatcane.config import SeatcaneConfig
 from seatcane.session.state import SessionFrame
+from seatcane_common.cane import body_position
 from seatcane_common.grid import GridMap
 from seatcane_common.pinhole import PinholeLike
 from seatcane_common.planes import FloorPlane
@@ -104,10 +105,14 @@ class Perception:
 
     def grid(self) -> GridMap:
         """The occupancy grid, with the ground the user has stood on marked free (a camera on
-        a cane cannot see the floor under its user, who stands in no obstacle)."""
+        a cane cannot see the floor under its user, who stands in no obstacle): around the
+        camera and around the body behind it (the planner's start is the body, a third of a
+        metre back; a disc round the camera alone left it in no free space at a desk)."""
         if self._grid is None:
-            stood = np.array([pose[:2] for _, pose in self.poses[::STOOD_POSE_STRIDE]]
-                             + [self.pose()[:2]])
+            cane = self.config.cane
+            cameras = [pose for _, pose in self.poses[::STOOD_POSE_STRIDE]] + [self.pose()]
+            stood = np.array([pose[:2] for pose in cameras]
+                             + [body_position(pose[:2], pose[2], cane) for pose in cameras])
             self._grid = self.mapper.gridmap().stood_on(stood,
                                                         self.config.session.stood_radius_m)
         return self._grid

@@ -25,6 +25,8 @@ class GridConfig(FrozenModel):
     # out, and still catches a threshold or a cable tray.
     obstacle_min_height_m: float = Field(0.05, ge=0.0)
     obstacle_max_height_m: float = Field(1.9, gt=0.0)
+    # ... and at least this much per metre of range (0: off; it hides low things far off).
+    obstacle_height_per_m: float = Field(0.0, ge=0.0)
     # A point this far below the floor plane is a drop-off (a step down), an obstacle too;
     # 8 cm is 4σ of the depth noise at 2 m.
     drop_min_depth_m: float = Field(0.08, gt=0.0)
@@ -55,6 +57,10 @@ class GridConfig(FrozenModel):
     # Keyframe scans are kept voxel-downsampled (Open3D) for rebuilds after loop closure.
     keyframe_voxel_m: float = Field(0.03, gt=0.0)
     floor_mode: FloorMode = FloorMode.ESTIMATE
+    # Heights are taken above the floor plane each frame sees (when it sees one), not above
+    # the level floor: on the real TUM scan the pose's tilt lifted the floor 2–3.5 m away to
+    # 0.13–0.22 m, and the grid walled the user in.
+    frame_floor: bool = True
     floor_height_m: float = 0.0            # the given floor, and the first guess
     floor_search_band_m: float = Field(0.25, gt=0.0)  # RANSAC looks this far around it
     floor_ransac_distance_m: float = Field(0.02, gt=0.0)

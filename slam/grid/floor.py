@@ -33,11 +33,15 @@ class FloorEstimator:
         self.height = self.config.floor_height_m
         self.estimates = 0
         self.rejected = 0
+        # The last frame's own floor plane (unit normal up, offset: n·p + d = 0), when one was
+        # fitted and accepted; None for a frame that showed no floor.
+        self.frame_plane: tuple[NDArray[np.float64], float] | None = None
         self._rng = np.random.default_rng(seed)
 
     def update(self, points: NDArray[np.float32]) -> float:
         """Refine the floor from a frame's world points; return the height to use."""
         cfg = self.config
+        self.frame_plane = None
         if cfg.floor_mode is FloorMode.GIVEN:
             return self.height
         band = np.abs(points[:, 2] - self.height) < cfg.floor_search_band_m
@@ -59,8 +63,18 @@ class FloorEstimator:
             self.rejected += 1
             logger.debug("floor candidate rejected: tilt %.1f°, %d inliers", tilt, inlier_count)
             return self.height
+        normal = np.array([a, b, c], dtype=np.float64)
+        scale = float(np.linalg.norm(normal)) * (1.0 if c > 0 else -1.0)
+        self.frame_plane = (normal / scale, float(fitted[0][3]) / scale)
         height = float(np.median(candidates[inliers, 2]))
         weight = 1.0 if self.estimates == 0 else cfg.floor_smoothing
         self.height = (1.0 - weight) * self.height + weight * height
         self.estimates += 1
         return self.height
+
+
+def heights_above(points: NDArray[np.floating], plane: tuple[NDArray[np.float64], float]
+                  ) -> NDArray[np.float64]:
+    """Each point's height above ``plane`` (unit normal up, offset)."""
+    normal, offset = plane
+    return np.asarray(points, dtype=np.float64) @ normal + offset

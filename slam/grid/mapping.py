@@ -21,7 +21,7 @@ from seatcane_common.pinhole import PinholeLike
 from slam.errors import SlamError
 from slam.grid.config import GridConfig
 from slam.grid.depth_cloud import InputStats, depth_to_world, valid_pose
-from slam.grid.floor import FloorEstimator
+from slam.grid.floor import FloorEstimator, heights_above
 from slam.grid.occupancy import ClassifiedScan, OccupancyGrid, ScanStats, classify
 
 logger = logging.getLogger(__name__)
@@ -87,7 +87,14 @@ class GridMapper:
             return StepResult(False, self.floor.height)
         pose = np.asarray(T_world_camera, dtype=np.float64)
         floor_z = self.floor.update(points)
-        stats = self.grid.integrate(classify(points, pose[:2, 3], floor_z, self.config,
+        classified = points
+        if self.config.frame_floor and self.floor.frame_plane is not None:
+            # Heights above the floor this frame sees, not above the map's level floor: a
+            # degree of the pose's tilt (gravity's error, a mocap's calibration) would lift
+            # the far floor into the obstacle band.
+            classified = points.copy()
+            classified[:, 2] = floor_z + heights_above(points, self.floor.frame_plane)
+        stats = self.grid.integrate(classify(classified, pose[:2, 3], floor_z, self.config,
                                              camera_z=float(pose[2, 3])))
         if keyframe is not None:
             self._keep(keyframe, points, pose)

@@ -66,10 +66,18 @@ def classify(points: NDArray[np.floating], camera_xy: NDArray[np.floating], floo
              config: GridConfig, camera_z: float | None = None) -> ClassifiedScan:
     """Split world points by height above the floor (``camera_z``: the camera's world z)."""
     height = points[:, 2] - floor_z
-    obstacle = (height >= config.obstacle_min_height_m) & (height <= config.obstacle_max_height_m)
+    # Far floor reads higher than near floor (the depth's error grows with range, and a
+    # degree of tilt is 5 cm at 3 m): an obstacle must stand clear of that error there.
+    lowest = np.float64(config.obstacle_min_height_m)
+    if config.obstacle_height_per_m > 0:
+        reach_xy = np.hypot(points[:, 0] - float(np.ravel(camera_xy)[0]),
+                            points[:, 1] - float(np.ravel(camera_xy)[1]))
+        lowest = np.maximum(lowest, config.obstacle_height_per_m * reach_xy)
+    obstacle = (height >= lowest) & (height <= config.obstacle_max_height_m)
     drop = height <= -config.drop_min_depth_m
-    # Between the floor band and a clear drop lies what is neither (a pit's rim, noise): it
-    # proves nothing, so it is ignored rather than called floor.
+    # Between the floor band and a clear drop lies what is neither (a pit's rim, noise, far
+    # points under the ranged threshold): it proves nothing, so it is ignored rather than
+    # called floor.
     floor = (height > -config.floor_tolerance_m) & (height < config.obstacle_min_height_m)
     hits = obstacle | drop
     xy = np.asarray(points[:, :2], dtype=np.float64)

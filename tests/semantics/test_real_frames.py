@@ -23,7 +23,7 @@ import pytest
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from seatcane.sources.tum import load_tum_folder
+from seatcane.sources.tum import TUM_DEPTH_UNITS_PER_M, load_tum_folder
 from seatcane_common.pinhole import Intrinsics
 from seatcane_common.planes import FloorPlane
 from semantics.backends import make_detector
@@ -126,9 +126,11 @@ def _tum() -> list[tuple[str, NDArray[np.float64]]]:
     folder = load_tum_folder(shared_data("rgbd/tum_fr1_rpy_tail"))
     detector = make_detector(segmenter=SEGMENTER)
     found = []
-    # Every third frame (97 of 290, 10 a second): the test's time, not its result.
+    # Every third frame (92 of the association list's 274, 10 a second): the test's time,
+    # not its result.
     for frame in folder.frames[::3]:
-        rgb, depth = frame.read()
+        rgb, raw = frame.read()
+        depth = (raw / TUM_DEPTH_UNITS_PER_M).astype(np.float32)
         assert frame.T_world_camera is not None
         floor = FloorPlane.from_pose(frame.T_world_camera)
         for index, detection in enumerate(detector.detect(np.ascontiguousarray(rgb[:, :, ::-1]))):
