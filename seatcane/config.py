@@ -103,6 +103,9 @@ class SourceConfig(FrozenModel):
     # Frames at the recording's rate, dropped when the loop is late (a live camera's way),
     # the detector on its worker. Off: every frame, detected inline (reproducible).
     realtime: bool = False
+    # With ``realtime``, a folder of image files is decoded before it plays when its frames
+    # fit in this much memory (a camera does not decode PNGs; see ``sources.tum``).
+    realtime_preload_mb: float = Field(1024.0, ge=0)
     # The camera's height above the floor at the first frame; None: the floor's distance in
     # that frame where a floor is seen, else the source's default (the cane's mount, or a
     # hand-held camera's ``tum.camera_height_m``).

@@ -224,6 +224,11 @@ def realtime_figures(session: Session, stats: SourceStats) -> dict[str, Any]:
     wall = np.asarray(session.log.output_wall_s)
     latency = np.asarray(session.log.latency_ms)
     span = float(wall[-1] - wall[0]) if len(wall) >= 2 else math.nan
+    # A stall: how much longer than the recording's own spacing of two frames the loop took
+    # between their outputs (the recording has gaps of its own: a frame with no depth).
+    stamps = np.asarray([t for t, _ in session.log.poses][:len(wall)])
+    stall = np.diff(wall) - np.diff(stamps) if len(wall) >= 2 and len(stamps) == len(wall) \
+        else np.diff(wall)
     return {
         "frames_processed": len(wall),
         "frames_dropped": stats.dropped,
@@ -232,7 +237,7 @@ def realtime_figures(session: Session, stats: SourceStats) -> dict[str, Any]:
         "latency_p50_ms": round(float(np.percentile(latency, 50)), 1) if len(latency) else None,
         "latency_p99_ms": round(float(np.percentile(latency, 99)), 1) if len(latency) else None,
         "latency_max_ms": round(float(latency.max()), 1) if len(latency) else None,
-        "worst_stall_ms": round(float(np.diff(wall).max()) * 1e3, 1) if len(wall) >= 2
+        "worst_stall_ms": round(max(0.0, float(stall.max())) * 1e3, 1) if len(wall) >= 2
         else None,
     }
 

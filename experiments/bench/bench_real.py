@@ -84,18 +84,28 @@ def bench_odometry(frames: int | None) -> None:
           f"(p95; budget ≤ 20 ms)")
 
 
-def bench_realtime(frames: int | None) -> None:
+def bench_realtime(frames: int | None, repeats: int) -> None:
     from seatcane.run_source import RunOptions, realtime_figures, run_source
 
     del frames
-    out = Path("runs/bench_realtime")
-    result = run_source(f"tum:{TAIL}", RunOptions(
-        out=out, realtime=True, intrinsics=TUM_INTRINSICS, speech=False))
-    figures = realtime_figures(result.session, result.source_stats)
-    print(f"--realtime on the TUM tail ({os.cpu_count()} cores, the loop and the detector "
-          "each on its own thread):")
-    for key, value in figures.items():
-        print(f"  {key:<28} {value}")
+    runs = []
+    for repeat in range(repeats):
+        result = run_source(f"tum:{TAIL}", RunOptions(
+            out=Path("runs/bench_realtime") / str(repeat), realtime=True,
+            intrinsics=TUM_INTRINSICS, speech=False, baseline_odometry=False))
+        runs.append(realtime_figures(result.session, result.source_stats))
+    print(f"--realtime on the TUM tail ({os.cpu_count()} cores; the loop and the detector "
+          f"each on its own thread), {repeats} runs:")
+    keys = [k for k in runs[0] if k != "frames_processed"]
+    print(f"  {'':<20}" + "".join(f"{'run ' + str(i + 1):>10}" for i in range(repeats))
+          + f"{'median':>10}")
+    for key in ["frames_processed", *keys]:
+        values = [run[key] for run in runs]
+        numeric = [v for v in values if v is not None]
+        median = float(np.median(numeric)) if numeric else float("nan")
+        print(f"  {key:<20}" + "".join(f"{v:>10}" for v in values) + f"{median:>10.1f}")
+    print("  budgets (DESIGN.md): the camera's rate kept (drops, never queues), detections "
+          "≥ 5 Hz, latency p99 ≤ 50 ms")
 
 
 def main() -> None:
@@ -103,11 +113,12 @@ def main() -> None:
     parser.add_argument("parts", nargs="*", default=["odometry", "realtime"],
                         choices=["odometry", "realtime"])
     parser.add_argument("--frames", type=int, default=None, help="the first N frames only")
+    parser.add_argument("--repeats", type=int, default=3, help="realtime runs")
     args = parser.parse_args()
     if "odometry" in args.parts:
         bench_odometry(args.frames)
     if "realtime" in args.parts:
-        bench_realtime(args.frames)
+        bench_realtime(args.frames, args.repeats)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
-"""``seatcane detect`` and ``seatcane haptics``: the detector on images, and the handle."""
+"""``seatcane detect``, ``models``, ``tum-to-db3`` and ``haptics``: the detector on images,
+the model files, a TUM folder as a RealSense recording, and the handle."""
 
 from __future__ import annotations
 
@@ -84,6 +85,26 @@ def detect(
                        f"mask {row['mask_pixels']} ({row['mask']}){where}")
     if json_out is not None:
         json_out.write_text(json.dumps(results, indent=2))
+
+
+def tum_to_db3(
+    folder: Annotated[Path, typer.Argument(help="A TUM RGB-D folder.")],
+    file: Annotated[Path, typer.Argument(help="The .db3 to write.")],
+    intrinsics: Annotated[str | None, typer.Option(
+        help="fx,fy,cx,cy or a file 'fx fy cx cy' (default: the folder's intrinsics.txt, "
+        "else freiburg1's).")] = None,
+    frames: Annotated[int | None, typer.Option(help="The first N frames only.")] = None,
+) -> None:
+    """Write a TUM folder as a RealSense recording (librealsense's software device and
+    recorder): play it with seatcane run --source bag:FILE."""
+    from seatcane.sources.bag_writer import tum_to_db3 as write
+    from seatcane.sources.tum import intrinsics_option
+
+    if frames is not None and frames < 1:
+        raise SeatcaneError(f"--frames must be at least 1, got {frames}")
+    written = write(folder, file, None if intrinsics is None else intrinsics_option(intrinsics),
+                    frames)
+    typer.echo(f"Wrote {file} ({written} frames)")
 
 
 def models(config: ConfigOption = None) -> None:

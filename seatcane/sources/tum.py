@@ -21,7 +21,7 @@ detector's on the colour image.
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -280,7 +280,7 @@ class TumSource:
 
             if worker.opencv_threads is not None:
                 cv2.setNumThreads(worker.opencv_threads)
-            self.paced = PacedFrames(self._raw_frames)
+            self.paced = PacedFrames(self._camera_frames(source.realtime_preload_mb))
         self._iterator = self._raw_frames()
 
     @staticmethod
@@ -297,6 +297,22 @@ class TumSource:
     @property
     def dropped(self) -> int:
         return 0 if self.paced is None else self.paced.dropped
+
+    def _camera_frames(self, preload_mb: float) -> Callable[[], Iterator[RawFrame]]:
+        """What the paced reader plays. A camera hands over frames it has not had to
+        decode: PNG decoding (about 10 ms a frame pair here, a third of a core at 30 Hz) is
+        the folder's cost, not the cane's, and beside the loop and the detector on two cores
+        it doubled the loop's frame time. So the frames are decoded before the clock starts
+        when they fit in ``preload_mb``; a longer folder is decoded as it plays (logged)."""
+        width, height = int(self.intrinsics.width), int(self.intrinsics.height)
+        size_mb = len(self.frames) * width * height * 5 / 1e6   # RGB + 16-bit depth
+        if size_mb > preload_mb:
+            log.warning("%s: %.0f MB of frames, more than source.realtime_preload_mb (%.0f): "
+                        "decoded as they play, beside the loop", self.folder.path, size_mb,
+                        preload_mb)
+            return self._raw_frames
+        frames = list(self._raw_frames())
+        return lambda: iter(frames)
 
     def _raw_frames(self) -> Iterator[RawFrame]:
         for tum in self.frames:

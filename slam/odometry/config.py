@@ -5,6 +5,7 @@ from __future__ import annotations
 from pydantic import Field
 
 from seatcane_common.config_base import FrozenModel
+from slam.odometry.method import OdometryMethod
 
 
 class TrackingConfig(FrozenModel):
@@ -14,6 +15,7 @@ class TrackingConfig(FrozenModel):
     # 640×480 → 160×120: 12–16 ms a frame instead of ~300 ms, no less accurate.
     decimation: int = Field(4, ge=1, le=16)
     iterations: tuple[int, ...] = (10, 5)
+    method: OdometryMethod = OdometryMethod.HYBRID
     depth_max_m: float = Field(4.0, gt=0)
     # Corresponding points further apart in depth than this are not the same surface: at
     # 160×120 a pixel spans 4× the original, so the tolerance is looser than Open3D's 3 cm.

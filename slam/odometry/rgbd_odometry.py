@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from seatcane_common.open3d_loader import o3d
 from seatcane_common.pinhole import Intrinsics, PinholeLike
 from slam.errors import SlamError
+from slam.odometry.method import OdometryMethod
 
 # Open3D's own defaults: full resolution, three pyramid levels.
 FULL_ITERATIONS = (20, 10, 5)
@@ -37,7 +38,8 @@ class RgbdOdometry:
     def __init__(self, intrinsics: PinholeLike, depth_scale: float = 1000.0,
                  depth_max_m: float = 4.0, *, decimation: int = 1,
                  iterations: Sequence[int] = FULL_ITERATIONS,
-                 depth_diff_max_m: float = 0.03) -> None:
+                 depth_diff_max_m: float = 0.03,
+                 method: OdometryMethod = OdometryMethod.HYBRID) -> None:
         if decimation < 1:
             raise SlamError(f"the decimation must be at least 1, got {decimation}")
         if not iterations or min(iterations) < 1:
@@ -53,6 +55,14 @@ class RgbdOdometry:
         self.option = o3d.pipelines.odometry.OdometryOption(
             o3d.utility.IntVector(list(iterations)), depth_diff_max_m, 0.0, depth_max_m)
         self.jacobian = o3d.pipelines.odometry.RGBDOdometryJacobianFromHybridTerm()
+        self.method = method
+        tensor = o3d.t.pipelines.odometry
+        self._camera_matrix = o3d.core.Tensor(
+            [[small.fx, 0.0, small.ppx], [0.0, small.fy, small.ppy], [0.0, 0.0, 1.0]],
+            o3d.core.Dtype.Float64)
+        self._criteria = [tensor.OdometryConvergenceCriteria(int(n)) for n in iterations]
+        # Depth outliers beyond depth_diff_max_m; a Huber delta under that truncation.
+        self._loss = tensor.OdometryLossParams(depth_diff_max_m, depth_diff_max_m / 2, 0.1)
 
     def frame(self, color: NDArray[np.uint8], depth: NDArray[np.uint16]) -> object:
         """The frame as the odometry compares it (colour RGB, depth in raw units)."""
@@ -69,6 +79,10 @@ class RgbdOdometry:
                                           interpolation=cv2.INTER_AREA), dtype=np.uint8)
             # Depth sampled, not averaged: an average across an edge is a depth nothing has.
             depth = depth[k // 2:height * k:k, k // 2:width * k:k]
+        if self.method is OdometryMethod.POINT_TO_PLANE:
+            return o3d.t.geometry.RGBDImage(
+                o3d.t.geometry.Image(np.ascontiguousarray(color)),
+                o3d.t.geometry.Image(np.ascontiguousarray(depth)))
         return o3d.geometry.RGBDImage.create_from_color_and_depth(
             o3d.geometry.Image(np.ascontiguousarray(color)),
             o3d.geometry.Image(np.ascontiguousarray(depth)), depth_scale=self.depth_scale,
@@ -79,6 +93,15 @@ class RgbdOdometry:
         """T_source_target (target's camera in source's frame, optical), or None when the
         odometry does not converge. ``guess`` is a T_source_target too."""
         initial = np.eye(4) if guess is None else np.linalg.inv(guess)
+        if self.method is OdometryMethod.POINT_TO_PLANE:
+            tensor = o3d.t.pipelines.odometry
+            result = tensor.rgbd_odometry_multi_scale(
+                source, target, self._camera_matrix, o3d.core.Tensor(initial),
+                self.depth_scale, self.depth_max_m, self._criteria,
+                tensor.Method.PointToPlane, self._loss)
+            if not np.isfinite(result.fitness) or result.fitness <= 0:
+                return None
+            return np.asarray(np.linalg.inv(result.transformation.numpy()), dtype=np.float64)
         ok, transform, _ = o3d.pipelines.odometry.compute_rgbd_odometry(
             source, target, self.intrinsic, initial, self.jacobian, self.option)
         if not ok:

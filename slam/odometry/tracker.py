@@ -90,7 +90,7 @@ class CameraTracker:
         self.odometry = RgbdOdometry(intrinsics, depth_scale=depth_units_per_m,
                                      depth_max_m=c.depth_max_m, decimation=c.decimation,
                                      iterations=c.iterations,
-                                     depth_diff_max_m=c.depth_diff_max_m)
+                                     depth_diff_max_m=c.depth_diff_max_m, method=c.method)
         self.pose: NDArray[np.float64] | None = None
         self.failures = 0       # frames the odometry did not converge on
         self.keyframes = 0

@@ -11,7 +11,6 @@ import pytest
 from typer.testing import CliRunner
 
 from seatcane.cli import app
-from seatcane.sources.bag_writer import tum_to_db3
 from tests.seatcane.tum_folders import tum_subset
 
 runner = CliRunner()
@@ -65,7 +64,11 @@ def test_ground_truth_poses_and_a_db3_of_the_same_frames_run_too(small_tum: Path
     assert report["ground_truth"]["ate_m"] == 0.0
     assert "open3d_full_resolution_ate_m" not in report["ground_truth"]
     recording = tmp_path / "tail.db3"
-    tum_to_db3(small_tum, recording)
+    result = runner.invoke(app, ["tum-to-db3", str(small_tum), str(recording), "--intrinsics",
+                                 INTRINSICS])
+    assert result.exit_code == 0 and f"({FRAMES} frames)" in result.output, result.output
+    result = runner.invoke(app, ["tum-to-db3", str(small_tum), str(recording), "--frames", "0"])
+    assert result.exit_code == 2 and "--frames must be at least 1" in result.output
     out = tmp_path / "bag"
     result = runner.invoke(app, ["run", "--source", f"bag:{recording}", "--camera-height",
                                  "1.4", "--out", str(out), "--no-speech"])
@@ -136,3 +139,39 @@ def test_a_folder_without_ground_truth_runs_on_odometry_and_refuses_groundtruth(
                                  "--no-speech"])
     assert result.exit_code == 0, result.output
     assert json.loads((out / "run.json").read_text())["ground_truth"] is None
+
+
+def test_realtime_plays_at_the_recordings_rate_and_reports_the_loops_figures(
+        small_tum: Path, tmp_path: Path) -> None:
+    out = tmp_path / "realtime"
+    result = runner.invoke(app, ["run", "--source", f"tum:{small_tum}", "--intrinsics",
+                                 INTRINSICS, "--realtime", "--out", str(out), "--no-speech",
+                                 "--no-baseline"])
+    assert result.exit_code == 0, result.output
+    report = json.loads((out / "run.json").read_text())
+    figures = report["realtime"]
+    assert report["source"]["realtime"] is True
+    assert figures["frames_processed"] + figures["frames_dropped"] == FRAMES
+    assert figures["frames_processed"] == report["source"]["frames_used"]
+    for key in ("frames_per_s", "detections_per_s", "latency_p50_ms", "latency_p99_ms",
+                "worst_stall_ms"):
+        assert figures[key] is not None and figures[key] >= 0, key
+    # The frames came at 30 Hz (less the list's gaps): not faster than the recording.
+    assert figures["frames_per_s"] <= 31
+    assert "realtime:" in result.output
+    config = (out / "config.yaml").read_text()
+    assert "realtime: true" in config
+
+
+def test_record_is_for_a_camera_and_a_db3(tmp_path: Path) -> None:
+    from seatcane.config import load_config
+    from seatcane.run_source import RunOptions, configured
+    from seatcane.sources import SourceError
+
+    settings = configured(load_config(), "realsense",
+                          RunOptions(out=tmp_path, record=tmp_path / "cafe.db3"))
+    assert settings.source.record_file == str(tmp_path / "cafe.db3")
+    assert settings.source.realtime is True     # a live camera waits for nobody
+    with pytest.raises(SourceError, match=r"records to \.db3"):
+        configured(load_config(), "realsense", RunOptions(out=tmp_path,
+                                                          record=tmp_path / "cafe.bag"))
