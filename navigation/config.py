@@ -32,6 +32,11 @@ class NavConfig(FrozenModel):
     # there, touches the seat; guidance declares arrival within it. (The cane's full reach,
     # hand to tip, is ``seatcane_common.cane.CaneGeometry.tip_reach_m``.)
     seat_reach_m: float = Field(0.6, gt=0.0)
+    # Where no approach point lies that close (a chair tucked in between a desk's end and a
+    # seated person, as in the real TUM office), one within this of the seat's edge: the
+    # user stops there and the cane, swept, finds the seat (the cane's reach, hand to tip,
+    # ``CaneGeometry.tip_reach_m``). None: such a seat has no path.
+    cane_reach_m: float | None = Field(1.1, gt=0.0)
     waypoint_radius_m: float = Field(0.3, gt=0.0)   # a waypoint is reached within this
     off_path_m: float = Field(0.6, gt=0.0)          # farther off the path: replan
     # The time to go assumes a guided gait (PERF.md 6a); the user's own speed is unknown.

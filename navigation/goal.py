@@ -25,9 +25,12 @@ _FRONT_HALF_ANGLE = math.radians(60.0)
 
 
 def approach_candidates(cspace: ConfigurationSpace, seat: Point, seat_radius: float,
-                        user: Point, reach: float, seat_yaw: float | None = None
-                        ) -> list[Point]:
-    """Free approach points, best first, that the user can reach from where they stand."""
+                        user: Point, reach: float, seat_yaw: float | None = None,
+                        clear_beyond_m: float | None = None) -> list[Point]:
+    """Free approach points, best first, that the user can reach from where they stand.
+    With ``clear_beyond_m``, a point counts only if nothing mapped occupied lies between it
+    and the seat farther than that from the seat's centre (a cane reaches the seat, not
+    through a partition; nearer, the cells are the seat's own)."""
     seat = np.asarray(seat, dtype=np.float64)[:2]
     user = np.asarray(user, dtype=np.float64)[:2]
     component = cspace.component_of(*user)
@@ -45,6 +48,9 @@ def approach_candidates(cspace: ConfigurationSpace, seat: Point, seat_radius: fl
                 rows, cols = cspace.grid.cells(point[None, :])
                 if not component[rows[0], cols[0]]:
                     break
+            if clear_beyond_m is not None and not _reach_clear(cspace, seat, direction,
+                                                                 clear_beyond_m, distance):
+                break
             if seat_yaw is not None:
                 off_front = abs(math.remainder(angle - seat_yaw, 2 * math.pi))
                 # Front candidates first (by how square they face the seat), then the rest.
@@ -55,3 +61,15 @@ def approach_candidates(cspace: ConfigurationSpace, seat: Point, seat_radius: fl
             break
     found.sort(key=lambda item: item[0])
     return [point for _, point in found]
+
+
+def _reach_clear(cspace: ConfigurationSpace, seat: Point, direction: Point, from_m: float,
+                 to_m: float) -> bool:
+    """No occupied cell on the ray from the seat between ``from_m`` and ``to_m``."""
+    from seatcane_common.grid import CellState
+
+    step = cspace.grid.resolution / 2
+    if to_m <= from_m:
+        return True
+    samples = seat + np.arange(from_m, to_m, step)[:, None] * direction
+    return not bool(np.any(cspace.grid.state_at(samples) == CellState.OCCUPIED))

@@ -51,13 +51,17 @@ class Guidance:
     """Follows a pruned path to a seat; one :meth:`update` per guidance tick."""
 
     def __init__(self, waypoints: list[Point], seat: Point, seat_radius: float,
-                 config: NavConfig | None = None) -> None:
+                 config: NavConfig | None = None, cane_approach: bool = False) -> None:
         if len(waypoints) < 2:
             raise ValueError("a path needs at least a start and a goal")
         self.waypoints = [np.asarray(w, dtype=np.float64) for w in waypoints]
         self.seat = np.asarray(seat, dtype=np.float64)[:2]
         self.seat_radius = seat_radius
         self.config = config or NavConfig()
+        # Arrival within the arm's reach of the seat's edge; for a plan that had to stop
+        # farther off (``SeatPlan.cane_approach``), also at the path's end, where the cane
+        # reaches the seat.
+        self.cane_approach = cane_approach
         self.index = 1
 
     def update(self, pose: tuple[float, float, float],
@@ -72,7 +76,8 @@ class Guidance:
             reached = True
         target = self.waypoints[self.index]
         arrived = float(np.linalg.norm(self.seat - position)) - self.seat_radius <= \
-            cfg.seat_reach_m
+            cfg.seat_reach_m or (self.cane_approach and self.index == last and float(
+                np.linalg.norm(self.waypoints[-1] - position)) <= cfg.waypoint_radius_m)
         remaining = float(np.linalg.norm(target - position)) + sum(
             float(np.linalg.norm(b - a))
             for a, b in zip(self.waypoints[self.index:-1], self.waypoints[self.index + 1:],

@@ -25,6 +25,9 @@ class SeatPlan:
     goal: tuple[float, float]     # the approach point (or the point asked for)
     overview: str                 # the sentence to say; empty when no path was found
     cspace: ConfigurationSpace
+    # No spot within the arm's reach of the seat was free: the walk ends at ``goal``, within
+    # the cane's reach, and the cane finds the seat (guidance declares arrival there).
+    cane_approach: bool = False
 
 
 def plan_to_seat(grid: GridMap, start: tuple[float, float, float], seat: tuple[float, float],
@@ -34,12 +37,23 @@ def plan_to_seat(grid: GridMap, start: tuple[float, float, float], seat: tuple[f
     ``seat_radius`` (in front of it when ``seat_yaw`` is known)."""
     cspace = ConfigurationSpace(grid, config.body_radius_m, config.unknown_is_obstacle)
     start_xy = np.array(start[:2])
-    candidates = approach_candidates(cspace, np.array(seat), seat_radius, start_xy,
-                                     config.seat_reach_m, seat_yaw)
+    reach = config.seat_reach_m
+    candidates = approach_candidates(cspace, np.array(seat), seat_radius, start_xy, reach,
+                                     seat_yaw)
+    if not candidates and config.cane_reach_m is not None \
+            and config.cane_reach_m > config.seat_reach_m:
+        reach = config.cane_reach_m
+        # The cane must reach the seat from there: nothing occupied in between, past the
+        # arm's reach (nearer, the occupied cells are the seat's own).
+        candidates = approach_candidates(cspace, np.array(seat), seat_radius, start_xy, reach,
+                                         seat_yaw,
+                                         clear_beyond_m=seat_radius + config.seat_reach_m / 2)
     if not candidates:
         return SeatPlan(PlanResult(False, NoPathReason.GOAL_ENCLOSED), seat, "", cspace)
     target = candidates[0]
-    return _plan(cspace, start, target, seat, seat_class, config)
+    plan = _plan(cspace, start, target, seat, seat_class, config)
+    plan.cane_approach = reach > config.seat_reach_m
+    return plan
 
 
 def plan_to_point(grid: GridMap, start: tuple[float, float, float], goal: tuple[float, float],

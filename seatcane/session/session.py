@@ -252,7 +252,8 @@ class Session:
         self.log.unpruned = [np.asarray(w) for w in plan.raw]
         self.log.tree = list(plan.tree)
         self.guidance = Guidance(plan.waypoints, landmark.mean,
-                                 self.config.session.seat_radius_m, self.config.navigation)
+                                 self.config.session.seat_radius_m, self.config.navigation,
+                                 cane_approach=path.plan.cane_approach)
 
     def _first_reachable(self, selection: Selection) -> tuple[Landmark, SeatPath] | None:
         """The best available seat that has a path from the user, with that path."""

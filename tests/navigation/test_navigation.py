@@ -186,3 +186,41 @@ def test_overview_sentences() -> None:
         "Couch found about 1 meter away in the 12 o'clock direction, with obstacles in the path"
     assert overview_sentence("chair", (0.0, 0.0, 0.0), (0.1, 0.0), False).startswith(
         "Chair found about 1 meter away")  # never "0 meters"
+
+
+def _tucked_in(partition: bool) -> GridMap:
+    """A seat at (3, 3) at the end of a corridor 0.6 m wide running 1.1 m west from it (a
+    chair between a desk's end and a seated person): a body 0.7 m across stops where the
+    corridor opens, 1.05 m from the seat's edge. Optionally a partition across it."""
+    states = np.zeros((120, 120), dtype=np.int8)          # 6 m × 6 m at 5 cm
+    yy, xx = np.mgrid[0:120, 0:120]
+    x, y = (xx + 0.5) * 0.05, (yy + 0.5) * 0.05
+    states[(np.abs(y - 3.0) >= 0.3) & (np.abs(y - 3.0) < 1.0) & (x > 1.9) & (x < 4.0)] = \
+        CellState.OCCUPIED                                  # the corridor's sides
+    states[(x > 3.3) & (x < 4.0) & (np.abs(y - 3.0) < 1.0)] = CellState.OCCUPIED  # its end
+    states[np.hypot(x - 3.0, y - 3.0) < 0.3] = CellState.OCCUPIED    # the seat
+    if partition:
+        states[(np.abs(x - 2.25) < 0.05) & (np.abs(y - 3.0) < 0.3)] = CellState.OCCUPIED
+    return GridMap(states, 0.05, (0.0, 0.0))
+
+
+def test_a_tucked_in_seat_is_approached_to_within_the_canes_reach() -> None:
+    from navigation.plan import plan_to_seat
+
+    config = CONFIG.model_copy(update={"body_radius_m": 0.35})
+    start = (0.6, 3.0, 0.0)
+    plan = plan_to_seat(_tucked_in(False), start, (3.0, 3.0), 0.4, "chair", config)
+    # No spot for the body within the arm's 0.6 m of the seat's edge: one within the cane's.
+    assert plan.plan.found and plan.cane_approach
+    gap = math.dist(plan.goal, (3.0, 3.0)) - 0.4
+    assert config.seat_reach_m < gap <= config.cane_reach_m + 1e-9
+    guidance = Guidance(plan.plan.waypoints, np.array([3.0, 3.0]), 0.4, config,
+                        cane_approach=plan.cane_approach)
+    assert not guidance.update((1.0, 3.0, 0.0)).arrived     # on the way
+    assert guidance.update((plan.goal[0], plan.goal[1], 0.0)).arrived   # at the path's end
+    # Without the fallback there is none; nor through a partition the cane cannot pass.
+    none = plan_to_seat(_tucked_in(False), start, (3.0, 3.0), 0.4, "chair",
+                        config.model_copy(update={"cane_reach_m": None}))
+    assert none.plan.reason is NoPathReason.GOAL_ENCLOSED
+    walled = plan_to_seat(_tucked_in(True), start, (3.0, 3.0), 0.4, "chair", config)
+    assert walled.plan.reason is NoPathReason.GOAL_ENCLOSED
