@@ -3,8 +3,8 @@
 
 librealsense's software device stands in for the camera: a depth sensor (z16, its
 ``depth_units`` the frames' scale), a colour sensor (rgb8) and a motion module (the
-accelerometer, one reading per frame: gravity's up in the optical frame times g, as a D4xx
-reads at rest), every stream with the same intrinsics (the frames are registered already)
+accelerometer's own readings in the optical frame, or one reading per frame: gravity's up
+times g, as a D4xx reads at rest), every stream with the same intrinsics (the frames are registered already)
 and identity extrinsics; ``rs.recorder`` writes what is pushed (STACK_NOTES.md §7). Pushing
 waits a moment after the sensors start, or the recorder misses the first frames.
 """
@@ -143,6 +143,7 @@ def tum_to_db3(folder: Path | str, path: Path, intrinsics: tuple[float, float, f
             color, depth = frame.read()
             yield RawFrame(frame.t, color, depth, tum.up_at(frame.t))
 
-    # One reading per frame, the folder's own average at it: librealsense's playback hands
-    # out one motion frame per frameset, so the raw 500 Hz readings would mostly be lost.
-    return write_db3(raw_frames(), camera, 1.0 / TUM_DEPTH_UNITS_PER_M, path)
+    # The accelerometer's own readings (about 500 a second), as a D4xx records its IMU: the
+    # source averages them over the window before each frame, as the folder's reader does.
+    return write_db3(raw_frames(), camera, 1.0 / TUM_DEPTH_UNITS_PER_M, path,
+                     accelerometer=tum.accelerometer)

@@ -2,16 +2,19 @@
 ``realsense`` extra): ``realsense[:SERIAL]`` and ``bag:FILE``.
 
 Live: colour and depth at 848×480, 30 Hz, the accelerometer and gyro; ``record_file``
-(``seatcane run --source realsense --record FILE``) has librealsense record the streams to a
-``.db3`` as they come. A recording (``.db3``, rosbag2 — what librealsense 2.59 records — or a
-legacy ROS1 ``.bag``) is played through librealsense's own playback
-(``enable_device_from_file``): at the recorded rate with ``--realtime``, else every frame in
-turn. After the device is opened both are the same code: depth aligned to colour, pairs
-whose colour and depth stamps are more than half a frame apart skipped (a playback's syncer
-hands out a depth frame with the colour before it first), each depth frame used once. The
-accelerometer levels the first frame and then the tilt (``sources.camera``); the gyro's rate
-about the vertical, integrated between frames, enters the factor graph as heading factors
-(librealsense dropped the T265's pose stream in 2.54.1: there is no tracking camera).
+(``seatcane run --source realsense --record FILE``) wraps the camera in librealsense's
+recorder, which writes the streams to a ``.db3`` as they come. A recording (``.db3``,
+rosbag2 — what librealsense 2.59 records — or a legacy ROS1 ``.bag``) is opened by
+librealsense's own playback (``context.load_device``): at the recorded rate with
+``--realtime``, else every frame in turn. After the device is opened both are the same code:
+each sensor's frames go by callback into one queue (librealsense's syncer, and the pipeline
+built on it, lost a recording's first frame — always, or three runs in four), depth and
+colour are paired by stamp within half a frame, depth is mapped into the colour camera
+(``align_depth_to_color``; not at all when it is registered already) and each frame is used
+once. The accelerometer levels the first frame and then the tilt (``sources.camera``); the
+gyro's rate about the vertical, integrated between frames, enters the factor graph as
+heading factors (librealsense dropped the T265's pose stream in 2.54.1: there is no
+tracking camera).
 
 Without a camera here, the tests cover the clear errors and play back ``.db3`` files made
 from the real TUM frames (``seatcane.sources.bag_writer``).
@@ -19,8 +22,11 @@ from the real TUM frames (``seatcane.sources.bag_writer``).
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import queue
+import threading
 import time
 from collections import deque
 from pathlib import Path
@@ -33,7 +39,7 @@ from seatcane.config import PoseMode, SeatcaneConfig
 from seatcane.session.state import SessionFrame, SessionOutput
 from seatcane.sources import SourceError
 from seatcane.sources.camera import ACCELEROMETER_WINDOW_S, CameraFrames, CameraStart, RawFrame
-from seatcane_common.pinhole import Intrinsics
+from seatcane_common.pinhole import Intrinsics, PinholeLike
 from slam.errors import SlamError
 from slam.odometry.tracker import level_pose
 
@@ -42,6 +48,8 @@ log = logging.getLogger(__name__)
 # A playback that delivers nothing for this long has ended (or its file is broken).
 PLAYBACK_WAIT_MS = 2000
 LIVE_WAIT_MS = 5000
+# The first frame waits this long at most for a reading of gravity to level it by.
+GRAVITY_WAIT_S = 1.0
 
 
 class CameraError(SourceError):
@@ -62,17 +70,35 @@ def levelling_pose(accel_camera: NDArray[np.floating], height_m: float) -> NDArr
         raise CameraError(str(exc)) from None
 
 
-def _registered(depth: Any, color: Any) -> bool:
-    """Depth already in the colour camera's pixels: the same intrinsics, no extrinsic."""
-    a, b = depth.get_intrinsics(), color.get_intrinsics()
-    same = (a.width, a.height) == (b.width, b.height) and all(
-        abs(getattr(a, name) - getattr(b, name)) < 1e-6 for name in ("fx", "fy", "ppx", "ppy"))
-    try:
-        extrinsics = depth.get_extrinsics_to(color)
-    except RuntimeError:
-        return False
-    return same and np.allclose(extrinsics.rotation, np.eye(3).ravel(), atol=1e-9) \
-        and np.allclose(extrinsics.translation, 0.0, atol=1e-9)
+# Frames waiting between librealsense's callbacks and the loop: a playback that is not in
+# real time waits while the queue is full (it reads as fast as the loop takes frames).
+QUEUE_FRAMES = 64
+
+
+def align_depth_to_color(depth: NDArray[np.uint16], depth_scale_m: float,
+                         depth_k: PinholeLike, color_k: PinholeLike,
+                         rotation: NDArray[np.float64], translation_m: NDArray[np.float64]
+                         ) -> NDArray[np.uint16]:
+    """Depth (raw units of ``depth_scale_m`` metres) in the colour camera's pixels: each
+    depth pixel deprojected, moved by the depth → colour extrinsics (``rotation`` 3×3,
+    ``translation_m``), projected; where several land on one colour pixel the nearest wins;
+    colour pixels that none lands on are 0 (lens distortion is not modelled)."""
+    rows, cols = np.nonzero(depth)
+    z = depth[rows, cols].astype(np.float64) * depth_scale_m
+    points = np.column_stack([(cols - depth_k.ppx) / depth_k.fx * z,
+                              (rows - depth_k.ppy) / depth_k.fy * z, z])
+    moved = points @ np.asarray(rotation, dtype=np.float64).T + np.asarray(translation_m)
+    moved = moved[moved[:, 2] > 0]
+    u = np.rint(color_k.fx * moved[:, 0] / moved[:, 2] + color_k.ppx).astype(np.int64)
+    v = np.rint(color_k.fy * moved[:, 1] / moved[:, 2] + color_k.ppy).astype(np.int64)
+    width, height = int(color_k.width), int(color_k.height)
+    inside = (u >= 0) & (u < width) & (v >= 0) & (v < height)
+    empty = np.iinfo(np.uint16).max
+    out = np.full(width * height, empty, dtype=np.uint16)
+    raw = np.clip(np.rint(moved[inside, 2] / depth_scale_m), 1, empty - 1).astype(np.uint16)
+    np.minimum.at(out, v[inside] * width + u[inside], raw)
+    out[out == empty] = 0
+    return out.reshape(height, width)
 
 
 def _import_realsense() -> Any:
@@ -82,6 +108,71 @@ def _import_realsense() -> Any:
         raise CameraError("pyrealsense2 is not installed: pip install 'seatcane[realsense]'") \
             from None
     return rs
+
+
+class _Frames:
+    """Every sensor's frames, by callback, into one queue (in arrival order)."""
+
+    def __init__(self, sensors: list[tuple[Any, list[Any]]], real_time: bool) -> None:
+        self.queue: queue.Queue[Any] = queue.Queue(maxsize=QUEUE_FRAMES)
+        self.real_time = real_time
+        self.closed = threading.Event()
+        self.dropped = 0
+        self.sensors = sensors
+        for sensor, profiles in sensors:
+            sensor.open(profiles)
+        for sensor, _ in sensors:
+            sensor.start(self._arrived)
+
+    def _arrived(self, frame: Any) -> None:
+        frame.keep()   # librealsense reuses a frame's memory once its callback returns
+        if self.real_time:   # a camera waits for nobody: the oldest waiting frame goes
+            while True:
+                try:
+                    self.queue.put_nowait(frame)
+                    return
+                except queue.Full:
+                    try:
+                        self.queue.get_nowait()
+                        self.dropped += 1
+                    except queue.Empty:
+                        pass
+        while not self.closed.is_set():   # a recording waits for the loop
+            try:
+                self.queue.put(frame, timeout=0.1)
+                return
+            except queue.Full:
+                continue
+
+    def get(self, timeout_s: float) -> Any | None:
+        try:
+            return self.queue.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+
+    def close(self) -> None:
+        self.closed.set()
+        for sensor, _ in self.sensors:
+            for step in (sensor.stop, sensor.close):
+                # A sensor already stopped (a playback at its end) says so by raising.
+                with contextlib.suppress(RuntimeError):
+                    step()
+
+
+def _pick(rs: Any, sensors: list[Any], kind: Any, formats: tuple[Any, ...],
+          size: tuple[int, int, int] | None) -> tuple[Any, Any] | None:
+    """The sensor and profile of a stream: ``kind`` in one of ``formats``, at ``size``
+    (width, height, fps) when given."""
+    for sensor in sensors:
+        for profile in sensor.get_stream_profiles():
+            if profile.stream_type() != kind or profile.format() not in formats:
+                continue
+            if size is not None and profile.is_video_stream_profile():
+                video = profile.as_video_stream_profile()
+                if (video.width(), video.height(), profile.fps()) != size:
+                    continue
+            return sensor, profile
+    return None
 
 
 class RealSenseSource:
@@ -97,84 +188,110 @@ class RealSenseSource:
         self.config = config
         self.file = None if file is None else Path(file)
         camera = config.realsense
-        if self.file is None and len(rs.context().query_devices()) == 0:
-            raise CameraError("no RealSense camera is connected (check the USB 3 cable)")
-        stream = rs.config()
+        if config.source.poses is PoseMode.GROUNDTRUTH:
+            raise SourceError("a RealSense stream carries no ground truth: use --poses "
+                              "odometry")
+        self.playback = None
         if self.file is not None:
             if not self.file.is_file():
                 raise SourceError(f"{self.file}: no such recording")
             if self.file.suffix not in (".db3", ".bag"):
                 raise SourceError(f"{self.file}: a RealSense recording is a .db3 (rosbag2) or "
                                   "a .bag (ROS1) file")
-            stream.enable_device_from_file(str(self.file), repeat_playback=False)
             what = str(self.file)
+            try:
+                device = rs.context().load_device(str(self.file))
+                self.playback = device.as_playback()
+                self.playback.set_real_time(config.source.realtime)
+            except RuntimeError as exc:
+                raise SourceError(f"{what}: not a readable recording: {exc}") from None
+            size = None
         else:
-            if serial is not None:
-                stream.enable_device(serial)
-            stream.enable_stream(rs.stream.depth, camera.width, camera.height, rs.format.z16,
-                                 camera.fps)
-            stream.enable_stream(rs.stream.color, camera.width, camera.height,
-                                 rs.format.rgb8, camera.fps)
-            stream.enable_stream(rs.stream.accel)
-            stream.enable_stream(rs.stream.gyro)
-            if config.source.record_file is not None:
-                stream.enable_record_to_file(config.source.record_file)
             what = "the camera"
-        # The detector first: a missing model is reported before the camera starts.
+            devices = list(rs.context().query_devices())
+            if not devices:
+                raise CameraError("no RealSense camera is connected (check the USB 3 cable)")
+            if serial is not None:
+                devices = [d for d in devices
+                           if d.get_info(rs.camera_info.serial_number) == serial]
+                if not devices:
+                    raise CameraError(f"no RealSense camera with serial number {serial}")
+            device = devices[0]
+            if config.source.record_file is not None:
+                device = rs.recorder(config.source.record_file, device)
+            size = (camera.width, camera.height, camera.fps)
+        try:
+            sensors = list(device.query_sensors())
+        except RuntimeError as exc:
+            raise SourceError(f"{what}: has no sensors to read: {exc}") from None
+        depth = _pick(rs, sensors, rs.stream.depth, (rs.format.z16,), size)
+        color = _pick(rs, sensors, rs.stream.color, (rs.format.rgb8, rs.format.bgr8), size)
+        if depth is None:
+            raise SourceError(f"{what}: has no depth stream (z16"
+                              + ("" if size is None else f" at {size[0]}×{size[1]}, {size[2]} Hz")
+                              + ")")
+        if color is None:
+            raise SourceError(f"{what}: has no colour stream (rgb8 or bgr8"
+                              + ("" if size is None else f" at {size[0]}×{size[1]}, {size[2]} Hz")
+                              + ")")
+        motion = [m for m in (_pick(rs, sensors, rs.stream.accel, (rs.format.motion_xyz32f,),
+                                    None),
+                              _pick(rs, sensors, rs.stream.gyro, (rs.format.motion_xyz32f,),
+                                    None)) if m is not None]
+        depth_profile = depth[1].as_video_stream_profile()
+        color_profile = color[1].as_video_stream_profile()
+        self.bgr = color[1].format() == rs.format.bgr8
+        self.depth_scale = float(depth[0].as_depth_sensor().get_depth_scale())
+        if not math.isfinite(self.depth_scale) or self.depth_scale <= 0:
+            raise SourceError(f"{what}: a depth scale of {self.depth_scale}")
+        self.intrinsics = Intrinsics.of(color_profile.get_intrinsics())
+        self._depth_k = Intrinsics.of(depth_profile.get_intrinsics())
+        try:
+            extrinsics = depth_profile.get_extrinsics_to(color_profile)
+            # librealsense's rotation is column-major.
+            self._rotation = np.asarray(extrinsics.rotation, dtype=np.float64).reshape(3, 3).T
+            self._translation = np.asarray(extrinsics.translation, dtype=np.float64)
+        except RuntimeError:
+            self._rotation, self._translation = np.eye(3), np.zeros(3)
+        # Depth registered to colour already (the same intrinsics, no offset: a recording of
+        # registered frames) is used as it is: mapping it would only resample it.
+        self.registered = self._depth_k == self.intrinsics and np.allclose(
+            self._rotation, np.eye(3), atol=1e-9) and np.allclose(self._translation, 0.0,
+                                                                    atol=1e-9)
+        # The detector before the streams start: a missing model is reported first.
         self.detector = make_detector(config.semantics.detector,
                                       segmenter=config.semantics.segmenter)
-        if config.source.poses is PoseMode.GROUNDTRUTH:
-            raise SourceError("a RealSense stream carries no ground truth: use --poses "
-                              "odometry")
-        self.pipeline = rs.pipeline()
+        worker = config.semantics.worker
+        live_rate = worker.max_rate_hz if config.source.realtime and worker.enabled else None
+        if live_rate is not None and worker.opencv_threads is not None:
+            import cv2  # process-wide: OpenCV's pool would take the loop's core too
+
+            cv2.setNumThreads(worker.opencv_threads)
+        self.camera = CameraFrames(
+            self.intrinsics, 1.0 / self.depth_scale, PoseMode.ODOMETRY, self.detector,
+            config.odometry, config.source.camera_height_m, config.cane.mount_height_m,
+            worker_rate_hz=live_rate,
+            gyro_yaw_sigma_rad=math.radians(camera.gyro_yaw_sigma_deg))
+        by_sensor: dict[int, tuple[Any, list[Any]]] = {}
+        for sensor, profile in [depth, color, *motion]:
+            by_sensor.setdefault(id(sensor), (sensor, []))[1].append(profile)
         try:
-            profile = self.pipeline.start(stream)
+            self.frames = _Frames(list(by_sensor.values()), config.source.realtime)
         except RuntimeError as exc:
+            self.camera.close()
             raise (CameraError if self.file is None else SourceError)(
                 f"{what}: would not stream: {exc}") from None
-        try:
-            self.playback = None
-            if self.file is not None:
-                self.playback = profile.get_device().as_playback()
-                self.playback.set_real_time(config.source.realtime)
-            kinds = {s.stream_type() for s in profile.get_streams()}
-            for needed, name in ((rs.stream.depth, "depth"), (rs.stream.color, "colour")):
-                if needed not in kinds:
-                    raise SourceError(f"{what}: has no {name} stream")
-            self.depth_scale = float(
-                profile.get_device().first_depth_sensor().get_depth_scale())
-            color_stream = profile.get_stream(rs.stream.color).as_video_stream_profile()
-            depth_stream = profile.get_stream(rs.stream.depth).as_video_stream_profile()
-            k = color_stream.get_intrinsics()
-            # Depth registered to colour already (the same intrinsics, no offset: a recording
-            # of registered frames) needs no aligning, which would only resample it.
-            self.align = None if _registered(depth_stream, color_stream) \
-                else rs.align(rs.stream.color)
-            self.intrinsics = Intrinsics.of(k)
-            worker = config.semantics.worker
-            live_rate = worker.max_rate_hz if config.source.realtime and worker.enabled \
-                else None
-            if live_rate is not None and worker.opencv_threads is not None:
-                import cv2  # process-wide: OpenCV's pool would take the loop's core too
-
-                cv2.setNumThreads(worker.opencv_threads)
-            self.camera = CameraFrames(
-                self.intrinsics, 1.0 / self.depth_scale, PoseMode.ODOMETRY, self.detector,
-                config.odometry, config.source.camera_height_m, config.cane.mount_height_m,
-                worker_rate_hz=live_rate,
-                gyro_yaw_sigma_rad=math.radians(camera.gyro_yaw_sigma_deg))
-        except BaseException:
-            self.pipeline.stop()   # nobody else holds the source to close it
-            raise
-        # (stamp s, reading): enough for the levelling at start and the window after.
+        self._what = what
         self._accel: deque[tuple[float, NDArray[np.float64]]] = deque(
             maxlen=max(camera.levelling_samples, 1000))
         self._gyro_t: float | None = None
         self._gyro_yaw = 0.0
-        self._last_depth: int | None = None
+        self._depth_frame: Any = None
+        self._color_frame: Any = None
+        self._has_accel = any(m[1].stream_type() == rs.stream.accel for m in motion)
+        self._held: deque[Any] = deque()   # video frames read while waiting for gravity
         self._period_ms = 1e3 / camera.fps
         self.frames_read = 0
-        self.skipped = 0
 
     @property
     def start(self) -> CameraStart | None:
@@ -182,77 +299,119 @@ class RealSenseSource:
 
     @property
     def dropped(self) -> int:
-        return self.skipped
+        return self.frames.dropped
 
-    def _motion(self, frames: Any) -> None:
+    def _motion(self, frame: Any) -> None:
         rs = self._rs
-        accel = frames.first_or_default(rs.stream.accel)
-        if accel:
-            data = accel.as_motion_frame().get_motion_data()
-            self._accel.append((accel.get_timestamp() / 1e3,
-                                np.array([data.x, data.y, data.z])))
-        gyro = frames.first_or_default(rs.stream.gyro)
+        data = frame.as_motion_frame().get_motion_data()
+        reading = np.array([data.x, data.y, data.z])
+        stamp = frame.get_timestamp() / 1e3
+        if frame.get_profile().stream_type() == rs.stream.accel:
+            self._accel.append((stamp, reading))
+            return
         pose = self.camera.tracker.pose
-        if gyro and pose is not None:
-            data = gyro.as_motion_frame().get_motion_data()
-            stamp = gyro.get_timestamp() / 1e3
-            if self._gyro_t is not None:
-                # The rate about the world's vertical: the camera-frame rate onto the world's
-                # z axis as seen from the camera (the pose's third row).
-                self._gyro_yaw += float(pose[2, :3] @ np.array([data.x, data.y, data.z])) \
-                    * (stamp - self._gyro_t)
-            self._gyro_t = stamp
+        if pose is None:
+            return
+        if self._gyro_t is not None:
+            # The rate about the world's vertical: the camera-frame rate onto the world's z
+            # axis as seen from the camera (the pose's third row).
+            self._gyro_yaw += float(pose[2, :3] @ reading) * (stamp - self._gyro_t)
+        self._gyro_t = stamp
 
-    def _up(self, t: float) -> NDArray[np.float64] | None:
-        """The accelerometer's mean over the window before ``t`` (a live start waits for
-        ``levelling_samples`` readings, the user holding still)."""
-        recent = [r for stamp, r in self._accel if t - ACCELEROMETER_WINDOW_S < stamp <= t]
+    def _up(self, t: float, after_s: float = 0.0) -> NDArray[np.float64] | None:
+        """The accelerometer's mean over the window before ``t`` (and ``after_s`` after:
+        the first frame takes a reading just after it too, a playback's first motion frame
+        being lost now and then)."""
+        recent = [r for stamp, r in self._accel
+                  if t - ACCELEROMETER_WINDOW_S < stamp <= t + after_s]
         return np.mean(recent, axis=0) if recent else None
 
-    def _wait(self) -> Any | None:
-        try:
-            return self.pipeline.wait_for_frames(
-                PLAYBACK_WAIT_MS if self.playback is not None else LIVE_WAIT_MS)
-        except RuntimeError as exc:   # unplugged, the file's end, or a broken file
-            if self.playback is not None:
-                if self.frames_read == 0:
-                    raise SourceError(f"{self.file}: no frame could be read from it ({exc})") \
-                        from None
-                return None
-            raise CameraError(f"the camera stopped streaming: {exc}") from None
+    def _ended(self) -> bool:
+        return self.playback is not None and \
+            self.playback.current_status() == self._rs.playback_status.stopped
+
+    def _pair(self) -> tuple[Any, Any, float]:
+        """The next depth and colour frames of one moment, and when they arrived."""
+        rs = self._rs
+        waited = 0.0
+        while True:
+            frame = self._held.popleft() if self._held else self.frames.get(0.1)
+            if frame is None:
+                waited += 100.0
+                if self._ended() and self.frames.queue.empty():
+                    raise EOFError
+                limit = PLAYBACK_WAIT_MS if self.playback is not None else LIVE_WAIT_MS
+                if waited >= limit:
+                    if self.playback is not None:
+                        if self.frames_read == 0:
+                            raise SourceError(f"{self._what}: no frame could be read from it")
+                        raise EOFError
+                    raise CameraError(f"the camera stopped streaming: no frame for "
+                                      f"{limit / 1e3:.0f} s")
+                continue
+            waited = 0.0
+            kind = frame.get_profile().stream_type()
+            if kind in (rs.stream.accel, rs.stream.gyro):
+                self._motion(frame)
+                continue
+            if kind == rs.stream.depth:
+                self._depth_frame = frame
+            elif kind == rs.stream.color:
+                self._color_frame = frame
+            depth, color = self._depth_frame, self._color_frame
+            if depth is None or color is None:
+                continue
+            gap = depth.get_timestamp() - color.get_timestamp()
+            if abs(gap) > self._period_ms / 2:   # of different moments: the older goes
+                if gap > 0:
+                    self._color_frame = None
+                else:
+                    self._depth_frame = None
+                continue
+            self._depth_frame = self._color_frame = None
+            return depth, color, time.perf_counter()
+
+    def _await_gravity(self, t: float) -> None:
+        """Read on until an accelerometer reading of the window before ``t`` is in (each
+        sensor has its own thread: the motion frames of a moment may come after its video
+        frames); the video frames read meanwhile are held for the next pairs."""
+        rs = self._rs
+        deadline = time.perf_counter() + GRAVITY_WAIT_S
+        while self._up(t, ACCELEROMETER_WINDOW_S) is None and time.perf_counter() < deadline:
+            frame = self.frames.get(0.05)
+            if frame is None:
+                if self._ended():
+                    return
+                continue
+            if frame.get_profile().stream_type() in (rs.stream.accel, rs.stream.gyro):
+                self._motion(frame)
+            else:
+                self._held.append(frame)
 
     def frame(self) -> SessionFrame | None:
-        depth_frame = color_frame = None
-        number = None
         while True:
-            frames = self._wait()
-            if frames is None:
+            try:
+                depth_frame, color_frame, received = self._pair()
+            except EOFError:
                 return None
-            received = time.perf_counter()
-            self._motion(frames)
-            depth_frame, color_frame = frames.get_depth_frame(), frames.get_color_frame()
-            if not depth_frame or not color_frame:
-                continue
-            number = depth_frame.get_frame_number()
-            if number == self._last_depth:
-                continue   # a frame the playback's syncer hands out again
-            if abs(depth_frame.get_timestamp() - color_frame.get_timestamp()) \
-                    > self._period_ms / 2:
-                continue   # the colour of another moment
+            if self._has_accel and self.camera.tracker.pose is None:
+                self._await_gravity(depth_frame.get_timestamp() / 1e3)
             if self.camera.tracker.pose is None and self.playback is None \
                     and len(self._accel) < self.config.realsense.levelling_samples:
                 continue   # hold still: the first pose needs gravity
             break
-        self._last_depth = number
         self.frames_read += 1
         t = depth_frame.get_timestamp() / 1e3
-        if self.align is not None:
-            frames = self.align.process(frames)
-            depth_frame, color_frame = frames.get_depth_frame(), frames.get_color_frame()
         raw = np.asanyarray(depth_frame.get_data()).copy()
+        if not self.registered:
+            raw = align_depth_to_color(raw, self.depth_scale, self._depth_k, self.intrinsics,
+                                       self._rotation, self._translation)
         color = np.asanyarray(color_frame.get_data()).copy()
-        up = self._up(t)
-        if up is not None and self.camera.tracker.pose is None:
+        if self.bgr:
+            color = np.ascontiguousarray(color[:, :, ::-1])
+        first = self.camera.tracker.pose is None
+        up = self._up(t, ACCELEROMETER_WINDOW_S if first else 0.0)
+        if up is not None and first:
             levelling_pose(up, 1.0)   # a clear error when the reading is no gravity
         gyro_yaw, self._gyro_yaw = self._gyro_yaw, 0.0
         return self.camera.frame(RawFrame(
@@ -263,8 +422,8 @@ class RealSenseSource:
         del output, handle_connected
 
     def close(self) -> None:
+        self.frames.close()
         self.camera.close()
-        self.pipeline.stop()
 
 
 def open_realsense(argument: str | None, config: SeatcaneConfig) -> RealSenseSource:

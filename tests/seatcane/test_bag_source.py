@@ -1,6 +1,7 @@
 """RealSense recordings through librealsense's own playback (``bag:FILE``): a ``.db3`` made
 from the real TUM frames with the software device and recorder plays back as the same
-frames, gives the same poses as the folder, and a broken recording is a clear error."""
+frames and maps the same landmarks as the folder; a broken recording is a clear error; the
+depth → colour mapping of an unregistered camera."""
 
 from __future__ import annotations
 
@@ -50,9 +51,9 @@ def test_a_db3_of_real_frames_plays_back_as_the_folder_reads(recorded: tuple[Pat
         assert bag.start is not None and bag.start.up_from == "accelerometer"  # type: ignore[attr-defined]
     finally:
         bag.close()
-    # librealsense's playback through a pipeline drops the first frame now and then (its
-    # syncer's start; 3 runs in 4 here), never one after it.
-    assert len(played) in (FRAMES, FRAMES - 1)
+    # Every frame, the first too (librealsense's syncer lost it; the source reads the
+    # sensors' callbacks instead).
+    assert len(played) == FRAMES
     by_stamp = {round(f.t, 6): f for f in load_tum_folder(folder).frames}
     for frame, stamp in zip(played, stamps, strict=True):
         _, raw = by_stamp[round(stamp, 6)].read()
@@ -77,7 +78,8 @@ def test_the_recording_maps_the_same_landmarks_as_the_folder(recorded: tuple[Pat
                                      key=lambda item: (item[0], float(item[1][0])))
     tum, bag = landmarks["tum"], landmarks["bag"]
     assert [cls for cls, _ in tum] == [cls for cls, _ in bag] and len(tum) >= 3
-    # The issue's bound: 5 cm (a first frame lost moves the world by one frame's motion).
+    # The issue's bound: 5 cm (the same frames and readings give the same map but for the
+    # order the two threads deliver them in).
     gaps = [float(np.linalg.norm(a - b)) for (_, a), (_, b) in zip(tum, bag, strict=True)]
     assert max(gaps) < 0.05, gaps
 
@@ -135,3 +137,25 @@ def test_a_recording_without_depth_is_refused(tmp_path: Path) -> None:
     del recorder
     with pytest.raises(SourceError, match=rf"{path.name}: has no depth stream"):
         open_source(f"bag:{path}", load_config())
+
+
+def test_depth_is_mapped_into_the_colour_camera() -> None:
+    from seatcane.sources.realsense import align_depth_to_color
+    from seatcane_common.pinhole import Intrinsics
+
+    depth_k = Intrinsics(64, 48, 50.0, 50.0, 31.5, 23.5)
+    color_k = Intrinsics(80, 60, 60.0, 60.0, 39.5, 29.5)
+    depth = np.zeros((48, 64), np.uint16)
+    depth[20:28, 30:34] = 2000            # a patch 2 m off (1 mm units)
+    depth[22, 31] = 1000                  # and a nearer point in front of it
+    offset = np.array([0.05, 0.0, 0.0])   # the colour camera 5 cm to the depth camera's left
+    mapped = align_depth_to_color(depth, 0.001, depth_k, color_k, np.eye(3), -offset)
+    assert mapped.shape == (60, 80)
+    # The patch's centre pixel (31.5, 23.5) deprojects to (0, 0, 2 m); seen from a camera 5 cm
+    # to the left it lies at x = −5 cm: u = 60 · (−0.05 / 2) + 39.5 = 38.
+    rows, cols = np.nonzero(mapped == 2000)
+    assert 37 <= cols.mean() <= 39 and 28 <= rows.mean() <= 31
+    assert (mapped == 1000).sum() == 1 and set(np.unique(mapped)) == {0, 1000, 2000}
+    # Registered already: each pixel maps to itself.
+    same = align_depth_to_color(depth, 0.001, depth_k, depth_k, np.eye(3), np.zeros(3))
+    assert np.array_equal(same, depth)
