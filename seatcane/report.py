@@ -2,9 +2,10 @@
 
 The grid (free / occupied / unknown) with the plan as in the paper's Fig. 3 (the planner's
 tree white, unpruned path orange, pruned path cyan, the heading at the start magenta), the
-seats with their scores (the chosen one ringed in green), the walked trajectory (yellow) and
-the contacts (red crosses). Drawn in the session's world frame, under a title (the final
-state and the goal) and over a legend of every colour and mark (``LEGEND``).
+seats with their scores (the chosen one ringed in green), the people mapped (blue dots), the
+walked trajectory (yellow) and the contacts (red crosses). Drawn in the session's world
+frame, under a title (the final state and the goal) and over a legend of every colour and
+mark (``LEGEND``).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ class Mark(StrEnum):
     LINE = "line"
     RING = "ring"
     CROSS = "cross"
+    DOT = "dot"
 
 
 # Every colour and mark of the picture (BGR), in the legend's order: the grid's states and
@@ -52,6 +54,7 @@ LEGEND: tuple[tuple[str, tuple[int, int, int], Mark], ...] = (
     ("seat (its score)", (0, 200, 255), Mark.RING),
     ("chosen seat", (0, 255, 0), Mark.RING),
     ("contact", (0, 0, 255), Mark.CROSS),
+    ("person", (255, 140, 40), Mark.DOT),
 )
 LEGEND_ROW_PX = 22
 TITLE_PX = 30
@@ -75,6 +78,8 @@ def legend_panel(width: int) -> NDArray[np.uint8]:
             cv2.line(panel, (x - 9, y), (x + 9, y), colour, 3)
         elif mark is Mark.RING:
             cv2.circle(panel, (x, y), 7, colour, 2, cv2.LINE_AA)
+        elif mark is Mark.DOT:
+            cv2.circle(panel, (x, y), 6, colour, -1, cv2.LINE_AA)
         else:
             cv2.drawMarker(panel, (x, y), colour, cv2.MARKER_TILTED_CROSS, 14, 2)
         cv2.putText(panel, label, (x + 16, y + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
@@ -121,7 +126,12 @@ def save_run_png(session: Session, source: SimSource | None, path: Path) -> Path
                 x, y = _venue_to_world(to_world, *contact.position)
                 cv2.drawMarker(image, px(x, y), (0, 0, 255), cv2.MARKER_TILTED_CROSS, 14, 2)
     scores = {s.id: s for s in log.selection.ranking} if log.selection is not None else {}
+    person = next(colour for label, colour, _ in LEGEND if label == "person")
     for landmark in session.slam.live_landmarks():
+        if landmark.role == "human":
+            cv2.circle(image, px(float(landmark.mean[0]), float(landmark.mean[1])), 7, person,
+                       -1, cv2.LINE_AA)
+            continue
         if landmark.role != "seat":
             continue
         centre = px(float(landmark.mean[0]), float(landmark.mean[1]))

@@ -4,9 +4,10 @@
 librealsense's software device stands in for the camera: a depth sensor (z16, its
 ``depth_units`` the frames' scale), a colour sensor (rgb8) and a motion module (the
 accelerometer's own readings in the optical frame, or one reading per frame: gravity's up
-times g, as a D4xx reads at rest), every stream with the same intrinsics (the frames are registered already)
-and identity extrinsics; ``rs.recorder`` writes what is pushed (STACK_NOTES.md §7). Pushing
-waits a moment after the sensors start, or the recorder misses the first frames.
+times g, as a D4xx reads at rest), every stream with the same intrinsics (the frames are
+registered already) and identity extrinsics; ``rs.recorder`` writes what is pushed
+(STACK_NOTES.md §7). Pushing waits a moment after the sensors start, or the recorder misses
+the first frames.
 """
 
 from __future__ import annotations
