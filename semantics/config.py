@@ -189,6 +189,9 @@ class WorkerSettings(FrozenModel):
     # the loop's core too, and the loop's p95 frame time went from 51 to 139 ms beside it
     # (bench_semantics). None: OpenCV's default.
     opencv_threads: int | None = Field(1, ge=1)
+    # The worker thread's niceness above the process's (Linux): when the loop and the
+    # detector both want a core, the loop's frame → motor command latency wins.
+    nice: int = Field(5, ge=0, le=19)
 
 
 class SemanticsConfig(FrozenModel):

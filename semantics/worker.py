@@ -16,6 +16,7 @@ so the loop keeps its core.
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import time
 from dataclasses import dataclass, field
@@ -63,11 +64,13 @@ class WorkerStats:
 class DetectionWorker:
     """A detector on its own thread. Use as a context manager, or call ``close``."""
 
-    def __init__(self, detector: Detector, max_rate_hz: float | None = None) -> None:
+    def __init__(self, detector: Detector, max_rate_hz: float | None = None,
+                 nice: int = 0) -> None:
         if max_rate_hz is not None and max_rate_hz <= 0:
             raise SemanticsError(f"the detection rate must be positive, got {max_rate_hz}")
         self.detector = detector
         self.min_interval_s = 0.0 if max_rate_hz is None else 1.0 / max_rate_hz
+        self.nice = nice   # how much lower the thread's priority is than the process's
         self.stats = WorkerStats()
         self._pending: DetectionJob | None = None
         self._done: list[DetectionResult] = []
@@ -132,6 +135,14 @@ class DetectionWorker:
                 from self._error
 
     def _run(self) -> None:
+        if self.nice and hasattr(os, "setpriority") and hasattr(threading, "get_native_id"):
+            # This thread only (Linux: a thread's id is a process id to setpriority): the
+            # control loop wins the CPU when both want it.
+            try:
+                os.setpriority(os.PRIO_PROCESS, threading.get_native_id(),
+                               os.getpriority(os.PRIO_PROCESS, 0) + self.nice)
+            except OSError as exc:
+                logger.warning("could not lower the detection thread's priority: %s", exc)
         last_start = -float("inf")
         while True:
             with self._condition:

@@ -33,6 +33,17 @@ def _stats(times: list[float]) -> str:
 
 def bench_odometry(frames: int | None) -> None:
     from experiments.bench.pinning import pin_to_one_core
+
+    cores = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    pin_to_one_core()
+    try:
+        _odometry(frames)
+    finally:   # the realtime part needs both cores: the loop's and the detector's
+        if cores is not None:
+            os.sched_setaffinity(0, cores)
+
+
+def _odometry(frames: int | None) -> None:
     from seatcane.sources.tum import TUM_DEPTH_UNITS_PER_M, load_tum_folder
     from seatcane_common.pinhole import Intrinsics
     from slam.eval.trajectory import ate_se3
@@ -40,7 +51,6 @@ def bench_odometry(frames: int | None) -> None:
     from slam.odometry.rgbd_odometry import RgbdOdometry
     from slam.odometry.tracker import CameraTracker, level_pose
 
-    pin_to_one_core()
     folder = load_tum_folder(TAIL)
     tum = [f for f in folder.frames if f.T_world_camera is not None][:frames]
     images = [f.read() for f in tum]
@@ -110,11 +120,14 @@ def bench_realtime(frames: int | None, repeats: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("parts", nargs="*", default=["odometry", "realtime"],
-                        choices=["odometry", "realtime"])
+    parser.add_argument("parts", nargs="*", help="odometry, realtime (default: both)")
     parser.add_argument("--frames", type=int, default=None, help="the first N frames only")
     parser.add_argument("--repeats", type=int, default=3, help="realtime runs")
     args = parser.parse_args()
+    args.parts = args.parts or ["odometry", "realtime"]
+    unknown = set(args.parts) - {"odometry", "realtime"}
+    if unknown:
+        parser.error(f"unknown parts {sorted(unknown)}: choose odometry, realtime")
     if "odometry" in args.parts:
         bench_odometry(args.frames)
     if "realtime" in args.parts:

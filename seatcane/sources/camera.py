@@ -73,6 +73,7 @@ class CameraFrames:
     camera_height_m: float | None       # None: the floor's distance, else default_height_m
     default_height_m: float
     worker_rate_hz: float | None = None     # None: detect inline, every frame
+    worker_nice: int = 0                    # the worker thread's priority below the loop's
     gyro_yaw_sigma_rad: float = 0.0
     trajectory: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list)
     truth: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list)
@@ -82,7 +83,7 @@ class CameraFrames:
     def __post_init__(self) -> None:
         self.tracker = CameraTracker(self.intrinsics, self.depth_units_per_m, self.tracking)
         self.worker = None if self.worker_rate_hz is None else \
-            DetectionWorker(self.detector, self.worker_rate_hz)
+            DetectionWorker(self.detector, self.worker_rate_hz, self.worker_nice)
         self._T_world_mocap: NDArray[np.float64] | None = None
         self._t0: float | None = None
 

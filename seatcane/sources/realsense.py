@@ -270,7 +270,7 @@ class RealSenseSource:
         self.camera = CameraFrames(
             self.intrinsics, 1.0 / self.depth_scale, PoseMode.ODOMETRY, self.detector,
             config.odometry, config.source.camera_height_m, config.cane.mount_height_m,
-            worker_rate_hz=live_rate,
+            worker_rate_hz=live_rate, worker_nice=worker.nice,
             gyro_yaw_sigma_rad=math.radians(camera.gyro_yaw_sigma_deg))
         by_sensor: dict[int, tuple[Any, list[Any]]] = {}
         for sensor, profile in [depth, color, *motion]:

@@ -273,7 +273,8 @@ class TumSource:
             # (the hand-held default, or --camera-height), not fitted.
             config.odometry, source.camera_height_m or config.tum.camera_height_m,
             config.tum.camera_height_m,
-            worker_rate_hz=worker.max_rate_hz if source.realtime else None)
+            worker_rate_hz=worker.max_rate_hz if source.realtime else None,
+            worker_nice=worker.nice)
         self.paced = None
         if source.realtime:
             from seatcane.sources.pacing import PacedFrames
