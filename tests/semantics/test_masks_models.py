@@ -305,3 +305,16 @@ def test_projection_settings_are_typed() -> None:
         FloorFitConfig(min_height_m=3.0)
     with pytest.raises(ValueError, match="no floor could ever be found"):
         FloorFitConfig(max_points=100)
+
+
+def test_the_worker_thread_runs_below_the_loops_priority() -> None:
+    import os
+
+    base = os.getpriority(os.PRIO_PROCESS, 0)
+    with DetectionWorker(_SlowDetector(0.0), nice=3) as worker:
+        worker.submit(DetectionJob(0, 0.0, _frame(0)))
+        worker.drain()    # the thread has run its start by now
+        thread = worker._thread.native_id
+        assert thread is not None
+        assert os.getpriority(os.PRIO_PROCESS, thread) == min(19, base + 3)
+    assert os.getpriority(os.PRIO_PROCESS, 0) == base   # the loop's own is as it was
