@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import ValidationError
 from scipy.spatial.transform import Rotation
 
 from seatcane.config import PoseMode, SeatcaneConfig, write_config
@@ -73,6 +74,7 @@ class SourceStats:
     start: dict[str, Any] | None = None
     trajectory: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list)
     truth: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list)
+    recorded_stamps: list[float] = field(default_factory=list)   # every frame the source has
 
 
 @dataclass
@@ -111,8 +113,13 @@ def configured(config: SeatcaneConfig, spec: str, options: RunOptions) -> Seatca
         changes["record_file"] = str(options.record)
     session = config.session.model_copy(update={
         "speech": config.session.speech and options.speech})
-    return config.model_copy(update={"source": config.source.updated(**changes),
-                                     "session": session})
+    try:
+        source = config.source.updated(**changes)
+    except ValidationError as exc:
+        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}"
+                             for e in exc.errors())
+        raise SourceError(f"bad source options: {problems}") from None
+    return config.model_copy(update={"source": source, "session": session})
 
 
 def run_source(spec: str, options: RunOptions, config: SeatcaneConfig | None = None, *,
@@ -192,6 +199,9 @@ def _source_stats(name: str, source: Any, session: Session) -> SourceStats:
         stats.odometry_failures = camera.odometry_failures
         stats.trajectory = camera.trajectory
         stats.truth = camera.truth
+        recorded = getattr(source, "frames", None)   # a folder's list; a camera has none
+        if isinstance(recorded, list):
+            stats.recorded_stamps = [float(f.t) for f in recorded]
         if camera.start is not None:
             stats.start = {"up_from": camera.start.up_from,
                            "camera_height_m": round(camera.start.height_m, 3),
@@ -224,11 +234,17 @@ def realtime_figures(session: Session, stats: SourceStats) -> dict[str, Any]:
     wall = np.asarray(session.log.output_wall_s)
     latency = np.asarray(session.log.latency_ms)
     span = float(wall[-1] - wall[0]) if len(wall) >= 2 else math.nan
-    # A stall: how much longer than the recording's own spacing of two frames the loop took
-    # between their outputs (the recording has gaps of its own: a frame with no depth).
-    stamps = np.asarray([t for t, _ in session.log.poses][:len(wall)])
-    stall = np.diff(wall) - np.diff(stamps) if len(wall) >= 2 and len(stamps) == len(wall) \
-        else np.diff(wall)
+    # A stall: how much longer the loop took between two outputs than the recording's own
+    # spacing before the later frame (the recording has gaps of its own: a frame with no
+    # depth); frames dropped meanwhile do not excuse it.
+    processed = np.asarray([t for t, _ in stats.trajectory][:len(wall)])
+    recorded = np.asarray(sorted(stats.recorded_stamps))
+    if len(wall) >= 2 and len(processed) == len(wall) and len(recorded) >= 2:
+        at = np.searchsorted(recorded, processed[1:])
+        spacing = processed[1:] - recorded[np.clip(at - 1, 0, len(recorded) - 1)]
+        stall = np.diff(wall) - np.clip(spacing, 0.0, None)
+    else:
+        stall = np.diff(wall) - (1.0 / 30.0)
     return {
         "frames_processed": len(wall),
         "frames_dropped": stats.dropped,

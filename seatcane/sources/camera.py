@@ -72,6 +72,9 @@ class CameraFrames:
     tracking: TrackingConfig
     camera_height_m: float | None       # None: the floor's distance, else default_height_m
     default_height_m: float
+    # False: without a given height the default is used, not the floor's distance (a first
+    # frame at a desk sees the desk top as its lowest plane).
+    fit_floor_height: bool = True
     worker_rate_hz: float | None = None     # None: detect inline, every frame
     worker_nice: int = 0                    # the worker thread's priority below the loop's
     gyro_yaw_sigma_rad: float = 0.0
@@ -149,13 +152,13 @@ class CameraFrames:
             up = (float(raw.up_camera[0]), float(raw.up_camera[1]), float(raw.up_camera[2]))
             up_from = "accelerometer"
         floor = None
-        if raw.up_camera is None or self.camera_height_m is None:
+        if raw.up_camera is None or (self.camera_height_m is None and self.fit_floor_height):
             floor = estimate_floor(depth, self.intrinsics, up_hint=up)
         if raw.up_camera is None and floor is not None:
             up, up_from = floor.normal, "floor"
         if self.camera_height_m is not None:
             height, height_from = self.camera_height_m, "given"
-        elif floor is not None:
+        elif floor is not None and self.fit_floor_height:
             height, height_from = floor.height_m, "floor"
         else:
             height, height_from = self.default_height_m, "default"

@@ -72,7 +72,7 @@ def levelling_pose(accel_camera: NDArray[np.floating], height_m: float) -> NDArr
 
 # Frames waiting between librealsense's callbacks and the loop: a playback that is not in
 # real time waits while the queue is full (it reads as fast as the loop takes frames).
-QUEUE_FRAMES = 64
+QUEUE_FRAMES = 16
 
 
 def align_depth_to_color(depth: NDArray[np.uint16], depth_scale_m: float,
@@ -111,44 +111,67 @@ def _import_realsense() -> Any:
 
 
 class _Frames:
-    """Every sensor's frames, by callback, into one queue (in arrival order)."""
+    """Every sensor's frames, by callback: video into one queue (with the time each
+    arrived), motion readings into another (small and many: they never push video out)."""
 
-    def __init__(self, sensors: list[tuple[Any, list[Any]]], real_time: bool) -> None:
-        self.queue: queue.Queue[Any] = queue.Queue(maxsize=QUEUE_FRAMES)
+    def __init__(self, rs: Any, sensors: list[tuple[Any, list[Any]]], real_time: bool
+                 ) -> None:
+        self._motion_kinds = (rs.stream.accel, rs.stream.gyro)
+        self.queue: queue.Queue[tuple[Any, float]] = queue.Queue(maxsize=QUEUE_FRAMES)
+        self.motion: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self.real_time = real_time
         self.closed = threading.Event()
-        self.dropped = 0
+        self._lock = threading.Lock()
+        self.dropped = 0          # video frames a live camera's queue let go
         self.sensors = sensors
-        for sensor, profiles in sensors:
-            sensor.open(profiles)
-        for sensor, _ in sensors:
-            sensor.start(self._arrived)
+        started: list[Any] = []
+        try:
+            for sensor, profiles in sensors:
+                sensor.open(profiles)
+                started.append(sensor)
+            for sensor, _ in sensors:
+                sensor.start(self._arrived)
+        except BaseException:   # nobody else holds the sensors to stop them
+            self.sensors = [(sensor, []) for sensor in started]
+            self.close()
+            raise
 
     def _arrived(self, frame: Any) -> None:
         frame.keep()   # librealsense reuses a frame's memory once its callback returns
+        if frame.get_profile().stream_type() in self._motion_kinds:
+            self.motion.put(frame)
+            return
+        item = (frame, time.perf_counter())
         if self.real_time:   # a camera waits for nobody: the oldest waiting frame goes
-            while True:
-                try:
-                    self.queue.put_nowait(frame)
-                    return
-                except queue.Full:
+            with self._lock:
+                while True:
                     try:
-                        self.queue.get_nowait()
-                        self.dropped += 1
-                    except queue.Empty:
-                        pass
+                        self.queue.put_nowait(item)
+                        return
+                    except queue.Full:
+                        with contextlib.suppress(queue.Empty):
+                            self.queue.get_nowait()
+                            self.dropped += 1
         while not self.closed.is_set():   # a recording waits for the loop
             try:
-                self.queue.put(frame, timeout=0.1)
+                self.queue.put(item, timeout=0.1)
                 return
             except queue.Full:
                 continue
 
-    def get(self, timeout_s: float) -> Any | None:
+    def get(self, timeout_s: float) -> tuple[Any, float] | None:
         try:
             return self.queue.get(timeout=timeout_s)
         except queue.Empty:
             return None
+
+    def motion_readings(self) -> list[Any]:
+        readings = []
+        while True:
+            try:
+                readings.append(self.motion.get_nowait())
+            except queue.Empty:
+                return readings
 
     def close(self) -> None:
         self.closed.set()
@@ -157,6 +180,7 @@ class _Frames:
                 # A sensor already stopped (a playback at its end) says so by raising.
                 with contextlib.suppress(RuntimeError):
                     step()
+        self.sensors = []   # the last references: a recorder finishes its file when freed
 
 
 def _pick(rs: Any, sensors: list[Any], kind: Any, formats: tuple[Any, ...],
@@ -218,7 +242,13 @@ class RealSenseSource:
                     raise CameraError(f"no RealSense camera with serial number {serial}")
             device = devices[0]
             if config.source.record_file is not None:
-                device = rs.recorder(config.source.record_file, device)
+                target = Path(config.source.record_file)
+                try:
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    target.unlink(missing_ok=True)
+                    device = rs.recorder(str(target), device)
+                except (OSError, RuntimeError) as exc:
+                    raise CameraError(f"{target}: cannot record there: {exc}") from None
             size = (camera.width, camera.height, camera.fps)
         try:
             sensors = list(device.query_sensors())
@@ -267,29 +297,32 @@ class RealSenseSource:
             import cv2  # process-wide: OpenCV's pool would take the loop's core too
 
             cv2.setNumThreads(worker.opencv_threads)
+        # The D4xx's own odometry range (its depth error passes 8 cm beyond 4 m).
+        tracking = config.odometry.updated(depth_max_m=camera.odometry_depth_max_m)
         self.camera = CameraFrames(
             self.intrinsics, 1.0 / self.depth_scale, PoseMode.ODOMETRY, self.detector,
-            config.odometry, config.source.camera_height_m, config.cane.mount_height_m,
+            tracking, config.source.camera_height_m, config.cane.mount_height_m,
             worker_rate_hz=live_rate, worker_nice=worker.nice,
             gyro_yaw_sigma_rad=math.radians(camera.gyro_yaw_sigma_deg))
         by_sensor: dict[int, tuple[Any, list[Any]]] = {}
         for sensor, profile in [depth, color, *motion]:
             by_sensor.setdefault(id(sensor), (sensor, []))[1].append(profile)
         try:
-            self.frames = _Frames(list(by_sensor.values()), config.source.realtime)
+            self.frames = _Frames(rs, list(by_sensor.values()), config.source.realtime)
         except RuntimeError as exc:
             self.camera.close()
             raise (CameraError if self.file is None else SourceError)(
                 f"{what}: would not stream: {exc}") from None
         self._what = what
+        self._device: Any = device   # a recorder's, freed on close
         self._accel: deque[tuple[float, NDArray[np.float64]]] = deque(
-            maxlen=max(camera.levelling_samples, 1000))
+            maxlen=max(camera.levelling_samples, 4000))
         self._gyro_t: float | None = None
         self._gyro_yaw = 0.0
         self._depth_frame: Any = None
         self._color_frame: Any = None
         self._has_accel = any(m[1].stream_type() == rs.stream.accel for m in motion)
-        self._held: deque[Any] = deque()   # video frames read while waiting for gravity
+        self._gyro: deque[tuple[float, NDArray[np.float64]]] = deque(maxlen=20000)
         self._period_ms = 1e3 / camera.fps
         self.frames_read = 0
 
@@ -308,15 +341,24 @@ class RealSenseSource:
         stamp = frame.get_timestamp() / 1e3
         if frame.get_profile().stream_type() == rs.stream.accel:
             self._accel.append((stamp, reading))
-            return
+        else:
+            self._gyro.append((stamp, reading))
+
+    def _gyro_until(self, t: float) -> float | None:
+        """The heading change from the gyro's readings up to ``t`` since the last frame's
+        (a playback may deliver readings ahead of the frames)."""
         pose = self.camera.tracker.pose
-        if pose is None:
-            return
-        if self._gyro_t is not None:
-            # The rate about the world's vertical: the camera-frame rate onto the world's z
-            # axis as seen from the camera (the pose's third row).
-            self._gyro_yaw += float(pose[2, :3] @ reading) * (stamp - self._gyro_t)
-        self._gyro_t = stamp
+        while self._gyro and self._gyro[0][0] <= t:
+            stamp, reading = self._gyro.popleft()
+            if pose is not None and self._gyro_t is not None:
+                # The rate about the world's vertical: the camera-frame rate onto the world's
+                # z axis as seen from the camera (the pose's third row).
+                self._gyro_yaw += float(pose[2, :3] @ reading) * (stamp - self._gyro_t)
+            self._gyro_t = stamp
+        if self._gyro_t is None or pose is None:
+            return None
+        yaw, self._gyro_yaw = self._gyro_yaw, 0.0
+        return yaw
 
     def _up(self, t: float, after_s: float = 0.0) -> NDArray[np.float64] | None:
         """The accelerometer's mean over the window before ``t`` (and ``after_s`` after:
@@ -330,13 +372,17 @@ class RealSenseSource:
         return self.playback is not None and \
             self.playback.current_status() == self._rs.playback_status.stopped
 
-    def _pair(self) -> tuple[Any, Any, float]:
-        """The next depth and colour frames of one moment, and when they arrived."""
+    def _drain_motion(self) -> None:
+        for reading in self.frames.motion_readings():
+            self._motion(reading)
+
+    def _next_pair(self) -> tuple[Any, Any, float]:
+        """The next depth and colour frames of one moment, and when the later arrived."""
         rs = self._rs
         waited = 0.0
         while True:
-            frame = self._held.popleft() if self._held else self.frames.get(0.1)
-            if frame is None:
+            item = self.frames.get(0.1)
+            if item is None:
                 waited += 100.0
                 if self._ended() and self.frames.queue.empty():
                     raise EOFError
@@ -350,17 +396,14 @@ class RealSenseSource:
                                       f"{limit / 1e3:.0f} s")
                 continue
             waited = 0.0
-            kind = frame.get_profile().stream_type()
-            if kind in (rs.stream.accel, rs.stream.gyro):
-                self._motion(frame)
+            frame, arrived = item
+            if frame.get_profile().stream_type() == rs.stream.depth:
+                self._depth_frame = (frame, arrived)
+            else:
+                self._color_frame = (frame, arrived)
+            if self._depth_frame is None or self._color_frame is None:
                 continue
-            if kind == rs.stream.depth:
-                self._depth_frame = frame
-            elif kind == rs.stream.color:
-                self._color_frame = frame
-            depth, color = self._depth_frame, self._color_frame
-            if depth is None or color is None:
-                continue
+            (depth, depth_at), (color, color_at) = self._depth_frame, self._color_frame
             gap = depth.get_timestamp() - color.get_timestamp()
             if abs(gap) > self._period_ms / 2:   # of different moments: the older goes
                 if gap > 0:
@@ -369,24 +412,32 @@ class RealSenseSource:
                     self._depth_frame = None
                 continue
             self._depth_frame = self._color_frame = None
-            return depth, color, time.perf_counter()
+            return depth, color, max(depth_at, color_at)
+
+    def _pair(self) -> tuple[Any, Any, float]:
+        """The next pair; live, the newest one waiting (the older ones are dropped, as a
+        camera drops what nobody took)."""
+        pair = self._next_pair()
+        while self.playback is None and not self.frames.queue.empty():
+            try:
+                pair = self._next_pair()
+            except (EOFError, CameraError):
+                break
+            with self.frames._lock:
+                self.frames.dropped += 1
+        self._drain_motion()
+        return pair
 
     def _await_gravity(self, t: float) -> None:
-        """Read on until an accelerometer reading of the window before ``t`` is in (each
+        """Wait until an accelerometer reading of the window about ``t`` is in (each
         sensor has its own thread: the motion frames of a moment may come after its video
-        frames); the video frames read meanwhile are held for the next pairs."""
-        rs = self._rs
+        frames)."""
         deadline = time.perf_counter() + GRAVITY_WAIT_S
         while self._up(t, ACCELEROMETER_WINDOW_S) is None and time.perf_counter() < deadline:
-            frame = self.frames.get(0.05)
-            if frame is None:
-                if self._ended():
-                    return
-                continue
-            if frame.get_profile().stream_type() in (rs.stream.accel, rs.stream.gyro):
-                self._motion(frame)
-            else:
-                self._held.append(frame)
+            self._drain_motion()
+            if self._up(t, ACCELEROMETER_WINDOW_S) is not None or self._ended():
+                return
+            time.sleep(0.01)
 
     def frame(self) -> SessionFrame | None:
         while True:
@@ -396,9 +447,10 @@ class RealSenseSource:
                 return None
             if self._has_accel and self.camera.tracker.pose is None:
                 self._await_gravity(depth_frame.get_timestamp() / 1e3)
-            if self.camera.tracker.pose is None and self.playback is None \
+            if self._has_accel and self.camera.tracker.pose is None \
+                    and self.playback is None \
                     and len(self._accel) < self.config.realsense.levelling_samples:
-                continue   # hold still: the first pose needs gravity
+                continue   # hold still: the first pose needs gravity (a D435 has no IMU)
             break
         self.frames_read += 1
         t = depth_frame.get_timestamp() / 1e3
@@ -413,10 +465,8 @@ class RealSenseSource:
         up = self._up(t, ACCELEROMETER_WINDOW_S if first else 0.0)
         if up is not None and first:
             levelling_pose(up, 1.0)   # a clear error when the reading is no gravity
-        gyro_yaw, self._gyro_yaw = self._gyro_yaw, 0.0
-        return self.camera.frame(RawFrame(
-            t, color, raw, up, gyro_yaw if self._gyro_t is not None else None,
-            received_s=received))
+        return self.camera.frame(RawFrame(t, color, raw, up, self._gyro_until(t),
+                                          received_s=received))
 
     def apply(self, output: SessionOutput, handle_connected: bool = True) -> None:
         del output, handle_connected
@@ -424,6 +474,8 @@ class RealSenseSource:
     def close(self) -> None:
         self.frames.close()
         self.camera.close()
+        # A recorder writes the last of its file when it is freed: nothing may hold it.
+        self._device = None
 
 
 def open_realsense(argument: str | None, config: SeatcaneConfig) -> RealSenseSource:

@@ -270,9 +270,9 @@ class TumSource:
         self.camera = CameraFrames(
             self.intrinsics, TUM_DEPTH_UNITS_PER_M, self.poses, self.detector,
             # A desk top is the lowest plane of many a first frame here: the height is given
-            # (the hand-held default, or --camera-height), not fitted.
-            config.odometry, source.camera_height_m or config.tum.camera_height_m,
-            config.tum.camera_height_m,
+            # (--camera-height) or the hand-held default, not fitted.
+            config.odometry, source.camera_height_m, config.tum.camera_height_m,
+            fit_floor_height=False,
             worker_rate_hz=worker.max_rate_hz if source.realtime else None,
             worker_nice=worker.nice)
         self.paced = None
@@ -281,7 +281,11 @@ class TumSource:
 
             if worker.opencv_threads is not None:
                 cv2.setNumThreads(worker.opencv_threads)
-            self.paced = PacedFrames(self._camera_frames(source.realtime_preload_mb))
+            try:
+                self.paced = PacedFrames(self._camera_frames(source.realtime_preload_mb))
+            except BaseException:   # a frame that would not read: the worker goes too
+                self.camera.close()
+                raise
         self._iterator = self._raw_frames()
 
     @staticmethod

@@ -107,6 +107,8 @@ def test_bad_inputs_exit_2_naming_the_file_and_leave_no_report(small_tum: Path,
     _fails(["run", "--source", f"tum:{small_tum}", "--record", str(tmp_path / "x.db3")], out,
            "--record FILE records a RealSense", started=False)
     _fails(["run", "--source", "nowhere:x"], out, "unknown source 'nowhere'", started=False)
+    _fails(["run", "--source", f"tum:{small_tum}", "--camera-height", "0"], out,
+           "camera_height_m", started=False)
     import shutil
 
     import cv2
