@@ -85,8 +85,13 @@ class CameraFrames:
 
     def __post_init__(self) -> None:
         self.tracker = CameraTracker(self.intrinsics, self.depth_units_per_m, self.tracking)
-        self.worker = None if self.worker_rate_hz is None else \
-            DetectionWorker(self.detector, self.worker_rate_hz, self.worker_nice)
+        self.worker = None
+        if self.worker_rate_hz is not None:
+            # A model's first run packs its weights (XNNPACK) and takes several times a
+            # frame's; done before the stream starts, it delays nothing live.
+            self.detector.detect(np.zeros((int(self.intrinsics.height),
+                                           int(self.intrinsics.width), 3), np.uint8))
+            self.worker = DetectionWorker(self.detector, self.worker_rate_hz, self.worker_nice)
         self._T_world_mocap: NDArray[np.float64] | None = None
         self._t0: float | None = None
 
