@@ -137,10 +137,14 @@ class _Frames:
             raise
 
     def _arrived(self, frame: Any) -> None:
-        frame.keep()   # librealsense reuses a frame's memory once its callback returns
-        if frame.get_profile().stream_type() in self._motion_kinds:
-            self.motion.put(frame)
+        kind = frame.get_profile().stream_type()
+        if kind in self._motion_kinds:
+            # Read out now, not kept: a playback waits for its frames' memory to come back.
+            data = frame.as_motion_frame().get_motion_data()
+            self.motion.put((kind, frame.get_timestamp() / 1e3,
+                             np.array([data.x, data.y, data.z])))
             return
+        frame.keep()   # librealsense reuses a frame's memory once its callback returns
         item = (frame, time.perf_counter())
         if self.real_time:   # a camera waits for nobody: the oldest waiting frame goes
             with self._lock:
@@ -334,12 +338,8 @@ class RealSenseSource:
     def dropped(self) -> int:
         return self.frames.dropped
 
-    def _motion(self, frame: Any) -> None:
-        rs = self._rs
-        data = frame.as_motion_frame().get_motion_data()
-        reading = np.array([data.x, data.y, data.z])
-        stamp = frame.get_timestamp() / 1e3
-        if frame.get_profile().stream_type() == rs.stream.accel:
+    def _motion(self, kind: Any, stamp: float, reading: NDArray[np.float64]) -> None:
+        if kind == self._rs.stream.accel:
             self._accel.append((stamp, reading))
         else:
             self._gyro.append((stamp, reading))
@@ -373,8 +373,8 @@ class RealSenseSource:
             self.playback.current_status() == self._rs.playback_status.stopped
 
     def _drain_motion(self) -> None:
-        for reading in self.frames.motion_readings():
-            self._motion(reading)
+        for kind, stamp, reading in self.frames.motion_readings():
+            self._motion(kind, stamp, reading)
 
     def _next_pair(self) -> tuple[Any, Any, float]:
         """The next depth and colour frames of one moment, and when the later arrived."""
