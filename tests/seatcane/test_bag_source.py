@@ -159,3 +159,21 @@ def test_depth_is_mapped_into_the_colour_camera() -> None:
     # Registered already: each pixel maps to itself.
     same = align_depth_to_color(depth, 0.001, depth_k, depth_k, np.eye(3), np.zeros(3))
     assert np.array_equal(same, depth)
+
+
+def test_a_longer_recording_plays_every_frame(tmp_path: Path) -> None:
+    """Two seconds: about a thousand accelerometer readings, far more than librealsense's
+    frame pools hold (a source that kept the readings stalled the playback after a frame)."""
+    frames = 60
+    folder = tum_subset(tmp_path / "tum", frames)
+    path = tmp_path / "long.db3"
+    tum_to_db3(folder, path)
+    source = open_source(f"bag:{path}", load_config())
+    source.detector.detect = lambda image: []   # type: ignore[attr-defined]  # counting only
+    try:
+        played = 0
+        while source.frame() is not None:
+            played += 1
+    finally:
+        source.close()
+    assert played == frames
