@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from navigation.cspace import ConfigurationSpace
+from seatcane_common.grid import CellState
 
 Point = NDArray[np.float64]
 
@@ -66,8 +67,6 @@ def approach_candidates(cspace: ConfigurationSpace, seat: Point, seat_radius: fl
 def _reach_clear(cspace: ConfigurationSpace, seat: Point, direction: Point, from_m: float,
                  to_m: float) -> bool:
     """No occupied cell on the ray from the seat between ``from_m`` and ``to_m``."""
-    from seatcane_common.grid import CellState
-
     step = cspace.grid.resolution / 2
     if to_m <= from_m:
         return True

@@ -28,7 +28,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import ValidationError
-from scipy.spatial.transform import Rotation
 
 from seatcane.config import PoseMode, SeatcaneConfig, write_config
 from seatcane.run import Progress, reproducible_config, run_session, session_report
@@ -267,14 +266,14 @@ def _truth_report(stats: SourceStats, config: SeatcaneConfig, source: Any,
 
     by_t = dict(stats.trajectory)
     stamps = [t for t, _ in stats.truth if t in by_t]
-    truth = [pose for _, pose in stats.truth if _ in by_t]
+    truth = [pose for t, pose in stats.truth if t in by_t]
     estimate = [by_t[t] for t in stamps]
     report: dict[str, Any] = {
         "frames": len(stamps), "alignment": "SE(3) Umeyama, no scale (evo)",
         "ate_m": round(ate_se3(stamps, estimate, truth), 4)
         if config.source.poses is PoseMode.ODOMETRY else 0.0}
     if options.baseline_odometry and hasattr(source, "baseline_trajectory"):
-        base_stamps, base = source.baseline_trajectory([t for t in stamps])
+        base_stamps, base = source.baseline_trajectory(stamps)
         truth_at = dict(stats.truth)
         report["open3d_full_resolution_ate_m"] = round(
             ate_se3(base_stamps, base, [truth_at[t] for t in base_stamps]), 4)
@@ -284,7 +283,7 @@ def _truth_report(stats: SourceStats, config: SeatcaneConfig, source: Any,
 def _write(run: SourceRun, out: Path, sim_source: Any = None) -> list[Path]:
     from seatcane.report import save_run_png
     from slam.grid.map_io import save_ros_map
-    from slam.landmarks.map_output import write_landmarks_json
+    from slam.landmarks.map_output import write_camera_tum, write_landmarks_json
 
     session = run.session
     try:
@@ -307,17 +306,6 @@ def _planar_tum(session: Session, out: Path) -> Path:
     from slam.landmarks.map_output import write_tum
 
     return write_tum(session.slam.trajectory(), out / "trajectory.tum")
-
-
-def write_camera_tum(poses: list[tuple[float, NDArray[np.float64]]], path: Path) -> Path:
-    """``stamp tx ty tz qx qy qz qw`` per line: the camera's optical frame in the world."""
-    lines = []
-    for t, pose in poses:
-        qx, qy, qz, qw = Rotation.from_matrix(pose[:3, :3]).as_quat()
-        tx, ty, tz = pose[:3, 3]
-        lines.append(f"{t:.6f} {tx:.6f} {ty:.6f} {tz:.6f} {qx:.9f} {qy:.9f} {qz:.9f} {qw:.9f}")
-    path.write_text("\n".join(lines) + "\n")
-    return path
 
 
 def _jsonable(value: Any) -> Any:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -48,7 +49,7 @@ def _odometry(frames: int | None) -> None:
     from seatcane_common.pinhole import Intrinsics
     from slam.eval.trajectory import ate_se3
     from slam.odometry.config import TrackingConfig
-    from slam.odometry.rgbd_odometry import RgbdOdometry
+    from slam.odometry.rgbd_odometry import RgbdOdometry, chained
     from slam.odometry.tracker import CameraTracker, level_pose
 
     folder = load_tum_folder(TAIL)
@@ -71,17 +72,19 @@ def _odometry(frames: int | None) -> None:
 
     # Open3D alone: full resolution, its default options, frame to frame.
     baseline = RgbdOdometry(intrinsics, depth_scale=TUM_DEPTH_UNITS_PER_M)
-    pose = np.eye(4)
-    theirs, theirs_ms = [pose], []
-    previous = baseline.frame(*images[0])
-    for rgb, raw in images[1:]:
-        begin = time.perf_counter()
-        current = baseline.frame(rgb, raw)
-        motion = baseline.motion(previous, current)
-        theirs_ms.append((time.perf_counter() - begin) * 1e3)
-        pose = pose @ (motion if motion is not None else np.eye(4))
-        theirs.append(pose)
-        previous = current
+    theirs_ms: list[float] = []
+
+    def timed(frames: list[tuple[np.ndarray, np.ndarray]]
+              ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """The frames, timing what the odometry does with each (from its hand-over to the
+        request for the next)."""
+        for frame in frames:
+            begin = time.perf_counter()
+            yield frame
+            theirs_ms.append((time.perf_counter() - begin) * 1e3)
+
+    theirs = chained(baseline, timed(images))
+    theirs_ms = theirs_ms[1:]   # the first frame has no motion to compute
 
     ours_ate = ate_se3(stamps, ours, truth)
     theirs_ate = ate_se3(stamps, theirs, truth)

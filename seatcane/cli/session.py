@@ -48,13 +48,7 @@ def demo(
     """The main job on a simulated venue: scan, choose a seat, plan, announce, guide, arrive."""
     from seatcane.runners.sim_session import run_simulated_session
 
-    last: list[str] = []
-
-    def show(progress: Progress) -> None:
-        if not last or last[0] != progress.state.value:
-            last[:] = [progress.state.value]
-            typer.echo(f"  t={progress.t:5.1f} s  {progress.state.value:<15} seats seen "
-                       f"{progress.seats_seen}, scan coverage {progress.coverage:.0%}")
+    show = _progress_printer(coverage=True)
 
     settings = _settings(config, {"venue": venue, "seed": seed}, verbal=not no_verbal,
                          speech=not no_speech, simulated=True)
@@ -152,14 +146,16 @@ def run(
     typer.echo(f"Wrote {out}/ ({', '.join(p.name for p in result.files)})")
 
 
-def _progress_printer() -> Callable[[Progress], None]:
+def _progress_printer(coverage: bool = False) -> Callable[[Progress], None]:
+    """A line at each change of state (with the scan's coverage, for a simulated run)."""
     last: list[str] = []
 
     def show(progress: Progress) -> None:
         if not last or last[0] != progress.state.value:
             last[:] = [progress.state.value]
             typer.echo(f"  t={progress.t:5.1f} s  {progress.state.value:<15} seats seen "
-                       f"{progress.seats_seen}")
+                       f"{progress.seats_seen}"
+                       + (f", scan coverage {progress.coverage:.0%}" if coverage else ""))
 
     return show
 

@@ -155,13 +155,17 @@ class _Frames:
                     except queue.Full:
                         with contextlib.suppress(queue.Empty):
                             self.queue.get_nowait()
-                            self.dropped += 1
+                            self.dropped += 1   # under the lock already
         while not self.closed.is_set():   # a recording waits for the loop
             try:
                 self.queue.put(item, timeout=0.1)
                 return
             except queue.Full:
                 continue
+
+    def count_drop(self) -> None:
+        with self._lock:
+            self.dropped += 1
 
     def get(self, timeout_s: float) -> tuple[Any, float] | None:
         try:
@@ -364,8 +368,12 @@ class RealSenseSource:
         """The accelerometer's mean over the window before ``t`` (and ``after_s`` after:
         the first frame takes a reading just after it too, a playback's first motion frame
         being lost now and then)."""
-        recent = [r for stamp, r in self._accel
-                  if t - ACCELEROMETER_WINDOW_S < stamp <= t + after_s]
+        recent = []
+        for stamp, reading in reversed(self._accel):   # in time order: newest first
+            if stamp <= t - ACCELEROMETER_WINDOW_S:
+                break
+            if stamp <= t + after_s:
+                recent.append(reading)
         return np.mean(recent, axis=0) if recent else None
 
     def _ended(self) -> bool:
@@ -423,8 +431,7 @@ class RealSenseSource:
                 pair = self._next_pair()
             except (EOFError, CameraError):
                 break
-            with self.frames._lock:
-                self.frames.dropped += 1
+            self.frames.count_drop()
         self._drain_motion()
         return pair
 

@@ -328,21 +328,12 @@ class TumSource:
                             ) -> tuple[list[float], list[NDArray[np.float64]]]:
         """Open3D's RGB-D odometry alone, full resolution, its defaults, frame to frame over
         the frames at ``stamps`` (for the report's comparison; ~0.3 s a frame)."""
-        from slam.odometry.rgbd_odometry import RgbdOdometry
+        from slam.odometry.rgbd_odometry import RgbdOdometry, chained
 
         wanted = set(stamps)
         frames = [f for f in self.frames if f.t in wanted]
         odometry = RgbdOdometry(self.intrinsics, depth_scale=TUM_DEPTH_UNITS_PER_M)
-        pose = np.eye(4)
-        poses, previous = [], None
-        for tum in frames:
-            current = odometry.frame(*tum.read())
-            if previous is not None:
-                motion = odometry.motion(previous, current)
-                pose = pose @ (motion if motion is not None else np.eye(4))
-            poses.append(pose.copy())
-            previous = current
-        return [f.t for f in frames], poses
+        return [f.t for f in frames], chained(odometry, (f.read() for f in frames))
 
     def frame(self) -> SessionFrame | None:
         raw = self.paced.next() if self.paced is not None else next(self._iterator, None)

@@ -1,4 +1,5 @@
-"""The map written out: the trajectory in TUM format, the landmarks as JSON (the graph itself
+"""The map written out: the trajectory in TUM format (planar keyframes, or a camera's 6-DoF
+poses), the landmarks as JSON (the graph itself
 goes out as g2o from ``graph``)."""
 
 from __future__ import annotations
@@ -8,6 +9,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from slam.landmarks.object_slam import ObjectSlam
 from slam.landmarks.planar import Pose2
@@ -18,6 +20,21 @@ def write_tum(poses: list[tuple[float, Pose2]], path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     lines = [f"{t:.6f} {x:.6f} {y:.6f} 0.0 0.0 0.0 {math.sin(yaw / 2):.9f} "
              f"{math.cos(yaw / 2):.9f}" for t, (x, y, yaw) in poses]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def write_camera_tum(poses: list[tuple[float, NDArray[np.float64]]], path: Path) -> Path:
+    """``timestamp tx ty tz qx qy qz qw`` per line: a camera's 6-DoF pose (optical frame in
+    the world), as a real source's tracker gives it."""
+    from scipy.spatial.transform import Rotation
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lines = []
+    for t, pose in poses:
+        qx, qy, qz, qw = Rotation.from_matrix(pose[:3, :3]).as_quat()
+        tx, ty, tz = pose[:3, 3]
+        lines.append(f"{t:.6f} {tx:.6f} {ty:.6f} {tz:.6f} {qx:.9f} {qy:.9f} {qz:.9f} {qw:.9f}")
     path.write_text("\n".join(lines) + "\n")
     return path
 

@@ -10,7 +10,7 @@ source uses.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import cv2
 import numpy as np
@@ -108,3 +108,22 @@ class RgbdOdometry:
             return None
         # Open3D returns the transform that maps source points into the target frame.
         return np.asarray(np.linalg.inv(np.asarray(transform)), dtype=np.float64)
+
+
+def chained(odometry: RgbdOdometry,
+            frames: Iterable[tuple[NDArray[np.uint8], NDArray[np.uint16]]]
+            ) -> list[NDArray[np.float64]]:
+    """Frame-to-frame odometry over ``frames`` (colour, raw depth), chained from the
+    identity: the baseline the tracker is compared with. A frame the odometry does not
+    converge on keeps the pose before it."""
+    pose = np.eye(4)
+    poses: list[NDArray[np.float64]] = []
+    previous = None
+    for color, depth in frames:
+        current = odometry.frame(color, depth)
+        if previous is not None:
+            motion = odometry.motion(previous, current)
+            pose = pose @ (motion if motion is not None else np.eye(4))
+        poses.append(pose.copy())
+        previous = current
+    return poses
