@@ -71,6 +71,12 @@ class GridConfig(FrozenModel):
     floor_min_inliers: int = Field(300, ge=3)
     floor_max_tilt_deg: float = Field(8.0, gt=0.0)  # a steeper "floor" is not the floor
     floor_smoothing: float = Field(0.2, gt=0.0, le=1.0)  # weight of each new estimate
+    # A plane higher than this above the known floor is not the floor but something standing
+    # on it (a platform, a seat, a desk): 5 cm (2.5 RANSAC tolerances; the odometry's height
+    # drifts millimetres a frame), plus what this much tilt of the pose lifts the floor at
+    # the plane's distance (the mocap's tilt on the TUM scan: 2–3 cm a metre).
+    floor_max_rise_m: float = Field(0.05, gt=0.0)
+    floor_rise_tilt_deg: float = Field(2.0, ge=0.0, lt=45.0)
 
     @model_validator(mode="after")
     def _consistent(self) -> GridConfig:

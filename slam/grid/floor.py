@@ -38,8 +38,16 @@ class FloorEstimator:
         self.frame_plane: tuple[NDArray[np.float64], float] | None = None
         self._rng = np.random.default_rng(seed)
 
-    def update(self, points: NDArray[np.float32]) -> float:
-        """Refine the floor from a frame's world points; return the height to use."""
+    def update(self, points: NDArray[np.float32],
+               camera_xy: NDArray[np.floating] | None = None) -> float:
+        """Refine the floor from a frame's world points; return the height to use.
+
+        Once the floor is known, a plane higher above it than the noise and the pose's tilt
+        allow at the plane's distance from the camera (``camera_xy``) is something standing
+        on it (a platform, a seat, a desk), never the floor: on the real TUM desk scan,
+        accepting those walked the floor up onto the desk (0.63 m) in 70 frames, made the
+        desk free floor and the real floor a drop-off. A lower plane is accepted: nothing lies
+        below the floor but drop-offs."""
         cfg = self.config
         self.frame_plane = None
         if cfg.floor_mode is FloorMode.GIVEN:
@@ -65,12 +73,30 @@ class FloorEstimator:
             return self.height
         normal = np.array([a, b, c], dtype=np.float64)
         scale = float(np.linalg.norm(normal)) * (1.0 if c > 0 else -1.0)
-        self.frame_plane = (normal / scale, float(fitted[0][3]) / scale)
-        height = float(np.median(candidates[inliers, 2]))
+        plane = (normal / scale, float(fitted[0][3]) / scale)
+        on_plane = candidates[inliers]
+        height = float(np.median(on_plane[:, 2]))
+        if self.estimates > 0 and height - self.height > self._allowed_rise(on_plane, camera_xy):
+            self.rejected += 1
+            logger.debug("plane %.2f m above the floor rejected: something standing on it",
+                         height - self.height)
+            return self.height
+        self.frame_plane = plane
         weight = 1.0 if self.estimates == 0 else cfg.floor_smoothing
         self.height = (1.0 - weight) * self.height + weight * height
         self.estimates += 1
         return self.height
+
+    def _allowed_rise(self, on_plane: NDArray[np.floating],
+                      camera_xy: NDArray[np.floating] | None) -> float:
+        """How far above the known floor a frame's plane may lie and still be the floor: the
+        noise, plus what a pose's tilt lifts the floor at the plane's distance."""
+        cfg = self.config
+        if camera_xy is None:
+            return cfg.floor_max_rise_m
+        reach = float(np.median(np.hypot(on_plane[:, 0] - float(np.ravel(camera_xy)[0]),
+                                         on_plane[:, 1] - float(np.ravel(camera_xy)[1]))))
+        return cfg.floor_max_rise_m + reach * math.tan(math.radians(cfg.floor_rise_tilt_deg))
 
 
 def heights_above(points: NDArray[np.floating], plane: tuple[NDArray[np.float64], float]

@@ -86,7 +86,7 @@ class GridMapper:
         if points is None:
             return StepResult(False, self.floor.height)
         pose = np.asarray(T_world_camera, dtype=np.float64)
-        floor_z = self.floor.update(points)
+        floor_z = self.floor.update(points, pose[:2, 3])
         classified = points
         if self.config.frame_floor and self.floor.frame_plane is not None:
             # Heights above the floor this frame sees, not above the map's level floor: a

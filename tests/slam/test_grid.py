@@ -17,6 +17,7 @@ from sim.kinematics import ScanMotion
 from sim.scene import VenueScene
 from sim.venues import Venue, load_venue, parse_venue
 from slam.grid.config import FloorMode, GridConfig
+from slam.grid.floor import FloorEstimator
 from slam.grid.mapping import GridMapper
 from tests.slam.walks import grid_scan
 
@@ -218,3 +219,59 @@ def test_inflation_and_distance() -> None:
     assert GridMap(unknown, 0.05, (0, 0)).inflated(0.06).states[1, 5] == CellState.OCCUPIED
     assert GridMap(unknown, 0.05, (0, 0)).inflated(
         0.06, unknown_is_obstacle=False).states[1, 5] == CellState.FREE
+
+
+def _plane_points(height: float, centre: tuple[float, float], half_width: float,
+                  rng: np.random.Generator, count: int = 2000) -> np.ndarray:
+    """A level patch of points at ``height`` (1 cm of depth noise), as a frame would see it."""
+    xy = np.asarray(centre) + rng.uniform(-half_width, half_width, size=(count, 2))
+    z = height + rng.normal(0.0, 0.01, size=(count, 1))
+    return np.hstack([xy, z]).astype(np.float32)
+
+
+def test_the_floor_does_not_climb_onto_what_stands_on_it() -> None:
+    """The real TUM desk scan: the floor is seen for a few frames, then only a low shelf, seats
+    and the desk; each was accepted as the floor in turn and the floor climbed to the desk
+    (0.63 m), making the desk free and the real floor a drop-off."""
+    rng = np.random.default_rng(3)
+    floor = FloorEstimator(GridConfig())
+    camera = np.array([0.0, 0.0])
+    for _ in range(3):
+        floor.update(_plane_points(0.0, (1.5, 0.0), 0.8, rng), camera)
+    assert floor.height == pytest.approx(0.0, abs=0.01)
+    for step in (0.12, 0.2, 0.3, 0.42, 0.55, 0.64):  # each within the band of the last
+        for _ in range(10):
+            floor.update(_plane_points(step, (1.2, 0.0), 0.4, rng), camera)
+            assert floor.frame_plane is None   # the frame is measured from the level floor
+    assert floor.height == pytest.approx(0.0, abs=0.01)
+    # Drift is followed: a floor 3 cm higher (the odometry's height drifting) is accepted.
+    for _ in range(30):
+        floor.update(_plane_points(0.03, (1.5, 0.0), 0.8, rng), camera)
+    assert floor.height == pytest.approx(0.03, abs=0.01)
+    assert floor.frame_plane is not None
+
+
+def test_a_lower_floor_replaces_a_platform_seen_first() -> None:
+    rng = np.random.default_rng(4)
+    floor = FloorEstimator(GridConfig())
+    camera = np.array([0.0, 0.0])
+    floor.update(_plane_points(0.15, (1.0, 0.0), 0.5, rng), camera)  # a low stage, first
+    assert floor.height == pytest.approx(0.15, abs=0.01)
+    for _ in range(30):
+        floor.update(_plane_points(-0.05, (2.0, 0.0), 1.0, rng), camera)
+    assert floor.height == pytest.approx(-0.05, abs=0.01)
+
+
+def test_far_floor_may_read_higher_by_the_pose_tilt() -> None:
+    """A degree or two of the pose's tilt lifts the floor 3 m off by 5–10 cm: still the floor.
+    The same rise a metre off is something standing on it."""
+    rng = np.random.default_rng(5)
+    camera = np.array([0.0, 0.0])
+    far = FloorEstimator(GridConfig())
+    near = FloorEstimator(GridConfig())
+    for estimator in (far, near):
+        estimator.update(_plane_points(0.0, (1.0, 0.0), 0.5, rng), camera)
+    far.update(_plane_points(0.12, (3.5, 0.0), 0.5, rng), camera)
+    near.update(_plane_points(0.12, (1.0, 0.0), 0.3, rng), camera)
+    assert far.frame_plane is not None and far.height > 0.0
+    assert near.frame_plane is None and near.height == pytest.approx(0.0, abs=0.01)
