@@ -25,6 +25,7 @@ from seatcane.session import Session, SessionFrame, SessionOutput, SessionState
 from seatcane.sources import FrameSource
 from seatcane.sources.recording import RecordingWriter
 from seatcane.speech import Speaker, make_speaker
+from seatcane_common.affinity import pinned
 from semantics.roles import ClassRole
 from social.scoring import explain_choice, ranking_rows
 
@@ -79,7 +80,10 @@ def run_session(config: SeatcaneConfig, source: FrameSource, *, source_name: str
     try:
         if record_dir is not None:
             recorder = RecordingWriter(record_dir, config, source.intrinsics, source_name)
-        with blas_threads(config.session.blas_threads):
+        # A camera source with a detection worker gives the loop a core of its own (an
+        # optional attribute: the simulated and recorded sources detect inline).
+        loop_cores: frozenset[int] | None = getattr(source, "loop_cores", None)
+        with blas_threads(config.session.blas_threads), pinned(loop_cores):
             last_t = _loop(source, session, speaker, haptics, recorder,
                            _with_viewer(progress, viewer, session), limit, observers)
             if conclude and not session.done and last_t is not None:

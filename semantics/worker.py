@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from seatcane_common.affinity import pin_this_thread
 from semantics.detector import Detection, Detector
 from semantics.errors import SemanticsError
 
@@ -65,12 +66,13 @@ class DetectionWorker:
     """A detector on its own thread. Use as a context manager, or call ``close``."""
 
     def __init__(self, detector: Detector, max_rate_hz: float | None = None,
-                 nice: int = 0) -> None:
+                 nice: int = 0, cores: frozenset[int] | None = None) -> None:
         if max_rate_hz is not None and max_rate_hz <= 0:
             raise SemanticsError(f"the detection rate must be positive, got {max_rate_hz}")
         self.detector = detector
         self.min_interval_s = 0.0 if max_rate_hz is None else 1.0 / max_rate_hz
         self.nice = nice   # how much lower the thread's priority is than the process's
+        self.cores = cores  # the cores the thread runs on (None: wherever the system puts it)
         self.stats = WorkerStats()
         self._pending: DetectionJob | None = None
         self._done: list[DetectionResult] = []
@@ -135,6 +137,8 @@ class DetectionWorker:
                 from self._error
 
     def _run(self) -> None:
+        if self.cores is not None:
+            pin_this_thread(self.cores)
         if self.nice and hasattr(os, "setpriority") and hasattr(threading, "get_native_id"):
             # This thread only (Linux: a thread's id is a process id to setpriority): the
             # control loop wins the CPU when both want it.

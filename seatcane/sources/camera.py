@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from seatcane.config import PoseMode
 from seatcane.session.state import EarlierDetections, SessionFrame
 from seatcane.sources import SourceError
+from seatcane_common.affinity import ThreadPin, core_split, pin_this_thread
 from seatcane_common.pinhole import PinholeLike
 from seatcane_common.transforms import invert_transform, pose2_to_transform
 from semantics.detector import Detection, Detector
@@ -77,6 +78,7 @@ class CameraFrames:
     fit_floor_height: bool = True
     worker_rate_hz: float | None = None     # None: detect inline, every frame
     worker_nice: int = 0                    # the worker thread's priority below the loop's
+    pin_cores: bool = False                 # the loop and the worker each on its own cores
     gyro_yaw_sigma_rad: float = 0.0
     trajectory: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list)
     truth: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list)
@@ -86,12 +88,24 @@ class CameraFrames:
     def __post_init__(self) -> None:
         self.tracker = CameraTracker(self.intrinsics, self.depth_units_per_m, self.tracking)
         self.worker = None
+        # The cores the loop's thread runs on while it reads this source (run_session pins
+        # it); None: wherever the system puts it.
+        self.loop_cores: frozenset[int] | None = None
+        self._loop_pin: ThreadPin | None = None
         if self.worker_rate_hz is not None:
             # A model's first run packs its weights (XNNPACK) and takes several times a
             # frame's; done before the stream starts, it delays nothing live.
             self.detector.detect(np.zeros((int(self.intrinsics.height),
                                            int(self.intrinsics.width), 3), np.uint8))
-            self.worker = DetectionWorker(self.detector, self.worker_rate_hz, self.worker_nice)
+            split = core_split() if self.pin_cores else None
+            self.loop_cores = split.loop if split is not None else None
+            if split is not None:
+                # The thread opening the source is the loop's: on its core from now until
+                # the source closes, and so are the threads the source starts next (the
+                # paced reader, librealsense's callbacks), off the detector's core.
+                self._loop_pin = pin_this_thread(split.loop)
+            self.worker = DetectionWorker(self.detector, self.worker_rate_hz, self.worker_nice,
+                                          split.detector if split is not None else None)
         self._T_world_mocap: NDArray[np.float64] | None = None
         self._t0: float | None = None
 
@@ -178,6 +192,9 @@ class CameraFrames:
     def close(self) -> None:
         if self.worker is not None:
             self.worker.close()
+        if self._loop_pin is not None:
+            self._loop_pin.release()
+            self._loop_pin = None
 
     @property
     def detections_done(self) -> int:

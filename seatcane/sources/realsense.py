@@ -310,7 +310,7 @@ class RealSenseSource:
         self.camera = CameraFrames(
             self.intrinsics, 1.0 / self.depth_scale, PoseMode.ODOMETRY, self.detector,
             tracking, config.source.camera_height_m, config.cane.mount_height_m,
-            worker_rate_hz=live_rate, worker_nice=worker.nice,
+            worker_rate_hz=live_rate, worker_nice=worker.nice, pin_cores=worker.pin_cores,
             gyro_yaw_sigma_rad=math.radians(camera.gyro_yaw_sigma_deg))
         by_sensor: dict[int, tuple[Any, list[Any]]] = {}
         for sensor, profile in [depth, color, *motion]:
@@ -337,6 +337,11 @@ class RealSenseSource:
     @property
     def start(self) -> CameraStart | None:
         return self.camera.start
+
+    @property
+    def loop_cores(self) -> frozenset[int] | None:
+        """The cores the loop reading this source runs on (``run_session`` pins it)."""
+        return self.camera.loop_cores
 
     @property
     def dropped(self) -> int:

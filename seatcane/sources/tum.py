@@ -274,7 +274,7 @@ class TumSource:
             config.odometry, source.camera_height_m, config.tum.camera_height_m,
             fit_floor_height=False,
             worker_rate_hz=worker.max_rate_hz if source.realtime else None,
-            worker_nice=worker.nice)
+            worker_nice=worker.nice, pin_cores=worker.pin_cores)
         self.paced = None
         if source.realtime:
             from seatcane.sources.pacing import PacedFrames
@@ -298,6 +298,11 @@ class TumSource:
     @property
     def start(self) -> CameraStart | None:
         return self.camera.start
+
+    @property
+    def loop_cores(self) -> frozenset[int] | None:
+        """The cores the loop reading this source runs on (``run_session`` pins it)."""
+        return self.camera.loop_cores
 
     @property
     def dropped(self) -> int:

@@ -14,7 +14,11 @@ class TrackingConfig(FrozenModel):
 
     # 640×480 → 160×120: 12–16 ms a frame instead of ~300 ms, no less accurate.
     decimation: int = Field(4, ge=1, le=16)
-    iterations: tuple[int, ...] = (10, 5)
+    # Gauss–Newton iterations per pyramid level (finest first). On the TUM tail, one core:
+    # (10, 5) 17.2 ms median, ATE 0.0252 m; (6, 3) 12.7 ms, 0.0268 m; (5,) 11.2 ms, 0.0360 m
+    # (Open3D full-resolution alone: 0.040 m). Beside the detector the loop's frame time
+    # is what the haptic latency's p99 is made of: the 4.5 ms are worth the 1.6 mm.
+    iterations: tuple[int, ...] = (6, 3)
     method: OdometryMethod = OdometryMethod.HYBRID
     depth_max_m: float = Field(4.0, gt=0)
     # Corresponding points further apart in depth than this are not the same surface: at

@@ -145,6 +145,9 @@ def test_a_folder_without_ground_truth_runs_on_odometry_and_refuses_groundtruth(
 
 def test_realtime_plays_at_the_recordings_rate_and_reports_the_loops_figures(
         small_tum: Path, tmp_path: Path) -> None:
+    import os
+
+    cores = os.sched_getaffinity(0)
     out = tmp_path / "realtime"
     result = runner.invoke(app, ["run", "--source", f"tum:{small_tum}", "--intrinsics",
                                  INTRINSICS, "--realtime", "--out", str(out), "--no-speech",
@@ -163,6 +166,40 @@ def test_realtime_plays_at_the_recordings_rate_and_reports_the_loops_figures(
     assert "realtime:" in result.output
     config = (out / "config.yaml").read_text()
     assert "realtime: true" in config
+    assert os.sched_getaffinity(0) == cores    # the loop's pin is undone with the source
+
+
+def test_a_realtime_source_gives_the_loop_a_core_of_its_own_until_it_closes(
+        small_tum: Path) -> None:
+    import os
+
+    from seatcane.config import load_config
+    from seatcane.run_source import RunOptions, configured
+    from seatcane.sources.tum import open_tum
+    from seatcane_common.affinity import core_split
+
+    cores = os.sched_getaffinity(0)
+    split = core_split()   # None on a one-core machine: then nothing is pinned
+    settings = configured(load_config(), f"tum:{small_tum}",
+                          RunOptions(out=Path("."), realtime=True, intrinsics=(
+                              517.3, 516.5, 318.6, 255.3)))
+    source = open_tum(str(small_tum), settings)
+    try:
+        assert source.loop_cores == (split.loop if split is not None else None)
+        assert os.sched_getaffinity(0) == (split.loop if split is not None else cores)
+        worker = source.camera.worker
+        assert worker is not None
+        assert worker.cores == (split.detector if split is not None else None)
+    finally:
+        source.close()
+    assert os.sched_getaffinity(0) == cores
+    unpinned = settings.model_copy(update={"semantics": settings.semantics.model_copy(
+        update={"worker": settings.semantics.worker.model_copy(update={"pin_cores": False})})})
+    source = open_tum(str(small_tum), unpinned)
+    try:
+        assert source.loop_cores is None and os.sched_getaffinity(0) == cores
+    finally:
+        source.close()
 
 
 def test_record_is_for_a_camera_and_a_db3(tmp_path: Path) -> None:

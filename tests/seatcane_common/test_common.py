@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -62,3 +63,48 @@ def test_pose2_compose_and_between_are_inverse(x: float, y: float, a: float, u: 
 def test_invert_transform(a: float, b: float, c: float, x: float, y: float, z: float) -> None:
     transform = make_transform(rot_z(a) @ rot_y(b) @ rot_x(c), np.array([x, y, z]))
     assert np.allclose(invert_transform(transform) @ transform, np.eye(4), atol=1e-9)
+
+
+def test_the_core_split_gives_the_loop_one_core_and_the_detector_the_rest(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import os
+
+    from seatcane_common import affinity
+
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {3, 1, 2, 0})
+    split = affinity.core_split()
+    assert split is not None
+    assert split.loop == {0} and split.detector == {1, 2, 3}
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {5})
+    assert affinity.core_split() is None      # one core: nothing to split
+
+
+def test_a_pinned_block_restores_the_threads_cores() -> None:
+    import os
+
+    from seatcane_common.affinity import pin_this_thread, pinned
+
+    before = set(os.sched_getaffinity(0))
+    one = frozenset({max(before)})
+    with pinned(one):
+        assert set(os.sched_getaffinity(0)) == one
+    assert set(os.sched_getaffinity(0)) == before
+    pin = pin_this_thread(one)
+    assert pin is not None and pin.before == before
+    pin.release()
+    assert set(os.sched_getaffinity(0)) == before
+    with pinned(None):
+        assert set(os.sched_getaffinity(0)) == before
+
+
+def test_a_core_the_process_may_not_use_is_refused_with_a_warning(
+        caplog: pytest.LogCaptureFixture) -> None:
+    import os
+
+    from seatcane_common.affinity import pin_this_thread
+
+    before = set(os.sched_getaffinity(0))
+    with caplog.at_level("WARNING"):
+        assert pin_this_thread(frozenset({10_000})) is None
+    assert "could not pin" in caplog.text
+    assert set(os.sched_getaffinity(0)) == before

@@ -318,3 +318,27 @@ def test_the_worker_thread_runs_below_the_loops_priority() -> None:
         assert thread is not None
         assert os.getpriority(os.PRIO_PROCESS, thread) == min(19, base + 3)
     assert os.getpriority(os.PRIO_PROCESS, 0) == base   # the loop's own is as it was
+
+
+class _AffinityDetector:
+    def __init__(self) -> None:
+        self.cores: set[int] | None = None
+
+    def detect(self, image: np.ndarray) -> list[Detection]:
+        import os
+
+        self.cores = set(os.sched_getaffinity(0))
+        return []
+
+
+def test_the_worker_thread_runs_on_its_cores_and_leaves_the_loops_alone() -> None:
+    import os
+
+    loop_cores = set(os.sched_getaffinity(0))
+    one = {min(loop_cores)}     # a core this process may use, on any machine
+    detector = _AffinityDetector()
+    with DetectionWorker(detector, cores=frozenset(one)) as worker:
+        worker.submit(DetectionJob(0, 0.0, _frame(0)))
+        worker.drain()
+    assert detector.cores == one
+    assert set(os.sched_getaffinity(0)) == loop_cores
