@@ -108,7 +108,7 @@ def bench_realtime(frames: int | None, repeats: int) -> None:
             intrinsics=TUM_INTRINSICS, speech=False, baseline_odometry=False))
         runs.append(realtime_figures(result.session, result.source_stats))
     print(f"--realtime on the TUM tail ({os.cpu_count()} cores; the loop and the detector "
-          f"each on its own thread), {repeats} runs:")
+          f"each on its own core), {repeats} runs:")
     keys = [k for k in runs[0] if k != "frames_processed"]
     print(f"  {'':<20}" + "".join(f"{'run ' + str(i + 1):>10}" for i in range(repeats))
           + f"{'median':>10}")

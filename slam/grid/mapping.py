@@ -38,6 +38,10 @@ class KeyframeScan:
     points_mm: NDArray[np.int16]       # N×3, camera frame
     T_world_camera: NDArray[np.float64]
     bounds: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # at T_world_camera
+    # The floor plane this frame saw (``grid.frame_floor``), in the camera frame (unit normal,
+    # offset: n·p + d = 0), so that it moves with the keyframe when a rebuild moves it; None
+    # when the frame saw no floor.
+    floor_camera: tuple[NDArray[np.float64], float] | None = None
 
     def move(self, T_world_camera: NDArray[np.floating]) -> None:  # noqa: N803
         self.T_world_camera = np.asarray(T_world_camera, dtype=np.float64)
@@ -48,6 +52,15 @@ class KeyframeScan:
         pose = self.T_world_camera if T_world_camera is None else T_world_camera
         points = self.points_mm.astype(np.float32) / np.float32(_MM)
         return (points @ pose[:3, :3].T.astype(np.float32) + pose[:3, 3].astype(np.float32))
+
+    def floor_plane(self, T_world_camera: NDArray[np.float64] | None = None  # noqa: N803
+                    ) -> tuple[NDArray[np.float64], float] | None:
+        """The frame's floor plane in the world, at the keyframe's pose (or the one given)."""
+        if self.floor_camera is None:
+            return None
+        pose = self.T_world_camera if T_world_camera is None else T_world_camera
+        normal = pose[:3, :3] @ self.floor_camera[0]
+        return normal, float(self.floor_camera[1] - normal @ pose[:3, 3])
 
     @property
     def nbytes(self) -> int:
@@ -87,31 +100,41 @@ class GridMapper:
             return StepResult(False, self.floor.height)
         pose = np.asarray(T_world_camera, dtype=np.float64)
         floor_z = self.floor.update(points, pose[:2, 3])
-        classified = points
-        if self.config.frame_floor and self.floor.frame_plane is not None:
+        plane = self.floor.frame_plane if self.config.frame_floor else None
+        stats = self.grid.integrate(self._classify(points, pose, floor_z, plane))
+        if keyframe is not None:
+            self._keep(keyframe, points, pose, plane)
+        return StepResult(True, floor_z, stats)
+
+    def _classify(self, points: NDArray[np.float32], pose: NDArray[np.float64],
+                  floor_z: float, plane: tuple[NDArray[np.float64], float] | None
+                  ) -> ClassifiedScan:
+        if plane is not None:
             # Heights above the floor this frame sees, not above the map's level floor: a
             # degree of the pose's tilt (gravity's error, a mocap's calibration) would lift
             # the far floor into the obstacle band.
-            classified = points.copy()
-            classified[:, 2] = floor_z + heights_above(points, self.floor.frame_plane)
-        stats = self.grid.integrate(classify(classified, pose[:2, 3], floor_z, self.config,
-                                             camera_z=float(pose[2, 3])))
-        if keyframe is not None:
-            self._keep(keyframe, points, pose)
-        return StepResult(True, floor_z, stats)
+            points = points.copy()
+            points[:, 2] = floor_z + heights_above(points, plane)
+        return classify(points, pose[:2, 3], floor_z, self.config, camera_z=float(pose[2, 3]))
 
-    def _keep(self, key: int, points: NDArray[np.float32], pose: NDArray[np.float64]) -> None:
+    def _keep(self, key: int, points: NDArray[np.float32], pose: NDArray[np.float64],
+              plane: tuple[NDArray[np.float64], float] | None) -> None:
         cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(np.ascontiguousarray(points)))
         down = cloud.voxel_down_sample(self.config.keyframe_voxel_m).point.positions.numpy()
         camera = (down - pose[:3, 3]) @ pose[:3, :3]  # world → camera: Rᵀ(p − t)
-        keyframe = KeyframeScan(key, np.round(camera * _MM).astype(np.int16), pose)
+        floor_camera = None
+        if plane is not None:  # n_c = Rᵀ n_w, d_c = d_w + n_w · t
+            floor_camera = (pose[:3, :3].T @ plane[0], float(plane[1] + plane[0] @ pose[:3, 3]))
+        keyframe = KeyframeScan(key, np.round(camera * _MM).astype(np.int16), pose,
+                                floor_camera=floor_camera)
         keyframe.move(pose)
         self.keyframes[key] = keyframe
         self.keyframe_grid.integrate(self._scan(keyframe, pose))
 
     def _scan(self, keyframe: KeyframeScan, pose: NDArray[np.float64]) -> ClassifiedScan:
-        return classify(keyframe.world_points(pose), pose[:2, 3], self.floor.height, self.config,
-                        camera_z=float(pose[2, 3]))
+        """A kept keyframe's scan at ``pose``, above its own floor plane (moved with it)."""
+        return self._classify(keyframe.world_points(pose), pose, self.floor.height,
+                              keyframe.floor_plane(pose))
 
     def rebuild(self, poses: Mapping[int, NDArray[np.floating]] | None = None,
                 incremental: bool = True) -> set[int]:

@@ -275,3 +275,29 @@ def test_far_floor_may_read_higher_by_the_pose_tilt() -> None:
     near.update(_plane_points(0.12, (1.0, 0.0), 0.3, rng), camera)
     assert far.frame_plane is not None and far.height > 0.0
     assert near.frame_plane is None and near.height == pytest.approx(0.0, abs=0.01)
+
+
+def test_a_rebuild_keeps_each_keyframes_own_floor_plane() -> None:
+    """The pose tilted 3° (gravity's error): the far floor reads 0.2 m high, so heights are
+    taken above the frame's own floor plane. A rebuild after a loop closure re-fuses the
+    kept keyframe scans: it must use their planes too, moved with them, or the far floor
+    comes back as a wall of obstacles."""
+    camera = SimCamera(VenueScene(_box_room()), CameraConfig(render_color=False),
+                       np.random.default_rng(7))
+    mapper = GridMapper(camera.intrinsics)
+    for key, yaw in enumerate((-0.3, 0.0, 0.3)):
+        true_pose = _pose(1.0, 3.0, 0.85, yaw=yaw, pitch=0.35)
+        centre = make_transform(np.eye(3), true_pose[:3, 3])
+        tilt = centre @ make_transform(rot_y(math.radians(3.0)), np.zeros(3)) \
+            @ np.linalg.inv(centre)
+        mapper.step(camera.render(true_pose).depth, tilt @ true_pose, keyframe=key)
+    far_floor = np.array([[4.2, 3.0], [4.6, 3.0], [4.4, 2.8]])   # 3.2–3.6 m ahead
+    assert (mapper.gridmap().state_at(far_floor) == CellState.FREE).all()
+    mapper.rebuild(incremental=False)
+    assert (mapper.gridmap().state_at(far_floor) == CellState.FREE).all()
+    # Moved (a loop closure's correction: 1 m along x), the planes move with the scans.
+    shifted = {key: keyframe.T_world_camera.copy() for key, keyframe in mapper.keyframes.items()}
+    for pose in shifted.values():
+        pose[0, 3] += 1.0
+    mapper.rebuild(shifted)
+    assert (mapper.gridmap().state_at(far_floor + np.array([1.0, 0.0])) == CellState.FREE).all()
