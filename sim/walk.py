@@ -134,7 +134,14 @@ class SimWalk:
     def sit_down_on(self, seat_id: str) -> None:
         """A person sits down on the seat: the venue, its scene, the detector and the user's
         obstacles change (the detector keeps its generator)."""
-        self.venue = self.venue.with_person_seated(seat_id)
+        self._change_venue(self.venue.with_person_seated(seat_id))
+
+    def leave(self, person_id: str) -> None:
+        """A person gets up and goes: gone from the venue, its scene and the detector."""
+        self._change_venue(self.venue.without(person_id))
+
+    def _change_venue(self, venue: Venue) -> None:
+        self.venue = venue
         self.camera.scene = VenueScene(self.venue)
         self.detector = SimulatedDetector(self.venue, self.config.detector, self._detector_rng)
         if self.user is not None:

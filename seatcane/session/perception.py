@@ -22,7 +22,9 @@ from seatcane_common.pinhole import PinholeLike
 from seatcane_common.planes import FloorPlane
 from seatcane_common.transforms import compose_pose2
 from semantics.projection import project_all
+from semantics.roles import ClassRole
 from slam.grid.mapping import GridMapper
+from slam.landmarks.departures import DepartureWatch, evidence
 from slam.landmarks.object_slam import ObjectSlam
 from slam.landmarks.place_recognition import keyframe_cloud
 from slam.landmarks.planar import (
@@ -61,6 +63,7 @@ class Perception:
         self.config = config
         self.slam = ObjectSlam(config.slam)
         self.mapper = GridMapper(intrinsics, config.grid)
+        self.departures = DepartureWatch(config.slam.departures)
         self.poses: list[tuple[float, Pose2]] = []   # the camera's floor pose per frame
         self._grid: GridMap | None = None
 
@@ -90,6 +93,8 @@ class Perception:
                                    gyro_yaw=frame.gyro_yaw,
                                    gyro_yaw_sigma_rad=frame.gyro_yaw_sigma_rad))
         new_keyframe = self.slam.graph.keyframes > keyframes
+        if self.config.slam.departures.enabled:
+            self._watch_people(frame, odometry)
         # Keyframe scans are not kept for rebuilds: a room-sized session closes no loop that
         # would move them, and keeping one costs 13 ms (voxel filter).
         if fuse_grid or new_keyframe:
@@ -97,6 +102,22 @@ class Perception:
             self._grid = None
         self.poses.append((frame.t, self.pose()))
         return new_keyframe
+
+    def _watch_people(self, frame: SessionFrame, odometry: Pose2) -> None:
+        """Forget the people the detector no longer finds in view where they were
+        (``slam.landmarks.departures``).
+        A landmark's place is in the map's frame; the depth is seen from the odometry's."""
+        now = self.pose()
+        back = rotation(-now[2])
+        floor_z = self.mapper.floor.height
+        for landmark in self.slam.live_landmarks():
+            if landmark.role != ClassRole.HUMAN.value:
+                continue
+            place = transform_point(odometry, back @ (landmark.mean - np.array(now[:2])))
+            seen = evidence(place, floor_z, frame.depth, frame.intrinsics,
+                            frame.T_world_camera, self.config.slam.departures)
+            self.departures.update(frame.t, landmark, seen, frame.detector_ran,
+                                   detected=self.slam.frame_index in landmark.frames)
 
     def pose(self) -> Pose2:
         """The camera's floor pose now, from the optimised keyframe and the odometry since."""

@@ -70,6 +70,9 @@ class SessionFrame:
     # time.perf_counter() when the camera delivered the frame (a real source's): the loop
     # measures the frame → motor command latency from it.
     received_s: float | None = None
+    # Whether a detector's results came with this frame (its own, or a worker's for an
+    # earlier one): a frame without is no evidence that nobody is there.
+    detector_ran: bool = True
 
 
 @dataclass(frozen=True)

@@ -145,7 +145,8 @@ class CameraFrames:
         self.frames += 1
         return SessionFrame(t, depth, self.intrinsics, pose, detections,
                             gyro_yaw=raw.gyro_yaw, gyro_yaw_sigma_rad=self.gyro_yaw_sigma_rad,
-                            earlier=earlier, received_s=raw.received_s)
+                            earlier=earlier, received_s=raw.received_s,
+                            detector_ran=self.worker is None or bool(earlier))
 
     def _pose(self, raw: RawFrame, depth: NDArray[np.float32]) -> NDArray[np.float64]:
         if self.poses is PoseMode.GROUNDTRUTH:

@@ -39,6 +39,8 @@ class SimEvents:
     sit_on_goal_after_s: float | None = None        # a person sits down on the goal seat
     unplug_after_s: float | None = None             # the handle disconnects ...
     replug_after_s: float | None = None             # ... and comes back
+    # A person (venue id) gets up and leaves this long after the run starts (while scanning).
+    person_leaves: tuple[str, float] | None = None
 
 
 class SimSource:
@@ -53,6 +55,7 @@ class SimSource:
         self.user_guided = False
         self._was_connected = True
         self._sat_down = False
+        self._left = False
         self._jump = np.eye(4)
         self.guidance_t: float | None = None
         self.goal_id: str | None = None
@@ -147,10 +150,14 @@ class SimSource:
         return events.replug_after_s is not None and since >= events.replug_after_s
 
     def _scripted(self) -> None:
+        events = self.events
+        if events.person_leaves is not None and not self._left \
+                and self.t >= events.person_leaves[1]:
+            self._left = True
+            self.walk.leave(events.person_leaves[0])
         since = self._since_guidance()
         if since is None:
             return
-        events = self.events
         if events.odometry_jump_after_s is not None and since >= events.odometry_jump_after_s \
                 and np.array_equal(self._jump, np.eye(4)):
             self._jump = pose2_to_transform(events.jump_m, 0.0, 0.0)

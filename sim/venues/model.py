@@ -142,6 +142,11 @@ class Venue:
                              posture="seated", parent=seat.id)
         return replace(self, objects=(*self.objects, person))
 
+    def without(self, object_id: str) -> Venue:
+        """The venue after an object (a person who leaves) is gone."""
+        self.object(object_id)   # a KeyError for an id the venue does not have
+        return replace(self, objects=tuple(o for o in self.objects if o.id != object_id))
+
     def object(self, object_id: str) -> VenueObject:
         for obj in self.objects:
             if obj.id == object_id:

@@ -162,6 +162,23 @@ class PlaceRecognitionConfig(FrozenModel):
     cauchy_k: float = Field(10.0, gt=0)   # in σ: the match is verified against the drift first
 
 
+class DepartureConfig(FrozenModel):
+    """When a mapped person counts as gone (``slam.departures``)."""
+
+    enabled: bool = True
+    # Detector runs in a row with the place in view and no observation joined: 10 is a
+    # third of a second at 30 Hz (a second with the live worker): a detector's misses of
+    # someone in plain view come one or two at a time, not ten in a row.
+    frames: int = Field(10, ge=1)
+    # Heights above the floor sampled on the person's axis: a seated person's trunk and a
+    # standing one's (above a chair's seat).
+    heights_m: tuple[float, ...] = (0.7, 1.0, 1.3)
+    # Depth this much nearer than the place is something in front of it: hidden, no news.
+    margin_m: float = Field(0.5, gt=0)
+    range_m: tuple[float, float] = (0.5, 5.0)   # where the depth is good enough to judge
+    window_px: int = Field(5, ge=1)              # the depth's median over a square this wide
+
+
 class SlamConfig(FrozenModel):
     """The landmark backend: odometry noise, keyframes, association, loop closure."""
 
@@ -170,6 +187,7 @@ class SlamConfig(FrozenModel):
     association: AssociationConfig = Field(default_factory=AssociationConfig)
     loop_closure: LoopClosureConfig = Field(default_factory=LoopClosureConfig)
     place_recognition: PlaceRecognitionConfig = Field(default_factory=PlaceRecognitionConfig)
+    departures: DepartureConfig = Field(default_factory=DepartureConfig)
     # Huber kernel on landmark factors (in σ): a wrong association pulls only linearly.
     huber_k: float = Field(1.345, gt=0)
     relinearize_threshold: float = Field(0.01, gt=0)

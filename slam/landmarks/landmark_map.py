@@ -34,6 +34,7 @@ class Landmark:
     covariance_keyframe: int = -1
     merged_into: int | None = None
     last_keyframe: int = 0       # the latest keyframe that saw it
+    departed_t: float | None = None   # a person seen gone at this time (``departures``)
     # Its uncertainty relative to the poses that saw it (their measurements fused), for
     # gating while the chain of odometry since then is short.
     local_covariance: NDArray[np.float64] = field(default_factory=lambda: np.eye(2))
@@ -76,7 +77,8 @@ class LandmarkMap:
         self.dirty: set[int] = set()
 
     def live(self) -> list[Landmark]:
-        return [lm for lm in self.landmarks.values() if lm.merged_into is None]
+        return [lm for lm in self.landmarks.values()
+                if lm.merged_into is None and lm.departed_t is None]
 
     def resolve(self, landmark_id: int) -> int:
         """The landmark a (possibly merged) landmark id now stands for."""

@@ -241,6 +241,11 @@ class ObjectSlam:
         """The landmark a (possibly merged) landmark id now stands for."""
         return self.map.resolve(landmark_id)
 
+    @property
+    def frame_index(self) -> int:
+        """The index of the frame last stepped (what ``Landmark.frames`` holds)."""
+        return self._frame
+
     def live_landmarks(self) -> list[Landmark]:
         return self.map.live()
 

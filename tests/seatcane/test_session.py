@@ -210,3 +210,28 @@ def test_frames_after_a_tracking_loss_keep_their_truth(monkeypatch: pytest.Monke
     frame_times = [t for t, _, _ in run.source.walk_poses]
     assert all(frame_times[index] == t for index, t in tagged)
     assert run.report["slam"]["association_precision"] >= 0.99
+
+
+def test_a_stranger_who_leaves_is_forgotten_and_the_seat_beside_them_chosen() -> None:
+    """Room 3: c1, the anchored chair, is beside the seated stranger p1, so c3 is preferred.
+    When p1 gets up and goes (3 s into the scan; seed 1 has mapped them by then), the map
+    forgets them once the detector misses them in view, and c1 wins: what a sighted person
+    would choose now. Without the departure p1 stays in the map and c3 is chosen."""
+    run = run_simulated_session(_config("room3", seed=1),
+                                events=SimEvents(person_leaves=("p1", 3.0)))
+    departures = run.session.perception.departures.departed
+    assert len(departures) == 1
+    gone = run.session.slam.landmarks[departures[0][1]]
+    assert gone.role == "human" and gone.departed_t is not None and 3.0 < gone.departed_t < 6.0
+    assert all(lm.role != "human" for lm in run.session.slam.live_landmarks())   # p1 only
+    goal = run.session.log.goals[0].landmark_id
+    assert landmark_owner(run.session.slam, run.source.truth, goal) == "c1"
+
+
+def test_a_stranger_who_stays_is_never_forgotten() -> None:
+    run = run_simulated_session(_config("room3", seed=1))
+    assert run.session.perception.departures.departed == []
+    people = [lm for lm in run.session.slam.live_landmarks() if lm.role == "human"]
+    assert [landmark_owner(run.session.slam, run.source.truth, lm.id) for lm in people] == ["p1"]
+    goal = run.session.log.goals[0].landmark_id
+    assert landmark_owner(run.session.slam, run.source.truth, goal) == "c3"
