@@ -216,6 +216,9 @@ def session_report(config: SeatcaneConfig, session: Session) -> dict[str, Any]:
         "said": [{"t": t, "sentence": s} for t, s in log_.said],
         "final_state": session.state.value,
         **choice_report(session),
+        # Why no path was found to the seats tried (landmark → reason): with no goal, what
+        # the map said of each (the last try: through seen, then unseen space).
+        "no_path": {f"L{k}": v for k, v in sorted(session.planner.failures.items())},
         "timing_ms": {"frame_p50": float(np.median(frame_ms)),
                       "frame_p95": float(np.percentile(frame_ms, 95)),
                       "plan": float(np.median(log_.plan_ms)) if log_.plan_ms else None},

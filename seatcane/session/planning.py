@@ -53,6 +53,9 @@ class SeatPlanner:
     def __init__(self, config: SeatcaneConfig) -> None:
         self.config = config
         self.plan_ms: list[float] = []
+        # Why the last try to each seat (landmark id) found no path, for the report; a seat
+        # leaves it when a path to it is found.
+        self.failures: dict[int, str] = {}
 
     def path_to(self, grid: GridMap, user: Pose2, landmark: Landmark) -> SeatPath | None:
         """A path from the user to the seat's approach point, or None.
@@ -65,6 +68,7 @@ class SeatPlanner:
             if plan is not None:
                 if optimistic:
                     log.info("path to seat L%d through unseen space", landmark.id)
+                self.failures.pop(landmark.id, None)
                 return SeatPath(plan, optimistic)
         return None
 
@@ -80,6 +84,8 @@ class SeatPlanner:
         start = nearest_free(cspace, user[:2], session.start_snap_m)
         if start is None:
             log.info("the user stands in no free space within %.1f m", session.start_snap_m)
+            self.failures[landmark.id] = (f"the user stands in no free space within "
+                                          f"{session.start_snap_m:.1f} m")
             return None
         # A user pressed against an obstacle first steps away to the nearest free spot.
         planned_from = (float(start[0]), float(start[1]), user[2])
@@ -92,6 +98,12 @@ class SeatPlanner:
         self.plan_ms.append((time.perf_counter() - begin) * 1e3)
         if not plan.plan.found:
             log.info("no path to seat L%d: %s", landmark.id, plan.plan.reason)
+            reason = str(plan.plan.reason)
+            if plan.plan.reason is NoPathReason.GOAL_ENCLOSED and plan.goal == seat:
+                reason = ("no free spot near it where the body fits and the arm or the cane "
+                          "reaches the seat")
+            self.failures[landmark.id] = reason + (" (seen or unseen space)" if optimistic
+                                                   else "")
             return None
         if planned_from[:2] != user[:2]:
             plan.plan.waypoints.insert(0, np.array(user[:2]))
