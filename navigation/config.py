@@ -37,6 +37,10 @@ class NavConfig(FrozenModel):
     # user stops there and the cane, swept, finds the seat (the cane's reach, hand to tip,
     # ``CaneGeometry.tip_reach_m``). None: such a seat has no path.
     cane_reach_m: float | None = Field(1.1, gt=0.0)
+    # The clearance a cane user walks comfortably with: the cane's sweep half-width (±22° at
+    # 1.1 m ahead: 0.41 m, anchors/CANE.md) and 0.1 m to spare, from the user's centre line.
+    # A path that must pass closer is announced ("… with a narrow passage").
+    comfortable_clearance_m: float = Field(0.5, gt=0.0)
     waypoint_radius_m: float = Field(0.3, gt=0.0)   # a waypoint is reached within this
     off_path_m: float = Field(0.6, gt=0.0)          # farther off the path: replan
     # The time to go assumes a guided gait (PERF.md 6a); the user's own speed is unknown.

@@ -19,6 +19,7 @@ class ConfigurationSpace:
                  ) -> None:
         self.grid = grid
         self.body_radius = body_radius
+        self.optimistic = not unknown_is_obstacle   # unseen space counts as free
         self.clearance = grid.distance_to_obstacle(unknown_is_obstacle)
         # Distances are between cell centres; half a cell more keeps the body off the
         # obstacle cell's near edge.

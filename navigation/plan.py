@@ -7,16 +7,19 @@ reference length, drawings — are the runners' business, not the live loop's.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
 
 from navigation.config import NavConfig
 from navigation.cspace import ConfigurationSpace
 from navigation.goal import approach_candidates
 from navigation.overview import overview_sentence
 from navigation.planner import NoPathReason, PlanResult, plan_path
-from seatcane_common.grid import GridMap
+from seatcane_common.grid import CellState, GridMap
 
 
 @dataclass
@@ -28,6 +31,10 @@ class SeatPlan:
     # No spot within the arm's reach of the seat was free: the walk ends at ``goal``, within
     # the cane's reach, and the cane finds the seat (guidance declares arrival there).
     cane_approach: bool = False
+    # The least clearance along the walk (m; the seat's own surroundings left out), and
+    # whether it is under the comfortable one (the overview says "a narrow passage").
+    narrowest_m: float | None = None
+    narrow: bool = False
 
 
 def plan_to_seat(grid: GridMap, start: tuple[float, float, float], seat: tuple[float, float],
@@ -51,7 +58,10 @@ def plan_to_seat(grid: GridMap, start: tuple[float, float, float], seat: tuple[f
     if not candidates:
         return SeatPlan(PlanResult(False, NoPathReason.GOAL_ENCLOSED), seat, "", cspace)
     target = candidates[0]
-    plan = _plan(cspace, start, target, seat, seat_class, config)
+    # Near the seat the clearance is the seat's own (the user walks up to it): left out.
+    plan = _plan(cspace, start, target, seat, seat_class, config,
+                 ignore_within=(np.asarray(seat, dtype=np.float64),
+                                seat_radius + reach + config.body_radius_m))
     plan.cane_approach = reach > config.seat_reach_m
     return plan
 
@@ -63,11 +73,73 @@ def plan_to_point(grid: GridMap, start: tuple[float, float, float], goal: tuple[
     return _plan(cspace, start, np.array(goal, dtype=np.float64), goal, "goal", config)
 
 
+def path_clearance(cspace: ConfigurationSpace, waypoints: list[np.ndarray],
+                   ignore_within: tuple[np.ndarray, float] | None = None) -> float | None:
+    """The least distance to an obstacle's edge (m) along the polyline, sampled finer than a
+    cell;
+    points within ``ignore_within`` (a centre, a radius) are left out. None: nothing left."""
+    samples = []
+    for a, b in itertools.pairwise(waypoints):
+        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        count = max(2, int(np.ceil(np.linalg.norm(b - a) / cspace.segment_step)) + 1)
+        samples.append(a + np.linspace(0.0, 1.0, count)[:, None] * (b - a))
+    if not samples:
+        return None
+    points = np.vstack(samples)
+    if ignore_within is not None:
+        centre, radius = ignore_within
+        points = points[np.hypot(*(points - centre).T) > radius]
+    if len(points) == 0:
+        return None
+    rows, cols = cspace.grid.cells(points)
+    height, width = cspace.grid.shape
+    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+    if not inside.any():
+        return None
+    # To what is there (occupied cells), not to the edge of what is unseen; between cell
+    # centres, so half a cell less is to the obstacle cell's near edge.
+    clearance = cspace.grid.distance_to_obstacle(unknown_is_obstacle=False)
+    return float(clearance[rows[inside], cols[inside]].min()) - 0.5 * cspace.grid.resolution
+
+
+def narrow_is_forced(cspace: ConfigurationSpace, start: NDArray[np.float64],
+                     goal_zone: tuple[NDArray[np.float64], float], clearance_m: float) -> bool:
+    """Whether every way from ``start`` to the goal's zone (a centre, a radius) passes closer
+    to obstacles than ``clearance_m``: no region where a body of that radius fits joins the
+    ground round the start to the zone. (The start's own ground — ``clearance_m`` round
+    it — counts: a user set down beside a wall steps away from it.)"""
+    grid = cspace.grid
+    # Room for that body beside what is there (occupied cells), in the space the path was
+    # planned in (seen space only, unless it went through unseen space).
+    roomy = grid.distance_to_obstacle(unknown_is_obstacle=False) >= \
+        clearance_m + 0.5 * grid.resolution
+    if not cspace.optimistic:
+        roomy &= grid.states != CellState.UNKNOWN
+    labels, _ = ndimage.label(roomy, structure=np.ones((3, 3), bool))
+    rows, cols = np.nonzero(labels)
+    if len(rows) == 0:
+        return True
+    centres = grid.centers(rows, cols)
+    near_start = np.hypot(*(centres - start[:2]).T) <= clearance_m + grid.resolution
+    centre, radius = goal_zone
+    near_goal = np.hypot(*(centres - centre).T) <= radius
+    return not (set(labels[rows[near_start], cols[near_start]].tolist())
+                & set(labels[rows[near_goal], cols[near_goal]].tolist()))
+
+
 def _plan(cspace: ConfigurationSpace, start: tuple[float, float, float],
-          target: np.ndarray, described: tuple[float, float], what: str, config: NavConfig
-          ) -> SeatPlan:
+          target: np.ndarray, described: tuple[float, float], what: str, config: NavConfig,
+          ignore_within: tuple[np.ndarray, float] | None = None) -> SeatPlan:
     start_xy = np.array(start[:2])
     plan = plan_path(cspace, start_xy, target, config)
+    narrowest = path_clearance(cspace, plan.waypoints, ignore_within) if plan.found else None
+    # Said only where the narrow place cannot be avoided: a path drawn close past a corner
+    # that a wider way avoids is the planner's doing, not the venue's.
+    narrow = narrowest is not None and narrowest < config.comfortable_clearance_m and \
+        narrow_is_forced(cspace, start_xy, ignore_within or (target, config.body_radius_m),
+                         config.comfortable_clearance_m)
     overview = overview_sentence(what, start, (float(described[0]), float(described[1])),
-                                 not cspace.segment_free(start_xy, target)) if plan.found else ""
-    return SeatPlan(plan, (float(target[0]), float(target[1])), overview, cspace)
+                                 not cspace.segment_free(start_xy, target),
+                                 narrow) if plan.found else ""
+    return SeatPlan(plan, (float(target[0]), float(target[1])), overview, cspace,
+                    narrowest_m=narrowest, narrow=narrow)

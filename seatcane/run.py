@@ -219,6 +219,7 @@ def session_report(config: SeatcaneConfig, session: Session) -> dict[str, Any]:
         # Why no path was found to the seats tried (landmark → reason): with no goal, what
         # the map said of each (the last try: through seen, then unseen space).
         "no_path": {f"L{k}": v for k, v in sorted(session.planner.failures.items())},
+        "path_narrowest_clearance_m": log_.narrowest_m,
         "timing_ms": {"frame_p50": float(np.median(frame_ms)),
                       "frame_p95": float(np.percentile(frame_ms, 95)),
                       "plan": float(np.median(log_.plan_ms)) if log_.plan_ms else None},

@@ -251,6 +251,7 @@ class Session:
         self.log.waypoints = [np.asarray(w) for w in plan.waypoints]
         self.log.unpruned = [np.asarray(w) for w in plan.raw]
         self.log.tree = list(plan.tree)
+        self.log.narrowest_m = path.plan.narrowest_m
         self.guidance = Guidance(plan.waypoints, landmark.mean,
                                  self.config.session.seat_radius_m, self.config.navigation,
                                  cane_approach=path.plan.cane_approach)

@@ -108,6 +108,8 @@ class SessionLog:
     frame_ms: list[float] = field(default_factory=list)
     plan_ms: list[float] = field(default_factory=list)
     replans: list[float] = field(default_factory=list)
+    # The least clearance along the planned walk (m; the seat's surroundings left out).
+    narrowest_m: float | None = None
     poses: list[tuple[float, Pose2]] = field(default_factory=list)
     scan_end_t: float | None = None
     start_t: float | None = None

@@ -186,6 +186,39 @@ def test_overview_sentences() -> None:
         "Couch found about 1 meter away in the 12 o'clock direction, with obstacles in the path"
     assert overview_sentence("chair", (0.0, 0.0, 0.0), (0.1, 0.0), False).startswith(
         "Chair found about 1 meter away")  # never "0 meters"
+    assert overview_sentence("chair", (0.0, 0.0, 0.0), (3.0, 0.0), False, True) == \
+        "Chair found about 3 meters away in the 12 o'clock direction, with a narrow passage"
+    assert overview_sentence("chair", (0.0, 0.0, 0.0), (3.0, 0.0), True, True).endswith(
+        ", with obstacles in the path and a narrow passage")
+
+
+def _two_rooms(door_m: float) -> GridMap:
+    """Two 3 × 4 m rooms side by side (x 0–3 and 3.2–6.2), joined by a door ``door_m`` wide
+    in the 0.2 m wall between them; 5 cm cells, walls round both."""
+    states = np.zeros((80, 124), dtype=np.int8)            # 6.2 m × 4 m
+    states[[0, -1], :] = CellState.OCCUPIED
+    states[:, [0, -1]] = CellState.OCCUPIED
+    states[:, 60:64] = CellState.OCCUPIED                  # the wall, x 3.0–3.2
+    half = round(door_m / 0.05 / 2)
+    states[40 - half:40 + half, 60:64] = CellState.FREE    # the door, centred at y = 2
+    return GridMap(states, 0.05, (0.0, 0.0))
+
+
+@pytest.mark.parametrize(("door_m", "narrow"), [(0.9, True), (1.6, False)])
+def test_a_narrow_door_on_the_way_is_said_aloud(door_m: float, narrow: bool) -> None:
+    """Through a 0.9 m door the cane (±0.41 m of sweep) cannot swing freely: the user is told
+    ("… with a narrow passage"); through a 1.6 m door there is room. The seat's own
+    surroundings do not count: the user walks up to it."""
+    from navigation.plan import plan_to_seat
+
+    config = NavConfig(max_iterations=3000)
+    plan = plan_to_seat(_two_rooms(door_m), (1.0, 2.0, 0.0), (5.2, 2.0), 0.3, "chair",
+                        config)
+    assert plan.plan.found
+    assert plan.narrow is narrow and plan.narrowest_m is not None
+    assert ("narrow passage" in plan.overview) is narrow
+    if narrow:
+        assert plan.narrowest_m == pytest.approx(0.45, abs=0.06)   # half the door, ± a cell
 
 
 def _tucked_in(partition: bool) -> GridMap:
@@ -224,3 +257,16 @@ def test_a_tucked_in_seat_is_approached_to_within_the_canes_reach() -> None:
     assert none.plan.reason is NoPathReason.GOAL_ENCLOSED
     walled = plan_to_seat(_tucked_in(True), start, (3.0, 3.0), 0.4, "chair", config)
     assert walled.plan.reason is NoPathReason.GOAL_ENCLOSED
+
+
+def test_a_path_drawn_close_past_a_corner_is_not_a_narrow_passage() -> None:
+    """From one room's top corner to the other's the shortest path hugs the door's top jamb
+    (closer than the cane's comfortable clearance), but a wider way exists: the venue forces
+    no narrow passage, so none is announced; the clearance is reported all the same."""
+    from navigation.plan import plan_to_seat
+
+    config = NavConfig(max_iterations=3000)
+    plan = plan_to_seat(_two_rooms(1.6), (1.5, 3.4, 0.0), (4.9, 3.4), 0.3, "chair", config)
+    assert plan.plan.found and plan.narrowest_m is not None
+    assert plan.narrowest_m < config.comfortable_clearance_m
+    assert not plan.narrow and "narrow" not in plan.overview
