@@ -8,8 +8,9 @@ Format version 1, a folder:
 - ``frames/000000.npz`` … (one per frame, NumPy ``savez_compressed``): ``t`` (s), ``depth_mm``
   (uint16, millimetres, 0 = none: the D4xx's own unit, so nothing is lost), ``pose`` (4×4
   float64, the odometry's ``T_world_camera``), ``connected`` (the handle), ``touched`` (the
-  cane on the goal seat), ``gyro`` (heading change since the previous frame and its σ, NaN
-  when none), and per detection ``classes``, ``scores``, ``boxes`` (N×4), ``true_ids``
+  cane on the goal seat), ``detector_ran`` (whether detections came with the frame; absent
+  in older recordings: true), ``gyro`` (heading change since the previous frame and its σ,
+  NaN when none), and per detection ``classes``, ``scores``, ``boxes`` (N×4), ``true_ids``
   ("" when unknown), ``masks`` (M×H×W bool: the masks of the detections that have one),
   ``has_mask`` (N bool: which those are, in order) and ``instance`` (N bool: whether each
   mask is an instance's, or a class mask cut by the box, projected as a box is); and the
@@ -82,6 +83,7 @@ class RecordingWriter:
             "pose": np.asarray(frame.T_world_camera, dtype=np.float64),
             "connected": np.bool_(frame.haptics_connected),
             "touched": np.bool_(frame.goal_touched),
+            "detector_ran": np.bool_(frame.detector_ran),
             "gyro": np.array([np.nan if frame.gyro_yaw is None else frame.gyro_yaw,
                               frame.gyro_yaw_sigma_rad]),
             **_packed(frame.detections, shape),
@@ -135,7 +137,10 @@ class Recording:
         return SessionFrame(float(data["t"]), depth, self.intrinsics, pose, _unpacked(data),
                             bool(data["connected"]), bool(data["touched"]),
                             None if np.isnan(gyro[0]) else float(gyro[0]), float(gyro[1]),
-                            earlier=self._earlier(data, index))
+                            earlier=self._earlier(data, index),
+                            # Older recordings: a detector ran on every frame they hold.
+                            detector_ran=bool(data["detector_ran"])
+                            if "detector_ran" in data else True)
 
     def _earlier(self, data: Any, index: int) -> tuple[EarlierDetections, ...]:
         if "earlier_frames_ago" not in data:

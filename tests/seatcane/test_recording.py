@@ -113,8 +113,8 @@ def test_detections_finished_off_the_loop_are_recorded_with_their_frame(
     mask[1:4, 2:5] = True
     chair = Detection("chair", 0.8, (2.0, 1.0, 5.0, 4.0), mask, instance_mask=False)
     person = Detection("person", 0.6, (0.0, 0.0, 3.0, 6.0))
-    frames = [SessionFrame(0.0, depth(1.0), intrinsics, pose(0.0), []),
-              SessionFrame(0.1, depth(2.0), intrinsics, pose(0.5), []),
+    frames = [SessionFrame(0.0, depth(1.0), intrinsics, pose(0.0), [], detector_ran=False),
+              SessionFrame(0.1, depth(2.0), intrinsics, pose(0.5), [], detector_ran=False),
               SessionFrame(0.2, depth(3.0), intrinsics, pose(1.0), [], earlier=(
                   EarlierDetections(2, depth(1.0), intrinsics, pose(0.0), [chair], 0.0),
                   EarlierDetections(1, depth(2.0), intrinsics, pose(0.5), [person], 0.1)))]
@@ -124,6 +124,8 @@ def test_detections_finished_off_the_loop_are_recorded_with_their_frame(
     writer.close()
     recording = load_recording(tmp_path)
     assert recording.frame(0).earlier == ()
+    # Which frames had detections with them (no news of who left, without).
+    assert [recording.frame(k).detector_ran for k in range(3)] == [False, False, True]
     [first, second] = recording.frame(2).earlier
     assert (first.frames_ago, second.frames_ago) == (2, 1)
     assert float(first.depth[0, 0]) == 1.0 and first.T_world_camera[0, 3] == 0.0
