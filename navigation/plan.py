@@ -122,7 +122,17 @@ def narrow_is_forced(cspace: ConfigurationSpace, start: NDArray[np.float64],
     centres = grid.centers(rows, cols)
     near_start = np.hypot(*(centres - start[:2]).T) <= clearance_m + grid.resolution
     centre, radius = goal_zone
-    near_goal = np.hypot(*(centres - centre).T) <= radius
+    # The zone as walked from the seat, not as the crow flies: a disc would reach through
+    # the wall behind a seat into the room beyond.
+    seed = np.zeros(grid.shape, dtype=bool)
+    seat_rows, seat_cols = grid.cells(np.asarray(centre, dtype=np.float64)[None, :2])
+    if 0 <= seat_rows[0] < grid.shape[0] and 0 <= seat_cols[0] < grid.shape[1]:
+        seed[seat_rows[0], seat_cols[0]] = True
+    walkable = grid.states != CellState.OCCUPIED
+    reach = ndimage.binary_dilation(seed, structure=np.ones((3, 3), bool),
+                                    iterations=max(1, round(radius / grid.resolution)),
+                                    mask=walkable | seed)
+    near_goal = reach[rows, cols] & (np.hypot(*(centres - centre).T) <= radius)
     return not (set(labels[rows[near_start], cols[near_start]].tolist())
                 & set(labels[rows[near_goal], cols[near_goal]].tolist()))
 

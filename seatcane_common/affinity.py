@@ -3,7 +3,8 @@
 On this 2-core machine, with the scheduler free to move both threads, the loop's tracker took
 17 ms a frame beside the detector (13 ms alone) and 25–57 ms at its worst, and the frame →
 motor command latency p99 went over 50 ms in about one run in three. With the loop on one
-core and the detector on the other, the tracker kept 15 ms (p95 19 ms) and the p99 stayed at
+core and the detector on the other (with more cores: the detector on one, the loop on
+the rest), the tracker kept 15 ms (p95 19 ms) and the p99 stayed at
 29–31 ms run after run (``experiments/bench/bench_real.py realtime``): the two no longer
 share a core's cache and time slices when each has one of its own.
 """
@@ -27,14 +28,15 @@ class CoreSplit:
 
 
 def core_split() -> CoreSplit | None:
-    """The first core this process may use for the loop, the others for the detector; None
-    where there is no second core or the platform cannot pin threads."""
+    """The last core this process may use for the detector (its one thread), the others for
+    the loop and whatever threads the loop's libraries start; None where there is no second
+    core or the platform cannot pin threads."""
     if not hasattr(os, "sched_getaffinity") or not hasattr(os, "sched_setaffinity"):
         return None
     cores = sorted(os.sched_getaffinity(0))
     if len(cores) < 2:
         return None
-    return CoreSplit(frozenset(cores[:1]), frozenset(cores[1:]))
+    return CoreSplit(frozenset(cores[:-1]), frozenset(cores[-1:]))
 
 
 @dataclass(frozen=True)

@@ -105,19 +105,25 @@ class Perception:
 
     def _watch_people(self, frame: SessionFrame, odometry: Pose2) -> None:
         """Forget the people the detector no longer finds in view where they were
-        (``slam.landmarks.departures``).
-        A landmark's place is in the map's frame; the depth is seen from the odometry's."""
+        (``slam.landmarks.departures``). A landmark's place is in the map's frame; the depth
+        is seen from the odometry's. A worker's detections are of earlier frames: the view
+        judged is the one they were made on, each result one run of the detector."""
         now = self.pose()
         back = rotation(-now[2])
         floor_z = self.mapper.floor.height
+        views = [(seen.depth, seen.intrinsics, seen.T_world_camera) for seen in frame.earlier] \
+            if frame.earlier else [(frame.depth, frame.intrinsics, frame.T_world_camera)]
         for landmark in self.slam.live_landmarks():
             if landmark.role != ClassRole.HUMAN.value:
                 continue
             place = transform_point(odometry, back @ (landmark.mean - np.array(now[:2])))
-            seen = evidence(place, floor_z, frame.depth, frame.intrinsics,
-                            frame.T_world_camera, self.config.slam.departures)
-            self.departures.update(frame.t, landmark, seen, frame.detector_ran,
-                                   detected=self.slam.frame_index in landmark.frames)
+            detected = self.slam.frame_index in landmark.frames
+            for depth, intrinsics, pose in views:
+                seen = evidence(place, floor_z, depth, intrinsics, pose,
+                                self.config.slam.departures)
+                if self.departures.update(frame.t, landmark, seen, frame.detector_ran,
+                                          detected=detected):
+                    break
 
     def pose(self) -> Pose2:
         """The camera's floor pose now, from the optimised keyframe and the odometry since."""

@@ -100,12 +100,17 @@ class CameraFrames:
             split = core_split() if self.pin_cores else None
             self.loop_cores = split.loop if split is not None else None
             if split is not None:
-                # The thread opening the source is the loop's: on its core from now until
+                # The thread opening the source is the loop's: on its cores from now until
                 # the source closes, and so are the threads the source starts next (the
                 # paced reader, librealsense's callbacks), off the detector's core.
                 self._loop_pin = pin_this_thread(split.loop)
-            self.worker = DetectionWorker(self.detector, self.worker_rate_hz, self.worker_nice,
-                                          split.detector if split is not None else None)
+            try:
+                self.worker = DetectionWorker(self.detector, self.worker_rate_hz,
+                                              self.worker_nice,
+                                              split.detector if split is not None else None)
+            except BaseException:
+                self.close()
+                raise
         self._T_world_mocap: NDArray[np.float64] | None = None
         self._t0: float | None = None
 

@@ -321,6 +321,9 @@ class RealSenseSource:
             self.camera.close()
             raise (CameraError if self.file is None else SourceError)(
                 f"{what}: would not stream: {exc}") from None
+        except BaseException:
+            self.camera.close()   # the worker stopped and the loop's cores given back
+            raise
         self._what = what
         self._device: Any = device   # a recorder's, freed on close
         self._accel: deque[tuple[float, NDArray[np.float64]]] = deque(

@@ -348,9 +348,11 @@ class TumSource:
         del output, handle_connected
 
     def close(self) -> None:
-        if self.paced is not None:
-            self.paced.close()
-        self.camera.close()
+        try:
+            if self.paced is not None:
+                self.paced.close()
+        finally:
+            self.camera.close()   # the worker stopped and the loop's cores given back
 
 
 def open_tum(argument: str | None, config: SeatcaneConfig) -> TumSource:

@@ -270,3 +270,15 @@ def test_a_path_drawn_close_past_a_corner_is_not_a_narrow_passage() -> None:
     assert plan.plan.found and plan.narrowest_m is not None
     assert plan.narrowest_m < config.comfortable_clearance_m
     assert not plan.narrow and "narrow" not in plan.overview
+
+
+def test_a_seat_against_the_wall_of_the_next_room_still_gets_its_narrow_door_said() -> None:
+    """The seat stands against the far side of the wall the user stands beside: as the crow
+    flies its surroundings reach into the user's room, but walking, the only way is the
+    0.9 m door."""
+    from navigation.plan import plan_to_seat
+
+    config = NavConfig(max_iterations=3000)
+    plan = plan_to_seat(_two_rooms(0.9), (2.2, 3.3, 0.0), (3.6, 3.3), 0.3, "chair", config)
+    assert plan.plan.found
+    assert plan.narrow and "narrow passage" in plan.overview

@@ -74,7 +74,7 @@ def test_the_core_split_gives_the_loop_one_core_and_the_detector_the_rest(
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {3, 1, 2, 0})
     split = affinity.core_split()
     assert split is not None
-    assert split.loop == {0} and split.detector == {1, 2, 3}
+    assert split.loop == {0, 1, 2} and split.detector == {3}   # the detector has one thread
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {5})
     assert affinity.core_split() is None      # one core: nothing to split
 
