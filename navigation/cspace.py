@@ -3,6 +3,7 @@ radius, with O(1) validity from a distance transform."""
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -27,6 +28,14 @@ class ConfigurationSpace:
         if unknown_is_obstacle:
             self.free_mask &= grid.states != CellState.UNKNOWN
         self.segment_step = grid.resolution / 4.0  # finer than a cell
+
+    @functools.cached_property
+    def occupied_clearance(self) -> NDArray[np.float64]:
+        """Per cell, the distance (m, between cell centres) to the nearest occupied cell,
+        unseen space not counted: how much room there is beside what is there."""
+        if self.optimistic:
+            return self.clearance
+        return self.grid.distance_to_obstacle(unknown_is_obstacle=False)
 
     def is_free(self, x: float, y: float) -> bool:
         rows, cols = self.grid.shape

@@ -76,8 +76,8 @@ def plan_to_point(grid: GridMap, start: tuple[float, float, float], goal: tuple[
 def path_clearance(cspace: ConfigurationSpace, waypoints: list[np.ndarray],
                    ignore_within: tuple[np.ndarray, float] | None = None) -> float | None:
     """The least distance to an obstacle's edge (m) along the polyline, sampled finer than a
-    cell;
-    points within ``ignore_within`` (a centre, a radius) are left out. None: nothing left."""
+    cell; points within ``ignore_within`` (a centre, a radius) are left out. None: nothing
+    left."""
     samples = []
     for a, b in itertools.pairwise(waypoints):
         a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
@@ -98,8 +98,8 @@ def path_clearance(cspace: ConfigurationSpace, waypoints: list[np.ndarray],
         return None
     # To what is there (occupied cells), not to the edge of what is unseen; between cell
     # centres, so half a cell less is to the obstacle cell's near edge.
-    clearance = cspace.grid.distance_to_obstacle(unknown_is_obstacle=False)
-    return float(clearance[rows[inside], cols[inside]].min()) - 0.5 * cspace.grid.resolution
+    clearance = cspace.occupied_clearance[rows[inside], cols[inside]]
+    return float(clearance.min()) - 0.5 * cspace.grid.resolution
 
 
 def narrow_is_forced(cspace: ConfigurationSpace, start: NDArray[np.float64],
@@ -111,8 +111,7 @@ def narrow_is_forced(cspace: ConfigurationSpace, start: NDArray[np.float64],
     grid = cspace.grid
     # Room for that body beside what is there (occupied cells), in the space the path was
     # planned in (seen space only, unless it went through unseen space).
-    roomy = grid.distance_to_obstacle(unknown_is_obstacle=False) >= \
-        clearance_m + 0.5 * grid.resolution
+    roomy = cspace.occupied_clearance >= clearance_m + 0.5 * grid.resolution
     if not cspace.optimistic:
         roomy &= grid.states != CellState.UNKNOWN
     labels, _ = ndimage.label(roomy, structure=np.ones((3, 3), bool))

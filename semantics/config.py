@@ -192,7 +192,7 @@ class WorkerSettings(FrozenModel):
     # The worker thread's niceness above the process's (Linux): when the loop and the
     # detector both want a core, the loop's frame → motor command latency wins.
     nice: int = Field(5, ge=0, le=19)
-    # The loop on the first core the process may use, the worker on the others (Linux, two
+    # The worker on the last core the process may use, the loop on the others (Linux, two
     # cores or more): the frame → motor command p99 went from 37–70 ms to 29–31 ms here
     # (seatcane_common.affinity).
     pin_cores: bool = True

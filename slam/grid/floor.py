@@ -94,8 +94,8 @@ class FloorEstimator:
         cfg = self.config
         if camera_xy is None:
             return cfg.floor_max_rise_m
-        reach = float(np.median(np.hypot(on_plane[:, 0] - float(np.ravel(camera_xy)[0]),
-                                         on_plane[:, 1] - float(np.ravel(camera_xy)[1]))))
+        x, y = (float(v) for v in np.ravel(camera_xy)[:2])
+        reach = float(np.median(np.hypot(on_plane[:, 0] - x, on_plane[:, 1] - y)))
         return cfg.floor_max_rise_m + reach * math.tan(math.radians(cfg.floor_rise_tilt_deg))
 
 
