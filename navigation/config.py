@@ -14,6 +14,46 @@ class PlannerKind(StrEnum):
     INFORMED_RRT_STAR = "informed_rrtstar"
     BIT_STAR = "bitstar"
 
+class ExploreConfig(FrozenModel):
+    """Walking further to look when the seats in view are poor (``navigation.frontiers``;
+    the session decides when, ``social.policy.wants_to_look_further``)."""
+
+    # Off: the paper's behaviour (scan in place, then go to the best seat seen).
+    enabled: bool = True
+    # A stretch of frontier shorter than this is a gap between chair legs, not a way on.
+    min_frontier_cells: int = Field(8, ge=1)
+    # The user stands within this of the frontier to look past it (the body cannot stand on
+    # it: unseen space is an obstacle to the body's clearance).
+    look_from_m: float = Field(1.0, gt=0.0)
+    # The camera maps this far reliably (its depth error passes 8 cm beyond 4 m).
+    view_range_m: float = Field(4.0, gt=0.0)
+    rays: int = Field(72, ge=8)
+    # Gaps this many cells wide in a mapped wall are closed before the rays are cast.
+    wall_gap_cells: int = Field(2, ge=0)
+    # Less unseen floor than this in view of a frontier is not worth the walk (a chair's
+    # shadow is ~0.5 m², a table's ~1.5 m²).
+    min_gain_m2: float = Field(3.0, ge=0.0)
+    # No frontier farther than this walk (the way back counts against the 2.5 min too), and
+    # none nearer than this: unseen space at the user's feet after a full turn is the
+    # camera's blind zone (to ~0.6 m: a wall right beside the user is mapped with holes),
+    # which a step reveals no better.
+    max_distance_m: float = Field(10.0, gt=0.0)
+    min_distance_m: float = Field(1.0, ge=0.0)
+    # The turn in place made at the frontier costs as much as walking this far.
+    turn_allowance_m: float = Field(1.5, ge=0.0)
+    # Start from the nearest cell the body fits in within this, as the planner does.
+    start_snap_m: float = Field(0.6, gt=0.0)
+    # Walks to a frontier per session.
+    max_trips: int = Field(3, ge=0)
+    # Explore only while this much of the 2.5 min cut-off would be left after the walk there,
+    # the look around and the walk back (at the assumed walking speed).
+    reserve_s: float = Field(20.0, ge=0.0)
+    # A scan (the first, or a look round at a frontier) is over once it has turned this far
+    # (a full turn, less the camera's field of view's overlap) or timed out: only then is a
+    # walk further decided on.
+    look_turn_deg: float = Field(360.0, gt=0.0)
+
+
 
 class NavConfig(FrozenModel):
     """Configuration space, planner, approach point and guidance."""
@@ -45,3 +85,4 @@ class NavConfig(FrozenModel):
     off_path_m: float = Field(0.6, gt=0.0)          # farther off the path: replan
     # The time to go assumes a guided gait (PERF.md 6a); the user's own speed is unknown.
     assumed_walking_speed_m_s: float = Field(0.7, gt=0.0)
+    explore: ExploreConfig = Field(default_factory=ExploreConfig)

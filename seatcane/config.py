@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import yaml
-from pydantic import Field, ValidationError
+from pydantic import Field, PositiveFloat, ValidationError
 
 from haptics.config import HapticsConfig
 from navigation.config import NavConfig
@@ -48,6 +48,16 @@ class SessionConfig(FrozenModel):
     # A seat landmark's footprint: a chair's half-diagonal (0.32 m) plus its position's error
     # (~7 cm): the approach point must clear the whole chair, wherever it turns.
     seat_radius_m: float = Field(0.4, gt=0)
+    # Larger seats, larger footprints: a couch (1.8 × 0.85 m) has a half-diagonal of 1.0 m;
+    # its landmark, placed from a front seen flat-on, may sit 0.3 m behind its middle. With a
+    # chair's radius no approach point reached past a couch's front (lounge venues: the best
+    # couch had "no free spot near it where the body fits").
+    seat_radius_by_class_m: dict[str, PositiveFloat] = Field(
+        default_factory=lambda: {"couch": 0.9, "bench": 0.8})
+
+    def seat_radius(self, cls: str) -> float:
+        """The footprint radius of a seat of this class."""
+        return self.seat_radius_by_class_m.get(cls, self.seat_radius_m)
     # Unknown ground this close to where the camera has been is free: the user stood there.
     stood_radius_m: float = Field(0.6, gt=0)
     # A person mapped this close to the goal while walking there: the seat is taken. Wider

@@ -220,6 +220,14 @@ def session_report(config: SeatcaneConfig, session: Session) -> dict[str, Any]:
         # the map said of each (the last try: through seen, then unseen space).
         "no_path": {f"L{k}": v for k, v in sorted(session.planner.failures.items())},
         "path_narrowest_clearance_m": log_.narrowest_m,
+        # Walks further to look (no good seat in view): where to, what was expected there,
+        # and the metres walked there and while looking round.
+        "explorations": [{"t": trip.t, "goal": [round(v, 3) for v in trip.goal],
+                          "gain_m2": round(trip.gain_m2, 2),
+                          "distance_m": round(trip.distance_m, 2),
+                          "looked_at_t": trip.looked_t, "walked_m": round(trip.walked_m, 2)}
+                         for trip in log_.explorations],
+        "explored_m": round(sum(trip.walked_m for trip in log_.explorations), 2),
         "timing_ms": {"frame_p50": float(np.median(frame_ms)),
                       "frame_p95": float(np.percentile(frame_ms, 95)),
                       "plan": float(np.median(log_.plan_ms)) if log_.plan_ms else None},

@@ -85,6 +85,21 @@ def good_on_its_own(score: SeatScore, config: SocialConfig | None = None
     return None
 
 
+def wants_to_look_further(selection: Selection, elapsed_s: float, seen: float,
+                          config: SocialConfig | None = None) -> bool:
+    """Whether the scan here is over and no seat seen is good on its own terms: the
+    surroundings seen (or the scan timed out), and no seat chosen, or the best one short of
+    ``good_on_its_own``. Then a session that may explore walks further to look rather than
+    settle (beyond the paper, which scans in place only). The score threshold plays no part:
+    scores are shares among the seats seen, and with more than a handful of seats the best
+    rarely reaches it, however good it is."""
+    config = config or SocialConfig()
+    if seen < config.min_coverage and elapsed_s < config.scan_timeout_s:
+        return False
+    chosen = selection.chosen_score
+    return chosen is None or good_on_its_own(chosen, config) is not None
+
+
 def decide(selection: Selection, elapsed_s: float, seen: float,
            config: SocialConfig | None = None) -> Decision:
     """Keep scanning, or go to ``selection.chosen``."""

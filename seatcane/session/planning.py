@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from navigation.config import NavConfig
 from navigation.cspace import ConfigurationSpace
-from navigation.plan import SeatPlan, plan_to_seat
+from navigation.plan import SeatPlan, plan_to_point, plan_to_seat
 from navigation.planner import NoPathReason
 from seatcane.config import SeatcaneConfig
 from seatcane_common.grid import GridMap
@@ -72,6 +72,30 @@ class SeatPlanner:
                 return SeatPath(plan, optimistic)
         return None
 
+    def path_to_point(self, grid: GridMap, user: Pose2, goal: tuple[float, float]
+                      ) -> SeatPath | None:
+        """A path from the user to a point (a frontier to look past): through seen free
+        space only — the point was chosen in it — or None."""
+        nav = self.config.navigation
+        begin = time.perf_counter()
+        cspace = ConfigurationSpace(grid, nav.body_radius_m, nav.unknown_is_obstacle)
+        start = nearest_free(cspace, user[:2], self.config.session.start_snap_m)
+        if start is None:
+            return None
+        planned_from = (float(start[0]), float(start[1]), user[2])
+        plan = plan_to_point(grid, planned_from, goal, nav)
+        if plan.plan.reason is NoPathReason.NOT_FOUND:
+            plan = plan_to_point(grid, planned_from, goal,
+                                 nav.model_copy(update=self._retry_budget(nav)))
+        self.plan_ms.append((time.perf_counter() - begin) * 1e3)
+        if not plan.plan.found:
+            log.info("no path to the frontier at (%.1f, %.1f): %s", *goal, plan.plan.reason)
+            return None
+        if planned_from[:2] != user[:2]:
+            plan.plan.waypoints.insert(0, np.array(user[:2]))
+            plan.plan.raw.insert(0, np.array(user[:2]))
+        return SeatPath(plan, optimistic=False)
+
     def _plan_from(self, grid: GridMap, user: Pose2, landmark: Landmark, optimistic: bool
                    ) -> SeatPlan | None:
         session = self.config.session
@@ -89,11 +113,12 @@ class SeatPlanner:
             return None
         # A user pressed against an obstacle first steps away to the nearest free spot.
         planned_from = (float(start[0]), float(start[1]), user[2])
-        plan = plan_to_seat(grid, planned_from, seat, session.seat_radius_m, landmark.cls, nav)
+        seat_radius = session.seat_radius(landmark.cls)
+        plan = plan_to_seat(grid, planned_from, seat, seat_radius, landmark.cls, nav)
         if plan.plan.reason is NoPathReason.NOT_FOUND:
             # The sampler ran out of time (a long way round, a narrow door): the user waits
             # a moment longer rather than being sent to a worse seat.
-            plan = plan_to_seat(grid, planned_from, seat, session.seat_radius_m, landmark.cls,
+            plan = plan_to_seat(grid, planned_from, seat, seat_radius, landmark.cls,
                                 nav.model_copy(update=self._retry_budget(nav)))
         self.plan_ms.append((time.perf_counter() - begin) * 1e3)
         if not plan.plan.found:

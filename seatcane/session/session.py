@@ -20,6 +20,7 @@ import numpy as np
 from haptics.codes import CodeSelector, TurnCode, intensities
 from haptics.patterns import START_SEQUENCE, STOP_SEQUENCE, Pattern
 from navigation.cspace import ConfigurationSpace
+from navigation.frontiers import Frontier, frontiers
 from navigation.guidance import Guidance
 from seatcane.config import SeatcaneConfig
 from seatcane.session.messages import Message
@@ -28,6 +29,7 @@ from seatcane.session.perception import Perception
 from seatcane.session.planning import SeatPath, SeatPlanner
 from seatcane.session.state import (
     FINAL_STATES,
+    Exploration,
     Goal,
     SessionFrame,
     SessionLog,
@@ -42,10 +44,20 @@ from semantics.roles import ClassRole
 from slam.landmarks.landmark_map import Landmark
 from slam.landmarks.object_slam import ObjectSlam
 from slam.landmarks.planar import Pose2
-from social.policy import coverage, decide
+from social.policy import coverage, decide, wants_to_look_further
 from social.scoring import MapObject, Selection, score_seats
 
 log = logging.getLogger(__name__)
+
+# Where the user is led by the handle (the walk's timeout, a lost handle, a frozen odometry
+# apply), and where the map takes every frame's depth.
+_LED = frozenset({SessionState.START, SessionState.GUIDING, SessionState.EXPLORING,
+                  SessionState.LOOKING})
+_WALKING = frozenset({SessionState.GUIDING, SessionState.EXPLORING})
+_SCANNING = frozenset({SessionState.SCANNING, SessionState.LOOKING})
+# The look around at a frontier: turn in place to the left, slowly (half the speed of a hard
+# code: about the 30°/s of the paper's scan).
+_LOOK_CODE = TurnCode.SOFT_LEFT
 
 
 class SessionError(SeatcaneError):
@@ -92,6 +104,15 @@ class Session:
         self._cspace: ConfigurationSpace | None = None
         self._cspace_grid: GridMap | None = None
         self._optimistic = False   # the current path goes through unseen space
+        # Exploration: the frontier walked to now, where the user scanned first (seats are
+        # scored from there, as a sighted person choosing at the door would), and when the
+        # scan going on now began.
+        self._frontier: Frontier | None = None
+        self._entrance: Pose2 | None = None
+        self._scan_t0: float | None = None
+        self._turned = 0.0                  # rad turned in place since this scan began
+        self._look_yaw: float | None = None
+        self._last_body: Pose2 | None = None   # where the body was, while exploring
         # The scorer's ids of the last map scored, to the landmarks they stand for.
         self._scored: dict[str, int] = {}
         self.last_selection: Selection | None = None   # the latest scoring, for reports
@@ -107,17 +128,24 @@ class Session:
         # detection's), which whoever gave the frame can join to what it knows of them.
         index, self.frames = self.frames, self.frames + 1
         if self._t0 is None:
-            self._t0 = frame.t
+            self._t0 = self._scan_t0 = frame.t
             self._enter(SessionState.SCANNING, frame.t)
         say: list[str] = []
         if not np.all(np.isfinite(frame.T_world_camera)):
             raise SessionError(f"frame at t={frame.t:.2f} s: the camera pose is not finite")
         if self.state not in FINAL_STATES and self.tracking.lost(
-                frame.t, frame.T_world_camera, self.state is SessionState.GUIDING):
+                frame.t, frame.T_world_camera, self.state in _WALKING):
             self._enter(SessionState.TRACKING_LOST, frame.t)
             say.append(Message.TRACKING_LOST)
             return self._output(frame.t, (0.0, 0.0), say=say)
-        self.perception.step(frame, index, fuse_grid=self.state is SessionState.SCANNING)
+        self.perception.step(frame, index, fuse_grid=self.state in _SCANNING)
+        if self.state in (SessionState.EXPLORING, SessionState.LOOKING):
+            # The body's way, not the camera's: the camera swings with the cane's sweep.
+            body = self.user_pose()
+            if self._last_body is not None:
+                self.log.explorations[-1].walked_m += math.hypot(body[0] - self._last_body[0],
+                                                                 body[1] - self._last_body[1])
+            self._last_body = body
         output = self._decide(frame, say)
         self.log.frame_ms.append((time.perf_counter() - begin) * 1e3)
         return output
@@ -168,8 +196,7 @@ class Session:
     # --- decisions --------------------------------------------------------------------------
     def _decide(self, frame: SessionFrame, say: list[str]) -> SessionOutput:
         t = frame.t
-        if not frame.haptics_connected and self.state in (SessionState.START,
-                                                          SessionState.GUIDING):
+        if not frame.haptics_connected and self.state in _LED:
             self._paused_from = self.state
             self._enter(SessionState.HAPTICS_LOST, t)
             say.append(Message.HANDLE_DISCONNECTED)
@@ -182,16 +209,22 @@ class Session:
             say.append(Message.HANDLE_BACK)
             if resumed is SessionState.START:
                 self._sequence = (START_SEQUENCE, t)
-        if self.state is SessionState.SCANNING:
+        if self.state in _SCANNING:
+            yaw = self.pose()[2]
+            self._look_yaw = yaw if self._look_yaw is None else self._look_yaw
+            self._turned += abs(math.remainder(yaw - self._look_yaw, 2 * math.pi))
+            self._look_yaw = yaw
             if t - self._last_select_t >= self.config.session.select_every_s:
                 self._last_select_t = t
                 return self._select(t, say)
-            return self._output(t, (0.0, 0.0), say=say)
+            return self._scan_on(t, say)
         if self.state is SessionState.START:
             return self._play_start(t, say)
         if self.state is SessionState.GUIDING:
             if frame.goal_touched:
                 return self.arrive(t, say)
+            return self._guide(t, say)
+        if self.state is SessionState.EXPLORING:
             return self._guide(t, say)
         return self._output(t, self._sequence_motors(t), say=say)
 
@@ -199,35 +232,47 @@ class Session:
         """The frames ended while scanning (a recording cannot walk): choose from the map as
         it stands — as at the scan's time-out — then plan and announce from the last pose."""
         say: list[str] = []
-        if self.state is not SessionState.SCANNING or self._t0 is None:
+        if self.state not in _SCANNING or self._t0 is None:
             return self._output(t, (0.0, 0.0), say=say)
         self.log.concluded_t = t
         return self._select(t, say, frames_ended=True)
 
     def _select(self, t: float, say: list[str], frames_ended: bool = False) -> SessionOutput:
-        assert self._t0 is not None
+        assert self._t0 is not None and self._scan_t0 is not None
         grid = self.grid()
         user = self.user_pose()
+        if self._entrance is None:
+            self._entrance = user
         selection = self._score(grid, user)
         seen = coverage(grid, user, self.config.social.coverage)
+        if self.state is SessionState.LOOKING:
+            # The map round a frontier may already look seen from afar: the look counts
+            # only as far as the user has turned.
+            seen = min(seen, self._turned / (2 * math.pi))
         self.log.scan_coverage = seen
-        elapsed = t - self._t0
+        elapsed = t - self._scan_t0
         if frames_ended:   # no more frames to scan with: what the time-out would decide
             elapsed = max(elapsed, self.config.social.scan_timeout_s)
+        elif self._turned_round(elapsed) and wants_to_look_further(selection, elapsed, seen,
+                                                                   self.config.social):
+            trip = self._next_trip(grid, user, t)
+            if trip is not None:
+                self.log.selection = selection
+                return self._explore(*trip, t, say)
         decision = decide(selection, elapsed, seen, self.config.social)
         if not decision.go:
             if decision.timed_out:
                 self._enter(SessionState.NO_SEAT, t)
-                self.log.scan_end_t = t
+                self.log.scan_end_t = self.log.scan_end_t or t
                 say.append(Message.NO_SEAT)
-            return self._output(t, (0.0, 0.0), say=say)
+            return self._scan_on(t, say)
         reachable = self._first_reachable(selection)
         timed_out = elapsed >= self.config.social.scan_timeout_s
         if reachable is None and not timed_out:
             # A seat worth going to, but no way to it through what is seen so far (a shadow
             # behind a table, a doorway not yet in view): scan on rather than give up.
             log.info("t=%.1f s: no path to a good seat yet; scanning on", t)
-            return self._output(t, (0.0, 0.0), say=say)
+            return self._scan_on(t, say)
         self.log.selection = selection
         self.log.scan_end_t = self.log.scan_end_t or t
         self._enter(SessionState.SELECTING, t)
@@ -253,7 +298,8 @@ class Session:
         self.log.tree = list(plan.tree)
         self.log.narrowest_m = path.plan.narrowest_m
         self.guidance = Guidance(plan.waypoints, landmark.mean,
-                                 self.config.session.seat_radius_m, self.config.navigation,
+                                 self.config.session.seat_radius(landmark.cls),
+                                 self.config.navigation,
                                  cane_approach=path.plan.cane_approach)
 
     def _first_reachable(self, selection: Selection) -> tuple[Landmark, SeatPath] | None:
@@ -291,15 +337,17 @@ class Session:
         if t - since < duration:
             return self._output(t, pattern.at(int((t - since) * 1e3)), say=say)
         self._sequence = None
-        self._enter(SessionState.GUIDING, t)
+        self._enter(SessionState.EXPLORING if self._frontier is not None
+                    else SessionState.GUIDING, t)
         self.log.start_t = self.log.start_t if self.log.start_t is not None else since
         return self._guide(t, say)
 
     def _guide(self, t: float, say: list[str]) -> SessionOutput:
-        assert self.guidance is not None and self.goal is not None
+        assert self.guidance is not None
         session = self.config.session
-        if goal_taken(self.slam.live_landmarks(), self.goal.position,
-                      session.goal_taken_radius_m, self.config.social.min_observations):
+        if self.goal is not None and goal_taken(
+                self.slam.live_landmarks(), self.goal.position, session.goal_taken_radius_m,
+                self.config.social.min_observations):
             return self._seat_taken(t, say)
         if self.log.start_t is not None and t - self.log.start_t > session.navigation_timeout_s:
             self._enter(SessionState.TIMED_OUT, t)
@@ -308,10 +356,14 @@ class Session:
             return self._output(t, (0.0, 0.0), say=say)
         step = self.guidance.update(self.user_pose(), self.cspace())
         if step.arrived:
+            if self._frontier is not None:
+                return self._start_look(t, say)
             return self.arrive(t, say)
         if step.replan is not None:
             log.info("replanning at t=%.1f s: %s", t, step.replan.value)
             self.perception.forget_grid()
+            if self._frontier is not None:
+                return self._replan_trip(t, say)
             return self._replan(t, say)
         code = self.selector.update(step.bearing_error)
         return self._output(t, intensities(code, self.config.haptics), code=code, say=say)
@@ -340,12 +392,101 @@ class Session:
         self.log.selection = selection
         return self._plan(selection, t, say)
 
+    # --- exploration ------------------------------------------------------------------------
+    def _next_trip(self, grid: GridMap, user: Pose2, t: float
+                   ) -> tuple[Frontier, SeatPath] | None:
+        """The frontier to walk to and the path there, when exploring is on, trips and time
+        are left, and a frontier worth it has a path; else None (settle as the paper)."""
+        explore = self.config.navigation.explore
+        if not explore.enabled or len(self.log.explorations) >= explore.max_trips:
+            return None
+        assert self._t0 is not None
+        speed = self.config.navigation.assumed_walking_speed_m_s
+        left_s = self.config.session.navigation_timeout_s - (t - self._t0)
+        for frontier in frontiers(grid, user[:2], self.config.navigation.body_radius_m,
+                                  explore):
+            # There, a look around, and back as far again: within the cut-off, with room to
+            # spare for the walk to the seat.
+            needed = 2 * frontier.distance_m / speed + self.config.social.scan_timeout_s
+            if needed + explore.reserve_s > left_s:
+                continue
+            path = self.planner.path_to_point(grid, user, frontier.goal)
+            if path is not None:
+                return frontier, path
+        return None
+
+    def _explore(self, frontier: Frontier, path: SeatPath, t: float, say: list[str]
+                 ) -> SessionOutput:
+        """No good seat in view: say so, and lead the user to the frontier."""
+        log.info("t=%.1f s: walking %.1f m to look past a frontier at (%.1f, %.1f), "
+                 "%.1f m² unseen", t, frontier.distance_m, *frontier.goal, frontier.gain_m2)
+        self.log.scan_end_t = self.log.scan_end_t or t
+        self.log.explorations.append(Exploration(
+            t, frontier.goal, frontier.gain_m2, frontier.distance_m,
+            [np.asarray(w) for w in path.plan.plan.waypoints]))
+        self._frontier = frontier
+        self._lead(path, frontier.goal)
+        say.append(Message.LOOKING_FURTHER)
+        self.selector.reset()
+        self._enter(SessionState.START, t)
+        self._sequence = (START_SEQUENCE, t)
+        return self._output(t, START_SEQUENCE.at(0), pattern=START_SEQUENCE, say=say)
+
+    def _lead(self, path: SeatPath, goal: tuple[float, float]) -> None:
+        """Guidance to a point (no seat there: arrival within the arm's reach of it)."""
+        if path.optimistic != self._optimistic:
+            self._optimistic = path.optimistic
+            self._cspace = None
+        self.guidance = Guidance(path.plan.plan.waypoints, np.array(goal), 0.0,
+                                 self.config.navigation)
+
+    def _replan_trip(self, t: float, say: list[str]) -> SessionOutput:
+        """The way to the frontier is blocked or lost: a new one, else look from here."""
+        assert self._frontier is not None
+        self.log.replans.append(t)
+        path = self.planner.path_to_point(self.grid(), self.user_pose(), self._frontier.goal)
+        if path is None:
+            return self._start_look(t, say)
+        self._lead(path, self._frontier.goal)
+        return self._output(t, (0.0, 0.0), say=say)
+
+    def _start_look(self, t: float, say: list[str]) -> SessionOutput:
+        """At the frontier: the handle leads a slow turn in place, and the scan goes on."""
+        self._frontier = None
+        self.guidance = None
+        self.log.explorations[-1].looked_t = t
+        self._scan_t0 = t
+        self._turned, self._look_yaw = 0.0, self.pose()[2]
+        self._last_select_t = t   # a first choice after a second of looking, not at once
+        self._enter(SessionState.LOOKING, t)
+        say.append(Message.LOOK_AROUND)
+        return self._scan_on(t, say)
+
+    def _turned_round(self, elapsed_s: float) -> bool:
+        """Whether the scan going on has turned all the way round (or timed out): before,
+        what lies behind the user is unseen, not worth a walk."""
+        explore = self.config.navigation.explore
+        return self._turned >= math.radians(explore.look_turn_deg) \
+            or elapsed_s >= self.config.social.scan_timeout_s
+
+    def _scan_on(self, t: float, say: list[str]) -> SessionOutput:
+        """The scan goes on: the user turns by themselves at the start (the paper's scan),
+        led by the handle at a frontier; after either, the motors are still."""
+        if self.state is SessionState.LOOKING:
+            return self._output(t, intensities(_LOOK_CODE, self.config.haptics),
+                                code=_LOOK_CODE, say=say)
+        return self._output(t, (0.0, 0.0), say=say)
+
     def _score(self, grid: GridMap, user: Pose2) -> Selection:
-        """The seats ranked on the map as it stands, without those this session gave up on."""
+        """The seats ranked on the map as it stands, without those this session gave up on.
+        Once the user has walked further to look, from where they scanned first: the choice
+        is the one made at the door, with more of the venue known."""
         objects = map_objects(self.slam.live_landmarks(), self.config.social.min_observations)
         self._scored = {obj.id: landmark.id for landmark, obj in objects}
         kept = [obj for landmark, obj in objects
                 if not (obj.kind is ClassRole.SEAT and landmark.id in self._excluded)]
+        if self.log.explorations and self._entrance is not None:
+            user = self._entrance
         self.last_selection = score_seats(grid, kept, user, self.config.social)
         return self.last_selection
 

@@ -23,6 +23,10 @@ class SessionState(StrEnum):
     ANNOUNCING = "announcing"
     START = "start sequence"
     GUIDING = "guiding"
+    # Beyond the paper: no good seat in view, so the user is guided to a frontier of the map
+    # (EXPLORING) and turns in place there (LOOKING), led by the handle.
+    EXPLORING = "walking further to look"
+    LOOKING = "looking around"
     ARRIVED = "arrived"
     # Failures, each with a spoken reason.
     NO_SEAT = "no seat found"
@@ -95,6 +99,19 @@ class Goal:
 
 
 @dataclass
+class Exploration:
+    """One walk to a frontier, and the look around made there."""
+
+    t: float                                   # when it was decided
+    goal: tuple[float, float]                  # where the user was sent to look from
+    gain_m2: float                             # the unseen floor expected in view there
+    distance_m: float                          # the walk, as planned
+    waypoints: list[NDArray[np.float64]] = field(default_factory=list)
+    looked_t: float | None = None              # when the look around began
+    walked_m: float = 0.0                      # metres the camera moved, there and looking
+
+
+@dataclass
 class SessionLog:
     """What the report needs: states with times, the choice, the plan, timings."""
 
@@ -108,6 +125,7 @@ class SessionLog:
     frame_ms: list[float] = field(default_factory=list)
     plan_ms: list[float] = field(default_factory=list)
     replans: list[float] = field(default_factory=list)
+    explorations: list[Exploration] = field(default_factory=list)
     # The least clearance along the planned walk (m; the seat's surroundings left out).
     narrowest_m: float | None = None
     poses: list[tuple[float, Pose2]] = field(default_factory=list)

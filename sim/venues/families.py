@@ -78,8 +78,13 @@ def lounge(size: int = 2, seed: int = 0) -> VenueData:
     if size < 1:
         raise VenueError("a lounge needs at least one group", key="size")
     rng = np.random.default_rng(seed)
-    group_m = 3.0
-    width = max(7.0, size * group_m + 2.0)
+    # Aisles a cane user walks: a group (two 0.45 m armchairs 1.8 m apart) spans 2.25 m, so
+    # 3.5 m apart, moved by at most 0.1 m, the groups leave at least 1.05 m between them, and
+    # 1.1 m to the side couches' fronts. (With 3 m and 0.2 m, the back couch was walled off
+    # for a 0.7 m body in 6 of 20 lounges.)
+    group_m, jitter, aisle_m = 3.5, 0.1, 1.1
+    couch_front_m = 0.5 + 0.85 / 2
+    width = max(7.0, (size - 1) * group_m + 2 * (couch_front_m + aisle_m + 1.125 + jitter))
     depth = 7.0
     objects: list[dict[str, Any]] = [
         {"id": "couch_back", "class": "couch",
@@ -89,7 +94,7 @@ def lounge(size: int = 2, seed: int = 0) -> VenueData:
          "pose": [_r(width - 0.5), _r(depth / 2 + 0.5), math.pi]}]
     seats = ["couch_back", "couch_left", "couch_right"]
     for g in range(size):
-        x = (width - size * group_m) / 2 + (g + 0.5) * group_m + rng.uniform(-0.2, 0.2)
+        x = (width - size * group_m) / 2 + (g + 0.5) * group_m + rng.uniform(-jitter, jitter)
         y = 3.6 + rng.uniform(-0.2, 0.2)
         objects.append({"id": f"ct{g}", "class": "dining table", "pose": [_r(x), _r(y), 0.0],
                         "size": [0.9, 0.5, 0.45]})

@@ -22,7 +22,8 @@ from slam.eval.truth import landmark_owner
 
 RUN_KEYS = {"venue", "seed", "goal", "expected_preferred", "socially_preferred", "seat_found",
             "reached", "navigation_time_s", "scan_time_s", "collisions", "verbal_overview",
-            "states", "slam", "timing_ms", "obstacles_touched", "contacts"}
+            "states", "slam", "timing_ms", "obstacles_touched", "contacts", "explorations",
+            "explored_m", "ranking", "explanation"}
 
 
 # A quarter of the pixels (424×240), four times faster to render, where the test is of the
@@ -86,6 +87,20 @@ def test_the_demo_finds_the_preferred_seat_and_reaches_it(room: str, seed: int,
         report["goal"]["landmark_id"]
     assert {"verdict", "score", "anchor", "proximity", "position", "class"} <= set(ranking[0])
     assert report["explanation"].startswith(f"Chose {ranking[0]['id']} ")
+
+
+@pytest.mark.parametrize("seed", [2, 3, 4, 5])
+@pytest.mark.parametrize("room", ["room1", "room2", "room3"])
+def test_with_exploring_off_the_paper_rooms_choose_their_expected_seat(room: str,
+                                                                       seed: int) -> None:
+    """The paper's behaviour (scan in place, no walk further to look): its rooms' expected
+    seats from starts across each room's start area (each seed draws one)."""
+    config = _config(room, seed)
+    config = config.updated(navigation={**config.navigation.model_dump(),
+                                        "explore": {"enabled": False}})
+    report = run_simulated_session(config).report
+    assert report["explorations"] == []
+    assert report["goal"]["matched_object_id"] in report["expected_preferred"]
 
 
 def test_no_verbal_overview_says_nothing_before_the_walk(tmp_path: Path) -> None:

@@ -325,6 +325,30 @@ def test_the_new_families_are_valid_and_seeded_for_every_seed(family: str) -> No
     assert make(seed=5) == make(seed=5) and make(seed=5) != make(seed=6)
 
 
+@pytest.mark.parametrize("spec", ["cafe:size=4", "row:size=8", "lounge:size=1",
+                                  "lounge:size=2", "lounge:size=3", "classroom:size=2"])
+def test_every_generated_seat_can_be_walked_to_from_the_start(spec: str) -> None:
+    """A venue a cane user cannot cross is not a venue to study seat choice in: on the ground
+    truth, every seat has an approach point that a 0.35 m body (the planner's) reaches from
+    the start area's centre. (The lounge's middle groups once walled off its back couch.)"""
+    from navigation.config import NavConfig
+    from navigation.cspace import ConfigurationSpace
+    from navigation.goal import approach_candidates
+    from seatcane.config import SessionConfig
+    from sim.groundtruth import rasterize_venue
+
+    body = NavConfig().body_radius_m
+    session = SessionConfig()
+    for seed in range(8):
+        venue = generate_from_spec(f"{spec},seed={seed}")
+        cspace = ConfigurationSpace(rasterize_venue(venue, 0.05), body)
+        start = np.array(venue.start.pose[:2])
+        for seat in venue.seats():
+            assert approach_candidates(cspace, np.array(seat.position),
+                                       session.seat_radius(seat.cls), start,
+                                       NavConfig().seat_reach_m), (spec, seed, seat.id)
+
+
 def test_a_row_has_its_strangers_together_at_one_end() -> None:
     for seed in range(20):
         venue = generate_from_spec(f"row:size=8,seed={seed}")
