@@ -25,14 +25,20 @@ class ExploreConfig(FrozenModel):
     # The user stands within this of the frontier to look past it (the body cannot stand on
     # it: unseen space is an obstacle to the body's clearance).
     look_from_m: float = Field(1.0, gt=0.0)
-    # The camera maps this far reliably (its depth error passes 8 cm beyond 4 m).
-    view_range_m: float = Field(4.0, gt=0.0)
+    # The detector's objects are placed out to this range (``semantics.projection``).
+    view_range_m: float = Field(5.0, gt=0.0)
     rays: int = Field(72, ge=8)
     # Gaps this many cells wide in a mapped wall are closed before the rays are cast.
     wall_gap_cells: int = Field(2, ge=0)
+    # Rays pass through a mapped table this far round its landmark (a café table's
+    # half-diagonal).
+    see_through_radius_m: float = Field(0.6, gt=0.0)
     # Less unseen floor than this in view of a frontier is not worth the walk (a chair's
     # shadow is ~0.5 m², a table's ~1.5 m²).
     min_gain_m2: float = Field(3.0, ge=0.0)
+    # With a good seat in view, a walk further only where this much is unseen: much of the
+    # venue (the far half of a café, where the seats along its back wall are), not a corner.
+    unseen_venue_m2: float = Field(8.0, ge=0.0)
     # No frontier farther than this walk (the way back counts against the 2.5 min too), and
     # none nearer than this: unseen space at the user's feet after a full turn is the
     # camera's blind zone (to ~0.6 m: a wall right beside the user is mapped with holes),

@@ -15,6 +15,7 @@ when to explore and guides the user to the goal.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,9 +79,36 @@ def geodesic_distances(free: NDArray[np.bool_], start: tuple[int, int], resoluti
     return out
 
 
-def view_gain(grid: GridMap, point: NDArray[np.floating], config: ExploreConfig) -> float:
+def ray_stops(grid: GridMap, config: ExploreConfig,
+              see_through: Sequence[tuple[float, float, float]] = ()) -> NDArray[np.bool_]:
+    """The cells that stop a ray: the occupied ones, less the furniture mapped as objects
+    (``see_through``: x, y, radius), with gaps of up to ``wall_gap_cells`` closed.
+
+    Furniture does not stop it: walking round a table shows what is behind it, so the floor
+    beyond the tables of a café is worth the walk; a wall's far side is not. A wall seen at
+    a grazing angle is mapped with gaps a cell or two wide: closed, or the rays leak through
+    into the unseen space outside the venue and a fully seen room looks worth exploring."""
+    occupied = grid.occupied.copy()
+    if see_through:
+        height, width = grid.shape
+        for x, y, radius in see_through:
+            reach = math.ceil(radius / grid.resolution) + 1
+            rows, cols = grid.cells(np.array([[x, y]]))
+            r0, r1 = max(int(rows[0]) - reach, 0), min(int(rows[0]) + reach + 1, height)
+            c0, c1 = max(int(cols[0]) - reach, 0), min(int(cols[0]) + reach + 1, width)
+            if r0 >= r1 or c0 >= c1:
+                continue
+            centres = grid.centers(*np.mgrid[r0:r1, c0:c1])
+            near = np.hypot(centres[..., 0] - x, centres[..., 1] - y) <= radius
+            occupied[r0:r1, c0:c1] &= ~near
+    return _closed(occupied, config.wall_gap_cells)
+
+
+def view_gain(grid: GridMap, point: NDArray[np.floating], config: ExploreConfig,
+              stops: NDArray[np.bool_] | None = None) -> float:
     """The unseen area (m²) within ``config.view_range_m`` of the point that rays from it
-    reach before any occupied cell (off the grid counts as unseen)."""
+    reach before a cell that stops them (``stops``, default ``ray_stops(grid, config)``;
+    off the grid counts as unseen)."""
     angles = 2 * math.pi * np.arange(config.rays) / config.rays
     step = grid.resolution
     ranges = np.arange(step, config.view_range_m + 1e-9, step)
@@ -88,11 +116,10 @@ def view_gain(grid: GridMap, point: NDArray[np.floating], config: ExploreConfig)
     samples = np.asarray(point, dtype=np.float64)[None, None, :2] + \
         ranges[None, :, None] * directions[:, None, :]
     states = grid.state_at(samples)
-    # Along each ray, the samples before its first occupied one. A wall seen at a grazing
-    # angle is mapped with gaps a cell or two wide: closed first, or the rays leak through
-    # into the unseen space outside the venue and a fully seen room looks worth exploring.
-    walls = GridMap(np.where(_closed(grid.occupied, config.wall_gap_cells), CellState.OCCUPIED,
-                             grid.states).astype(np.int8), grid.resolution, grid.origin)
+    stops = ray_stops(grid, config) if stops is None else stops
+    walls = GridMap(np.where(stops, CellState.OCCUPIED, CellState.FREE).astype(np.int8),
+                    grid.resolution, grid.origin)
+    # Along each ray, the samples before the first that stops it.
     before_wall = np.cumsum(walls.state_at(samples) == CellState.OCCUPIED, axis=1) == 0
     unseen = before_wall & (states == CellState.UNKNOWN)
     # Each sample stands for the ring sector it lies in: r·dθ·dr.
@@ -109,10 +136,13 @@ def _closed(occupied: NDArray[np.bool_], gap_cells: int) -> NDArray[np.bool_]:
 
 
 def frontiers(grid: GridMap, user: tuple[float, float] | NDArray[np.floating],
-              body_radius_m: float, config: ExploreConfig | None = None) -> list[Frontier]:
+              body_radius_m: float, config: ExploreConfig | None = None,
+              see_through: Sequence[tuple[float, float, float]] = ()) -> list[Frontier]:
     """Every stretch of frontier with a reachable place to look from and at least
-    ``config.min_gain_m2`` to reveal, most revealing per metre first."""
+    ``config.min_gain_m2`` to reveal (rays pass the furniture ``see_through``: x, y,
+    radius), most revealing per metre first."""
     config = config or ExploreConfig()
+    stops = ray_stops(grid, config, see_through)
     cspace = ConfigurationSpace(grid, body_radius_m, unknown_is_obstacle=True)
     rows, cols = grid.cells(np.asarray(user, dtype=np.float64)[None, :2])
     cell = (int(rows[0]), int(cols[0]))
@@ -156,7 +186,7 @@ def frontiers(grid: GridMap, user: tuple[float, float] | NDArray[np.floating],
         best = int(np.argmin(to_middle + 0.1 * walk[p_rows, p_cols]))
         goal = centres[best]
         distance = float(walk[p_rows[best], p_cols[best]])
-        gain = view_gain(grid, goal, config)
+        gain = view_gain(grid, goal, config, stops)
         if gain < config.min_gain_m2 or not \
                 config.min_distance_m <= distance <= config.max_distance_m:
             continue

@@ -3,7 +3,8 @@
 The grid (free / occupied / unknown) with the plan as in the paper's Fig. 3 (the planner's
 tree white, unpruned path orange, pruned path cyan, the heading at the start magenta), the
 seats with their scores (the chosen one ringed in green), the people mapped (blue dots), the
-walked trajectory (yellow) and the contacts (red crosses). Drawn in the session's world
+walked trajectory (yellow), the contacts (red crosses), and any walk further to look (pink,
+a diamond where the user looked round). Drawn in the session's world
 frame, under a title (the final state and the goal) and over a legend of every colour and
 mark (``LEGEND``).
 """
@@ -38,6 +39,7 @@ class Mark(StrEnum):
     RING = "ring"
     CROSS = "cross"
     DOT = "dot"
+    DIAMOND = "diamond"
 
 
 # Every colour and mark of the picture (BGR), in the legend's order: the grid's states and
@@ -55,21 +57,26 @@ LEGEND: tuple[tuple[str, tuple[int, int, int], Mark], ...] = (
     ("chosen seat", (0, 255, 0), Mark.RING),
     ("contact", (0, 0, 255), Mark.CROSS),
     ("person", (255, 140, 40), Mark.DOT),
+    ("path to look further", (203, 105, 255), Mark.LINE),
+    ("looked round here", (203, 105, 255), Mark.DIAMOND),
 )
 LEGEND_ROW_PX = 22
+LEGEND_ROWS = 6
+LEGEND_COLUMN_PX = 200
 TITLE_PX = 30
 PANEL = (32, 32, 32)
 
 
 def legend_swatch_centre(index: int) -> tuple[int, int]:
     """Where legend entry ``index``'s swatch is centred in the legend panel (x, y)."""
-    column, row = divmod(index, 6)
-    return (14 + 200 * column, 12 + LEGEND_ROW_PX * row)
+    column, row = divmod(index, LEGEND_ROWS)
+    return (14 + LEGEND_COLUMN_PX * column, 12 + LEGEND_ROW_PX * row)
 
 
 def legend_panel(width: int) -> NDArray[np.uint8]:
-    rows = 6
-    panel = np.full((rows * LEGEND_ROW_PX + 4, max(width, 400), 3), PANEL, dtype=np.uint8)
+    columns = -(-len(LEGEND) // LEGEND_ROWS)
+    panel = np.full((LEGEND_ROWS * LEGEND_ROW_PX + 4, max(width, LEGEND_COLUMN_PX * columns), 3),
+                    PANEL, dtype=np.uint8)
     for index, (label, colour, mark) in enumerate(LEGEND):
         x, y = legend_swatch_centre(index)
         if mark is Mark.FILL:
@@ -80,6 +87,8 @@ def legend_panel(width: int) -> NDArray[np.uint8]:
             cv2.circle(panel, (x, y), 7, colour, 2, cv2.LINE_AA)
         elif mark is Mark.DOT:
             cv2.circle(panel, (x, y), 6, colour, -1, cv2.LINE_AA)
+        elif mark is Mark.DIAMOND:
+            cv2.drawMarker(panel, (x, y), colour, cv2.MARKER_DIAMOND, 14, 2)
         else:
             cv2.drawMarker(panel, (x, y), colour, cv2.MARKER_TILTED_CROSS, 14, 2)
         cv2.putText(panel, label, (x + 16, y + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
@@ -125,6 +134,13 @@ def save_run_png(session: Session, source: SimSource | None, path: Path) -> Path
             for contact in source.user.contacts:
                 x, y = _venue_to_world(to_world, *contact.position)
                 cv2.drawMarker(image, px(x, y), (0, 0, 255), cv2.MARKER_TILTED_CROSS, 14, 2)
+    explore = next(colour for label, colour, _ in LEGEND if label == "path to look further")
+    for trip in log.explorations:
+        for before, after in itertools.pairwise(trip.waypoints):
+            cv2.line(image, px(float(before[0]), float(before[1])),
+                     px(float(after[0]), float(after[1])), explore, 2, cv2.LINE_AA)
+        if trip.looked_from is not None:
+            cv2.drawMarker(image, px(*trip.looked_from), explore, cv2.MARKER_DIAMOND, 18, 2)
     scores = {s.id: s for s in log.selection.ranking} if log.selection is not None else {}
     person = next(colour for label, colour, _ in LEGEND if label == "person")
     for landmark in session.slam.live_landmarks():

@@ -225,7 +225,10 @@ def session_report(config: SeatcaneConfig, session: Session) -> dict[str, Any]:
         "explorations": [{"t": trip.t, "goal": [round(v, 3) for v in trip.goal],
                           "gain_m2": round(trip.gain_m2, 2),
                           "distance_m": round(trip.distance_m, 2),
-                          "looked_at_t": trip.looked_t, "walked_m": round(trip.walked_m, 2)}
+                          "looked_at_t": trip.looked_t,
+                          "looked_from": None if trip.looked_from is None
+                          else [round(v, 3) for v in trip.looked_from],
+                          "walked_m": round(trip.walked_m, 2)}
                          for trip in log_.explorations],
         "explored_m": round(sum(trip.walked_m for trip in log_.explorations), 2),
         "timing_ms": {"frame_p50": float(np.median(frame_ms)),

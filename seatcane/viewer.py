@@ -6,7 +6,9 @@ texture on the floor; the mapped objects (seats orange, people blue, the rest gr
 named by class and landmark in meshcat's scene tree) with their 95 % covariance ellipses;
 the chosen seat's anchor rays (green where they meet something, red where not); the
 planner's tree (white), the unpruned path (orange), the pruned path (cyan); the user's
-heading (magenta) and the trajectory (yellow).
+heading (magenta) and the trajectory (yellow); any walk further to look (pink); and beside
+the map a panel with the choice explained as ``run.json`` has it: the sentence, then the
+ranking (landmark, class, score, verdict).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import logging
 import math
 import subprocess
 import sys
+import textwrap
 import time
 from typing import TYPE_CHECKING
 
@@ -36,6 +39,11 @@ ELLIPSE_CHI2 = 5.99
 FLOOR_COLOURS = {CellState.FREE: (60, 20, 70), CellState.OCCUPIED: (230, 230, 230),
                  CellState.UNKNOWN: (120, 120, 120)}   # RGB
 ROLE_COLOURS = {"seat": 0xFF9900, "human": 0x3399FF}
+EXPLORE_COLOUR = 0xFF69CB
+# The choice panel: its size on the floor beside the map, its pixels, the rows it lists.
+PANEL_M = (4.0, 3.0)
+PANEL_PX = (800, 600)
+PANEL_RANKING_ROWS = 12
 
 
 class ViewerError(SeatcaneError):
@@ -119,10 +127,29 @@ class Viewer:
         self._line("unpruned", log_.unpruned, 0xFF8C00)
         self._line("pruned", log_.waypoints, 0x00FFFF)
         self._rays(session)
+        vis["explore"].delete()
+        for k, trip in enumerate(log_.explorations):
+            self._line(f"explore/{k}", trip.waypoints, EXPLORE_COLOUR)
+        self._choice_panel(session, grid.origin[0] + size_x, grid.origin[1] + size_y / 2)
         user = session.user_pose()
         tip = (user[0] + 0.6 * math.cos(user[2]), user[1] + 0.6 * math.sin(user[2]))
         self._line("heading", [np.array(user[:2]), np.array(tip)], 0xFF00FF)
         self._line("trajectory", [np.array(p[:2]) for _, p in log_.poses[::3]], 0xFFFF00)
+
+    def _choice_panel(self, session: Session, x: float, y: float) -> None:
+        """The choice explained, as ``run.json`` has it, on a panel east of the map."""
+        import meshcat.geometry as g
+        import meshcat.transformations as tf
+
+        from seatcane.run import choice_report
+
+        ok, png = cv2.imencode(".png", choice_panel_image(choice_report(session)))
+        if not ok:
+            raise ViewerError("cannot encode the choice panel")
+        material = g.MeshLambertMaterial(map=g.ImageTexture(image=g.PngImage(png.tobytes())))
+        self.vis["choice"].set_object(g.Box([PANEL_M[0], PANEL_M[1], 0.01]), material)
+        self.vis["choice"].set_transform(tf.translation_matrix(
+            [x + 0.5 + PANEL_M[0] / 2, y, -0.01]))
 
     def _rays(self, session: Session) -> None:
         from social.scoring import ray_hits
@@ -171,6 +198,28 @@ class Viewer:
         self.vis.set_transform(tf.translation_matrix([-centre[0], -centre[1], 0.0]))
         self.vis["/Cameras/default/rotated/<object>"].set_property(
             "position", [0.0, height_m, 1e-4])
+
+
+def choice_panel_image(choice: dict[str, object]) -> NDArray[np.uint8]:
+    """The panel's picture (BGR): the explanation, wrapped, then the ranking's rows. Drawn
+    upside down: the floor texture's row 0 lies at the map's south edge (STACK_NOTES)."""
+    width, height = PANEL_PX
+    image = np.full((height, width, 3), 32, dtype=np.uint8)
+    lines = textwrap.wrap(str(choice.get("explanation", "")), 60)
+    ranking = choice.get("ranking") or []
+    assert isinstance(ranking, list)
+    lines += ["", "seat      class       score  verdict"]
+    for row in ranking[:PANEL_RANKING_ROWS]:
+        landmark = row.get("landmark_id")
+        score = row.get("score")
+        lines.append(f"{'L' + str(landmark) if landmark is not None else row.get('id'):<9} "
+                     f"{row.get('class', '')!s:<11} "
+                     f"{'-' if score is None else format(score, '.2f'):>5}  "
+                     f"{row.get('verdict', '')}"[:70])
+    for k, line in enumerate(lines):
+        cv2.putText(image, line, (16, 34 + 30 * k), cv2.FONT_HERSHEY_SIMPLEX, 0.62,
+                    (255, 255, 255), 1, cv2.LINE_AA)
+    return np.ascontiguousarray(image[::-1])
 
 
 def _ellipse(mean: NDArray[np.float64], covariance: NDArray[np.float64], points: int = 32

@@ -3,8 +3,10 @@ surroundings has been seen.
 
 The paper keeps scanning until a candidate passes a score threshold or a time-out, then takes
 the best available seat; in 2 of its 12 trials a poor scan ended in a local optimum. The
-coverage rule also requires that the camera has seen most of the 360° around the user (known
-cells in each bearing sector), so a quick, partial turn does not settle for the first chair.
+coverage rule requires instead that the camera has seen most of the 360° around the user
+(known cells in each bearing sector), so a quick, partial turn does not settle for the first
+chair, and that the best seat is good on its own terms (``good_on_its_own``), not only the
+best of those seen, which the paper's relative score threshold cannot tell.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ class DecisionReason(StrEnum):
     TIMED_OUT_NO_SEAT = "time-out: no seat found"
     GOOD_SEAT = "a seat passes the score threshold"
     ONLY_POOR_SEATS = "scanning: the best seat so far is poor on its own terms"
-    GOOD_SEAT_SURROUNDINGS_SEEN = "a good seat, and the surroundings seen"
+    GOOD_SEAT_SURROUNDINGS_SEEN = "a seat good on its own terms, and the surroundings seen"
     TIMED_OUT_BEST_SO_FAR = "time-out: the best seat so far"
     LOOKING_FOR_BETTER = "scanning for a better seat"
     SURROUNDINGS_UNSEEN = "scanning: the surroundings not yet seen"
@@ -115,7 +117,11 @@ def decide(selection: Selection, elapsed_s: float, seen: float,
             return Decision(True, reason.GOOD_SEAT)
         return Decision(timed_out, reason.TIMED_OUT_BEST_SO_FAR if timed_out
                         else reason.LOOKING_FOR_BETTER)
-    if good and seen >= config.min_coverage:
+    if seen >= config.min_coverage:
+        # The surroundings seen: the best seat goes if it is good on its own terms. The
+        # score threshold is not asked: scores are shares among the seats seen, and with
+        # more than a handful of seats the best rarely reaches it however good it is (the
+        # scans of cafés and classrooms ran to the time-out on it).
         if good_on_its_own(chosen, config) is None:
             return Decision(True, reason.GOOD_SEAT_SURROUNDINGS_SEEN)
         # The best of poor seats: the turn goes on, and the camera's range with it, until

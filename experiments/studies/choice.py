@@ -15,6 +15,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from experiments.studies import output
 from experiments.studies.config import PAPER_ROOMS, ChoiceDesign
 from experiments.studies.runner import Row, StudyError, Trial, trial_seed
@@ -22,7 +24,7 @@ from experiments.studies.runner import Row, StudyError, Trial, trial_seed
 STUDY = "choice"
 CSV_COLUMNS = ("key", "family", "repeat", "seed", "status", "agrees", "chosen", "expected",
                "regret", "scan_time_s", "time_to_seat_s", "final_state", "people_in_reach",
-               "people_mapped", "false_people", "error")
+               "people_mapped", "false_people", "trips", "explored_m", "error")
 PEOPLE_REACH_M = 5.0   # the camera's useful range from where the user scanned
 
 
@@ -73,6 +75,7 @@ def run_choice_trial(trial: Trial) -> dict[str, Any]:
     from seatcane.runners.sim_session import run_simulated_session
     from seatcane.runners.social_venue import score_venue
     from seatcane.speech import TextSpeaker
+    from seatcane_common.transforms import pose2_to_transform
     from sim.config import SimConfig
     from slam.eval.truth import landmark_sources
 
@@ -90,12 +93,15 @@ def run_choice_trial(trial: Trial) -> dict[str, Any]:
     regret = None
     if chosen is not None and best is not None and chosen not in expected:
         regret = best - (truth.get(chosen) or 0.0)
-    # People: those within reach of where the user stood while scanning (the start), and
-    # whether a person landmark of the final map is theirs; a person landmark of nobody (or
-    # of a chair) is a false one.
-    sx, sy, _ = run.source.start
+    # People: those within reach of where the user stood to scan (the start, and each look
+    # round at a frontier), and whether a person landmark of the final map is theirs; a
+    # person landmark of nobody (or of a chair) is a false one.
+    T_venue_world = pose2_to_transform(*run.source.start)  # noqa: N806
+    scanned_from = [run.source.start[:2]] + [
+        tuple((T_venue_world @ np.array([*trip["looked_from"], 0.0, 1.0]))[:2])
+        for trip in report["explorations"] if trip["looked_from"] is not None]
     people = {o.id for o in venue.objects if o.cls == "person"
-              and math.hypot(o.x - sx, o.y - sy) <= PEOPLE_REACH_M}
+              and any(math.hypot(o.x - x, o.y - y) <= PEOPLE_REACH_M for x, y in scanned_from)}
     owners = []
     for landmark_id, sources in landmark_sources(run.session.slam, run.source.truth).items():
         if run.session.slam.landmarks[landmark_id].role == "human" and sources:
@@ -108,6 +114,7 @@ def run_choice_trial(trial: Trial) -> dict[str, Any]:
             "time_to_seat_s": (report["scan_time_s"] or 0.0) + report["navigation_time_s"]
             if report["navigation_time_s"] is not None else None,
             "final_state": report["final_state"], "explanation": report["explanation"],
+            "trips": len(report["explorations"]), "explored_m": report["explored_m"],
             "people_in_reach": len(people), "people_mapped": len(mapped),
             "false_people": sum(1 for o in owners if o not in persons)}
 
@@ -128,7 +135,10 @@ def summarise(rows: list[Row]) -> dict[str, Any]:
             "time_to_seat_s": output.finite_mean([r["time_to_seat_s"] for r in ok]),
             "people_mapped": sum(r["people_mapped"] for r in ok) / in_reach if in_reach
             else None,
-            "false_people_per_venue": output.finite_mean([r["false_people"] for r in ok])}
+            "false_people_per_venue": output.finite_mean([r["false_people"] for r in ok]),
+            "explored_m": output.finite_mean([r.get("explored_m") for r in ok]),
+            "exploring_share": output.finite_mean([1.0 if r.get("trips") else 0.0
+                                                   for r in ok])}
     return out
 
 
@@ -143,7 +153,7 @@ def flat_rows(rows: list[Row]) -> list[dict[str, Any]]:
         p, r = row["params"], row["result"] or {}
         flat.append({"key": row["key"], "family": p["family"], "repeat": p["repeat"],
                      "seed": row["seed"], "status": row["status"],
-                     **{c: r.get(c) for c in CSV_COLUMNS[5:15]},
+                     **{c: r.get(c) for c in CSV_COLUMNS[5:-1]},
                      "error": output.error_text(row)})
     return flat
 
@@ -155,14 +165,16 @@ def write_csv(data: dict[str, Any], path: Path) -> Path:
 def table(data: dict[str, Any]) -> str:
     n = output.number
     rows = [("family", "trials", "agreement", "regret when not", "time to seat",
-             "people mapped", "false people / venue")]
+             "people mapped", "false people / venue", "explored", "m walked exploring")]
     for family, e in data["summary"].items():
         agreement = e["agreement"]
         rows.append((family, str(e["trials"]),
                      "-" if agreement is None else f"{agreement:.0%}",
                      n(e["regret"], 2), n(e["time_to_seat_s"], 1, " s"),
                      "-" if e["people_mapped"] is None else f"{e['people_mapped']:.0%}",
-                     n(e["false_people_per_venue"], 2)))
+                     n(e["false_people_per_venue"], 2),
+                     "-" if e.get("exploring_share") is None else f"{e['exploring_share']:.0%}",
+                     n(e.get("explored_m"), 1, " m")))
     lines = output.text_table(rows)
     lines.append("(the paper's pilot: 45 s to the seat on average)")
     return "\n".join([*lines, *output.failure_lines(data["failed"])])

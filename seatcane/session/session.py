@@ -253,11 +253,19 @@ class Session:
         elapsed = t - self._scan_t0
         if frames_ended:   # no more frames to scan with: what the time-out would decide
             elapsed = max(elapsed, self.config.social.scan_timeout_s)
-        elif self._turned_round(elapsed) and wants_to_look_further(selection, elapsed, seen,
-                                                                   self.config.social):
-            trip = self._next_trip(grid, user, t)
+        elif self._may_explore():
+            # The turn first: what it leaves unseen decides whether to look further.
+            if not self._turned_round(elapsed):
+                return self._scan_on(t, say)
+            explore = self.config.navigation.explore
+            poor = wants_to_look_further(selection, elapsed, seen, self.config.social)
+            # No good seat in view: any frontier worth a look. A good one: only where much
+            # of the venue is unseen (a café's far side, where a sighted person looks too).
+            trip = self._next_trip(grid, user, t, explore.min_gain_m2 if poor
+                                   else explore.unseen_venue_m2)
             if trip is not None:
                 self.log.selection = selection
+                say.append(Message.LOOKING_FURTHER if poor else Message.LOOKING_FURTHER_UNSEEN)
                 return self._explore(*trip, t, say)
         decision = decide(selection, elapsed, seen, self.config.social)
         if not decision.go:
@@ -393,18 +401,29 @@ class Session:
         return self._plan(selection, t, say)
 
     # --- exploration ------------------------------------------------------------------------
-    def _next_trip(self, grid: GridMap, user: Pose2, t: float
-                   ) -> tuple[Frontier, SeatPath] | None:
-        """The frontier to walk to and the path there, when exploring is on, trips and time
-        are left, and a frontier worth it has a path; else None (settle as the paper)."""
+    def _may_explore(self) -> bool:
+        """Exploring is on and trips are left."""
         explore = self.config.navigation.explore
-        if not explore.enabled or len(self.log.explorations) >= explore.max_trips:
-            return None
+        return explore.enabled and len(self.log.explorations) < explore.max_trips
+
+    def _next_trip(self, grid: GridMap, user: Pose2, t: float, min_gain_m2: float
+                   ) -> tuple[Frontier, SeatPath] | None:
+        """The frontier to walk to and the path there, when time is left and a frontier
+        revealing at least ``min_gain_m2`` has a path; else None (settle as the paper)."""
+        explore = self.config.navigation.explore.model_copy(
+            update={"min_gain_m2": min_gain_m2})
         assert self._t0 is not None
         speed = self.config.navigation.assumed_walking_speed_m_s
         left_s = self.config.session.navigation_timeout_s - (t - self._t0)
+        # Rays pass the tables mapped (a walk round one shows what is behind it), not walls,
+        # and not seats: a couch's landmark sits by the wall it stands against, and clearing
+        # round it opened the wall onto the unseen space outside (lounge venues).
+        furniture = [(float(lm.mean[0]), float(lm.mean[1]), explore.see_through_radius_m)
+                     for lm in self.slam.live_landmarks()
+                     if lm.role == ClassRole.SUCCESS.value
+                     and lm.observations >= self.config.social.min_observations]
         for frontier in frontiers(grid, user[:2], self.config.navigation.body_radius_m,
-                                  explore):
+                                  explore, furniture):
             # There, a look around, and back as far again: within the cut-off, with room to
             # spare for the walk to the seat.
             needed = 2 * frontier.distance_m / speed + self.config.social.scan_timeout_s
@@ -417,7 +436,7 @@ class Session:
 
     def _explore(self, frontier: Frontier, path: SeatPath, t: float, say: list[str]
                  ) -> SessionOutput:
-        """No good seat in view: say so, and lead the user to the frontier."""
+        """Lead the user to the frontier (the reason was said by the caller)."""
         log.info("t=%.1f s: walking %.1f m to look past a frontier at (%.1f, %.1f), "
                  "%.1f m² unseen", t, frontier.distance_m, *frontier.goal, frontier.gain_m2)
         self.log.scan_end_t = self.log.scan_end_t or t
@@ -426,7 +445,6 @@ class Session:
             [np.asarray(w) for w in path.plan.plan.waypoints]))
         self._frontier = frontier
         self._lead(path, frontier.goal)
-        say.append(Message.LOOKING_FURTHER)
         self.selector.reset()
         self._enter(SessionState.START, t)
         self._sequence = (START_SEQUENCE, t)
@@ -455,6 +473,8 @@ class Session:
         self._frontier = None
         self.guidance = None
         self.log.explorations[-1].looked_t = t
+        body = self.user_pose()
+        self.log.explorations[-1].looked_from = (float(body[0]), float(body[1]))
         self._scan_t0 = t
         self._turned, self._look_yaw = 0.0, self.pose()[2]
         self._last_select_t = t   # a first choice after a second of looking, not at once

@@ -108,6 +108,7 @@ class Exploration:
     distance_m: float                          # the walk, as planned
     waypoints: list[NDArray[np.float64]] = field(default_factory=list)
     looked_t: float | None = None              # when the look around began
+    looked_from: tuple[float, float] | None = None   # where the user stood for it
     walked_m: float = 0.0                      # metres the camera moved, there and looking
 
 

@@ -41,6 +41,8 @@ class SimEvents:
     replug_after_s: float | None = None             # ... and comes back
     # A person (venue id) gets up and leaves this long after the run starts (while scanning).
     person_leaves: tuple[str, float] | None = None
+    # A newcomer sits down on a seat (venue id) this long after the run starts.
+    person_sits: tuple[str, float] | None = None
 
 
 class SimSource:
@@ -56,6 +58,7 @@ class SimSource:
         self._was_connected = True
         self._sat_down = False
         self._left = False
+        self._newcomer = False
         self._jump = np.eye(4)
         self.guidance_t: float | None = None
         self.goal_id: str | None = None
@@ -155,6 +158,10 @@ class SimSource:
                 and self.t >= events.person_leaves[1]:
             self._left = True
             self.walk.leave(events.person_leaves[0])
+        if events.person_sits is not None and not self._newcomer \
+                and self.t >= events.person_sits[1]:
+            self._newcomer = True
+            self.walk.sit_down_on(events.person_sits[0])
         since = self._since_guidance()
         if since is None:
             return

@@ -54,9 +54,11 @@ def test_a_door_onto_unseen_space_is_a_frontier_worth_walking_to() -> None:
     # body (0.35 m and half a cell off the unseen space past the wall's outer face at 5 m).
     assert 3.9 <= goal[0] <= 5.0 - BODY - RES / 2 + 1e-9 and 3.4 <= goal[1] <= 4.6
     assert np.hypot(*(goal - (4.95, 4.0))) <= ExploreConfig().look_from_m + RES
-    # The unseen space past a 1.2 m door within 4 m: a wedge of a few square metres, far
-    # less than the disc (50 m²), more than the minimum.
-    assert ExploreConfig().min_gain_m2 <= door.gain_m2 < 25.0
+    # The unseen space past a 1.2 m door within the view range: a wedge, less than half the
+    # disc (the door is 0.4 m from the goal: its edges subtend about 110°), more than the
+    # minimum.
+    config = ExploreConfig()
+    assert config.min_gain_m2 <= door.gain_m2 < 0.5 * math.pi * config.view_range_m ** 2
     # Walked across the room: as the crow flies, within a cell's diagonal per step.
     crow = float(np.hypot(*(goal - (2.0, 4.0))))
     assert crow - RES <= door.distance_m <= crow * 1.1 + RES

@@ -4,7 +4,9 @@ looks around there, and chooses among everything mapped; off, the paper's behavi
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
+import cv2
 import pytest
 
 from seatcane.config import SeatcaneConfig, load_config
@@ -56,10 +58,11 @@ def _states(run: SessionRun) -> list[str]:
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_no_good_seat_in_view_sends_the_user_further_to_look(seed: int) -> None:
+def test_no_good_seat_in_view_sends_the_user_further_to_look(seed: int,
+                                                             tmp_path: Path) -> None:
     speaker = TextSpeaker()
     run = run_simulated_session(_config(explore=True, seed=seed), venue=_hall(),
-                                speaker=speaker)
+                                speaker=speaker, out_dir=tmp_path)
     report = run.report
     states = _states(run)
     # Scan, walk to the frontier (led), look around (led), then the usual walk to the seat.
@@ -81,8 +84,36 @@ def test_no_good_seat_in_view_sends_the_user_further_to_look(seed: int) -> None:
     assert report["explored_m"] == pytest.approx(sum(t["walked_m"] for t in trips), abs=0.02)
     # The body's way, there and turning: no more than a few times the planned walk.
     assert first["walked_m"] < 3 * first["distance_m"] + 2.0
+    # The map shows the walk further: the legend's pink diamond drawn where the user
+    # looked round (the marker's top point, 9 px above its centre).
+    picture = cv2.imread(str(tmp_path / "map.png"))
+    from seatcane.report import LEGEND, SCALE, TITLE_PX
+
+    colour = next(c for label, c, _ in LEGEND if label == "looked round here")
+    grid = run.session.grid()
+    x, y = first["looked_from"]
+    col = round((x - grid.origin[0]) / grid.resolution * SCALE)
+    row = TITLE_PX + round((grid.shape[0] - (y - grid.origin[1]) / grid.resolution) * SCALE)
+    near = picture[row - 10:row + 11, col - 10:col + 11].reshape(-1, 3)
+    assert any(tuple(int(c) for c in pixel) == colour for pixel in near)
     # The whole trial within the paper's 2.5 min cut-off.
     assert report["scan_time_s"] + report["navigation_time_s"] < 150.0
+
+
+def test_a_good_seat_in_view_with_much_of_the_venue_unseen_still_looks_further() -> None:
+    """The hall with a third chair by the door, free and anchored in the corner: a seat good
+    on its own terms is in view, but the far half of the hall is unseen. The session looks
+    there first, then chooses among everything mapped what the ground truth's scorer
+    chooses from the start."""
+    from seatcane.runners.social_venue import score_venue
+
+    venue = parse_venue(HALL.replace(
+        "  - {id: far,", "  - {id: door, class: chair, pose: [0.4, 0.4, 0.785]}\n  - {id: far,"))
+    speaker = TextSpeaker()
+    run = run_simulated_session(_config(explore=True), venue=venue, speaker=speaker)
+    assert speaker.said[0] == Message.LOOKING_FURTHER_UNSEEN
+    assert run.report["explorations"]
+    assert _goal_object(run) == score_venue(venue, user=run.source.start).chosen
 
 
 def test_with_exploring_off_the_session_settles_as_the_paper_does() -> None:

@@ -243,6 +243,19 @@ def test_a_stranger_who_leaves_is_forgotten_and_the_seat_beside_them_chosen() ->
     assert landmark_owner(run.session.slam, run.source.truth, goal) == "c1"
 
 
+def test_a_stranger_who_arrives_is_mapped_and_their_seat_is_not_chosen() -> None:
+    """Room 3's expected seat is c3; a newcomer sits on it 4 s into the scan, once the
+    camera has turned past it. When the turn comes round again they are mapped on it, c3
+    is taken, and the session goes elsewhere."""
+    run = run_simulated_session(_config("room3", seed=1),
+                                events=SimEvents(person_sits=("c3", 4.0)))
+    owners = {landmark_owner(run.session.slam, run.source.truth, lm.id)
+              for lm in run.session.slam.live_landmarks() if lm.role == "human"}
+    assert {"p1", "newcomer"} <= owners
+    goal = run.session.log.goals[0].landmark_id
+    assert landmark_owner(run.session.slam, run.source.truth, goal) not in (None, "c3")
+
+
 def test_a_stranger_who_stays_is_never_forgotten() -> None:
     run = run_simulated_session(_config("room3", seed=1))
     assert run.session.perception.departures.departed == []

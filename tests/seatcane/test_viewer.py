@@ -67,3 +67,24 @@ def test_chromium_draws_the_scene(viewer: Viewer, session: Session, tmp_path: Pa
     purple = np.all(np.abs(rgb - np.array([60, 20, 70])) < 40, axis=1).mean()
     assert purple > 0.01, f"free floor covers {purple:.1%} of the screenshot"
     assert len(np.unique(rgb // 16, axis=0)) > 20
+
+
+def test_the_viewer_explains_the_choice_as_run_json_does(session: Session) -> None:
+    """The panel beside the map: run.json's explanation and ranking, readable from above
+    (drawn upside down, since the floor texture's first row lies at the map's south edge)."""
+    from seatcane.run import choice_report
+    from seatcane.viewer import PANEL_PX, choice_panel_image
+
+    choice = choice_report(session)
+    assert choice["ranking"] and choice["explanation"]
+    image = choice_panel_image(choice)
+    assert image.shape == (PANEL_PX[1], PANEL_PX[0], 3)
+    text = np.all(image > 200, axis=2)
+    rows = np.flatnonzero(text.any(axis=1))
+    # The first line (the sentence) at the image's bottom, one row per seat above it.
+    assert rows.max() > PANEL_PX[1] - 60
+    lines = 1 + (rows[:-1] - rows[1:] < -8).sum()
+    assert lines >= 2 + len(choice["ranking"][:12])
+    # A choice with nothing scored still draws its sentence.
+    empty = choice_panel_image({"ranking": [], "explanation": "No seat was scored."})
+    assert np.all(empty > 200, axis=2).any()

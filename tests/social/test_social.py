@@ -292,3 +292,25 @@ def test_a_large_seat_may_be_less_certain_than_a_chair() -> None:
     assert availability(couch, []) is Verdict.AVAILABLE
     wide = MapObject("s", "couch", (3.0, 1.0), covariance=np.eye(2) * 0.6**2, observations=10)
     assert availability(wide, []) is Verdict.UNCERTAIN
+
+
+def test_a_good_seat_among_many_goes_though_it_is_only_a_share_of_the_best() -> None:
+    """Scores are shares among the seats seen: four anchored chairs, one in each corner,
+    share them, and the best falls short of the paper's threshold. The coverage policy goes
+    once the surroundings are seen (the seat is good on its own terms); the paper's rule
+    waits for its time-out."""
+    from social.policy import good_on_its_own
+
+    corners = parse_venue(ROOM + "objects: [{id: a, class: chair, pose: [0.45, 5.55, -0.785]},"
+                          " {id: b, class: chair, pose: [5.55, 5.55, -2.36]},"
+                          " {id: c, class: chair, pose: [0.45, 0.45, 0.785]},"
+                          " {id: d, class: chair, pose: [5.55, 0.45, 2.36]}]\n")
+    selection = score_venue(corners)
+    best = selection.chosen_score
+    config = SocialConfig(policy=PolicyKind.COVERAGE)
+    assert best is not None and (best.score or 0.0) < config.accept_score
+    assert good_on_its_own(best, config) is None
+    going = decide(selection, 5.0, 1.0, config)
+    assert going.go and going.reason is DecisionReason.GOOD_SEAT_SURROUNDINGS_SEEN
+    assert not decide(selection, 5.0, 0.5, config).go    # the surroundings not yet seen
+    assert not decide(selection, 5.0, 1.0, SocialConfig(policy=PolicyKind.PAPER)).go
