@@ -1,5 +1,6 @@
 """The session: scan → select → plan → announce → start → guide → arrive, one ``step()`` per
-camera frame.
+camera frame; when no good seat is in view, or much of the venue is unseen, a walk further
+to look (start → explore → look around) before the choice.
 
 The core knows nothing of where frames come from (the simulator, a RealSense, a recording)
 or where its outputs go (motors, speech): each frame brings the depth, the odometry's camera
@@ -49,8 +50,8 @@ from social.scoring import MapObject, Selection, score_seats
 
 log = logging.getLogger(__name__)
 
-# Where the user is led by the handle (the walk's timeout, a lost handle, a frozen odometry
-# apply), and where the map takes every frame's depth.
+# Where the user is led by the handle (a lost handle pauses these), where the user walks
+# (a frozen odometry there is lost tracking), and where the map takes every frame's depth.
 _LED = frozenset({SessionState.START, SessionState.GUIDING, SessionState.EXPLORING,
                   SessionState.LOOKING})
 _WALKING = frozenset({SessionState.GUIDING, SessionState.EXPLORING})
