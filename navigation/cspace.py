@@ -58,6 +58,22 @@ class ConfigurationSpace:
         t = np.linspace(0.0, 1.0, count)[:, None]
         return bool(self.free_at(a + t * (b - a)).all())
 
+    def nearest_free(self, point: tuple[float, float] | NDArray[np.floating], radius: float
+                     ) -> NDArray[np.float64] | None:
+        """The point itself when the body fits there, else the centre of the nearest free
+        cell within ``radius`` (a user pressed against an obstacle steps there first), else
+        None."""
+        x, y = float(point[0]), float(point[1])
+        if self.is_free(x, y):
+            return np.array([x, y])
+        rows, cols = np.nonzero(self.free_mask)
+        if len(rows) == 0:
+            return None
+        centres = self.grid.centers(rows, cols)
+        distances = np.hypot(centres[:, 0] - x, centres[:, 1] - y)
+        best = int(np.argmin(distances))
+        return centres[best] if distances[best] <= radius else None
+
     def component_of(self, x: float, y: float) -> NDArray[np.bool_] | None:
         """The free cells connected to (x, y), or None when (x, y) is not free."""
         if not self.is_free(x, y):

@@ -80,27 +80,18 @@ def geodesic_distances(free: NDArray[np.bool_], start: tuple[int, int], resoluti
 
 
 def ray_stops(grid: GridMap, config: ExploreConfig,
-              see_through: Sequence[tuple[float, float, float]] = ()) -> NDArray[np.bool_]:
-    """The cells that stop a ray: the occupied ones, less the furniture mapped as objects
-    (``see_through``: x, y, radius), with gaps of up to ``wall_gap_cells`` closed.
+              see_through: Sequence[tuple[float, float]] = ()) -> NDArray[np.bool_]:
+    """The cells that stop a ray: the occupied ones, less those within
+    ``config.see_through_radius_m`` of the tables mapped (``see_through``), with gaps of up
+    to ``wall_gap_cells`` closed.
 
-    Furniture does not stop it: walking round a table shows what is behind it, so the floor
+    A table does not stop it: walking round one shows what is behind it, so the floor
     beyond the tables of a café is worth the walk; a wall's far side is not. A wall seen at
     a grazing angle is mapped with gaps a cell or two wide: closed, or the rays leak through
     into the unseen space outside the venue and a fully seen room looks worth exploring."""
-    occupied = grid.occupied.copy()
+    occupied = grid.occupied
     if see_through:
-        height, width = grid.shape
-        for x, y, radius in see_through:
-            reach = math.ceil(radius / grid.resolution) + 1
-            rows, cols = grid.cells(np.array([[x, y]]))
-            r0, r1 = max(int(rows[0]) - reach, 0), min(int(rows[0]) + reach + 1, height)
-            c0, c1 = max(int(cols[0]) - reach, 0), min(int(cols[0]) + reach + 1, width)
-            if r0 >= r1 or c0 >= c1:
-                continue
-            centres = grid.centers(*np.mgrid[r0:r1, c0:c1])
-            near = np.hypot(centres[..., 0] - x, centres[..., 1] - y) <= radius
-            occupied[r0:r1, c0:c1] &= ~near
+        occupied = occupied & ~grid.near(np.array(see_through), config.see_through_radius_m)
     return _closed(occupied, config.wall_gap_cells)
 
 
@@ -117,10 +108,12 @@ def view_gain(grid: GridMap, point: NDArray[np.floating], config: ExploreConfig,
         ranges[None, :, None] * directions[:, None, :]
     states = grid.state_at(samples)
     stops = ray_stops(grid, config) if stops is None else stops
-    walls = GridMap(np.where(stops, CellState.OCCUPIED, CellState.FREE).astype(np.int8),
-                    grid.resolution, grid.origin)
+    rows, cols = grid.cells(samples)
+    inside = (rows >= 0) & (rows < grid.shape[0]) & (cols >= 0) & (cols < grid.shape[1])
+    stopped = np.zeros(states.shape, dtype=bool)
+    stopped[inside] = stops[rows[inside], cols[inside]]
     # Along each ray, the samples before the first that stops it.
-    before_wall = np.cumsum(walls.state_at(samples) == CellState.OCCUPIED, axis=1) == 0
+    before_wall = np.cumsum(stopped, axis=1) == 0
     unseen = before_wall & (states == CellState.UNKNOWN)
     # Each sample stands for the ring sector it lies in: r·dθ·dr.
     area = ranges[None, :] * (2 * math.pi / config.rays) * step
@@ -137,24 +130,18 @@ def _closed(occupied: NDArray[np.bool_], gap_cells: int) -> NDArray[np.bool_]:
 
 def frontiers(grid: GridMap, user: tuple[float, float] | NDArray[np.floating],
               body_radius_m: float, config: ExploreConfig | None = None,
-              see_through: Sequence[tuple[float, float, float]] = ()) -> list[Frontier]:
+              see_through: Sequence[tuple[float, float]] = ()) -> list[Frontier]:
     """Every stretch of frontier with a reachable place to look from and at least
-    ``config.min_gain_m2`` to reveal (rays pass the furniture ``see_through``: x, y,
-    radius), most revealing per metre first."""
+    ``config.min_gain_m2`` to reveal (rays pass the tables at ``see_through``), most
+    revealing per metre first."""
     config = config or ExploreConfig()
     stops = ray_stops(grid, config, see_through)
     cspace = ConfigurationSpace(grid, body_radius_m, unknown_is_obstacle=True)
-    rows, cols = grid.cells(np.asarray(user, dtype=np.float64)[None, :2])
-    cell = (int(rows[0]), int(cols[0]))
-    start: tuple[int, int] | None = cell
-    if not (0 <= cell[0] < grid.shape[0] and 0 <= cell[1] < grid.shape[1]) \
-            or not cspace.free_mask[cell]:
-        # A user pressed against an obstacle steps away to the nearest free spot first.
-        start = _nearest_free_cell(cspace.free_mask, cell,
-                                   round(config.start_snap_m / grid.resolution))
+    start = cspace.nearest_free(np.asarray(user, dtype=np.float64)[:2], config.start_snap_m)
     if start is None:
         return []
-    walk = geodesic_distances(cspace.free_mask, start, grid.resolution)
+    rows, cols = grid.cells(start[None, :])
+    walk = geodesic_distances(cspace.free_mask, (int(rows[0]), int(cols[0])), grid.resolution)
     reachable = np.isfinite(walk)
     labels, count = ndimage.label(frontier_cells(grid), structure=_EIGHT)
     found = []
@@ -193,15 +180,3 @@ def frontiers(grid: GridMap, user: tuple[float, float] | NDArray[np.floating],
         found.append(Frontier((float(goal[0]), float(goal[1])), size, gain, distance,
                               gain / (distance + config.turn_allowance_m)))
     return sorted(found, key=lambda f: -f.utility)
-
-
-def _nearest_free_cell(free: NDArray[np.bool_], cell: tuple[int, int], within: int
-                       ) -> tuple[int, int] | None:
-    """The free cell nearest to ``cell`` (which may lie off the grid), within ``within``
-    cells; None when there is none."""
-    rows, cols = np.nonzero(free)
-    if len(rows) == 0:
-        return None
-    gaps = np.hypot(rows - cell[0], cols - cell[1])
-    best = int(np.argmin(gaps))
-    return (int(rows[best]), int(cols[best])) if gaps[best] <= within else None

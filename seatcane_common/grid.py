@@ -138,6 +138,22 @@ class GridMap:
         states[near & (states == CellState.UNKNOWN)] = CellState.FREE
         return GridMap(states, self.resolution, self.origin)
 
+    def near(self, points: NDArray[np.floating], radius: float) -> NDArray[np.bool_]:
+        """Cells whose centres lie within ``radius`` of any of the points (…×2, x and y),
+        each point's window only."""
+        out = np.zeros(self.shape, dtype=bool)
+        reach = math.ceil(radius / self.resolution) + 1
+        height, width = self.shape
+        for x, y in np.asarray(points, dtype=np.float64).reshape(-1, 2):
+            rows, cols = self.cells(np.array([[x, y]]))
+            r0, r1 = max(int(rows[0]) - reach, 0), min(int(rows[0]) + reach + 1, height)
+            c0, c1 = max(int(cols[0]) - reach, 0), min(int(cols[0]) + reach + 1, width)
+            if r0 >= r1 or c0 >= c1:
+                continue
+            centres = self.centers(*np.mgrid[r0:r1, c0:c1])
+            out[r0:r1, c0:c1] |= np.hypot(centres[..., 0] - x, centres[..., 1] - y) <= radius
+        return out
+
     def bounds(self) -> tuple[float, float, float, float]:
         """(min_x, min_y, max_x, max_y) covered by the grid."""
         height, width = self.shape

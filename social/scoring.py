@@ -229,19 +229,8 @@ def _without_people(grid: GridMap, objects: Sequence[MapObject], config: SocialC
     if not people:
         return grid
     states = grid.states.copy()
-    reach = int(np.ceil(config.person_radius_m / grid.resolution)) + 1
-    height, width = grid.shape
-    for x, y in people:
-        rows, cols = grid.cells(np.array([[x, y]]))
-        r0, r1 = max(int(rows[0]) - reach, 0), min(int(rows[0]) + reach + 1, height)
-        c0, c1 = max(int(cols[0]) - reach, 0), min(int(cols[0]) + reach + 1, width)
-        if r0 >= r1 or c0 >= c1:
-            continue
-        window_rows, window_cols = np.mgrid[r0:r1, c0:c1]
-        centres = grid.centers(window_rows, window_cols)
-        near = np.hypot(centres[..., 0] - x, centres[..., 1] - y) <= config.person_radius_m
-        window = states[r0:r1, c0:c1]
-        window[near & (window == CellState.OCCUPIED)] = CellState.FREE
+    states[grid.near(np.array(people), config.person_radius_m)
+           & (states == CellState.OCCUPIED)] = CellState.FREE
     return GridMap(states, grid.resolution, grid.origin)
 
 

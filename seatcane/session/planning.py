@@ -11,7 +11,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from navigation.config import NavConfig
 from navigation.cspace import ConfigurationSpace
@@ -23,24 +22,6 @@ from slam.landmarks.landmark_map import Landmark
 from slam.landmarks.planar import Pose2
 
 log = logging.getLogger(__name__)
-
-
-def nearest_free(cspace: ConfigurationSpace, point: tuple[float, float] | NDArray[np.float64],
-                 radius: float) -> NDArray[np.float64] | None:
-    """The point itself when the body fits there, else the centre of the nearest free cell
-    within ``radius``, else None."""
-    x, y = float(point[0]), float(point[1])
-    if cspace.is_free(x, y):
-        return np.array([x, y])
-    grid = cspace.grid
-    rows, cols = np.nonzero(cspace.free_mask)
-    if len(rows) == 0:
-        return None
-    centres = np.column_stack([grid.origin[0] + (cols + 0.5) * grid.resolution,
-                               grid.origin[1] + (rows + 0.5) * grid.resolution])
-    distances = np.hypot(centres[:, 0] - x, centres[:, 1] - y)
-    best = int(np.argmin(distances))
-    return centres[best] if distances[best] <= radius else None
 
 
 @dataclass
@@ -79,7 +60,7 @@ class SeatPlanner:
         nav = self.config.navigation
         begin = time.perf_counter()
         cspace = ConfigurationSpace(grid, nav.body_radius_m, nav.unknown_is_obstacle)
-        start = nearest_free(cspace, user[:2], self.config.session.start_snap_m)
+        start = cspace.nearest_free(user[:2], self.config.session.start_snap_m)
         if start is None:
             return None
         planned_from = (float(start[0]), float(start[1]), user[2])
@@ -105,7 +86,7 @@ class SeatPlanner:
         seat = (float(landmark.mean[0]), float(landmark.mean[1]))
         begin = time.perf_counter()
         cspace = ConfigurationSpace(grid, nav.body_radius_m, nav.unknown_is_obstacle)
-        start = nearest_free(cspace, user[:2], session.start_snap_m)
+        start = cspace.nearest_free(user[:2], session.start_snap_m)
         if start is None:
             log.info("the user stands in no free space within %.1f m", session.start_snap_m)
             self.failures[landmark.id] = (f"the user stands in no free space within "

@@ -419,12 +419,12 @@ class Session:
         # Rays pass the tables mapped (a walk round one shows what is behind it), not walls,
         # and not seats: a couch's landmark sits by the wall it stands against, and clearing
         # round it opened the wall onto the unseen space outside (lounge venues).
-        furniture = [(float(lm.mean[0]), float(lm.mean[1]), explore.see_through_radius_m)
-                     for lm in self.slam.live_landmarks()
-                     if lm.role == ClassRole.SUCCESS.value
-                     and lm.observations >= self.config.social.min_observations]
+        tables = [(float(lm.mean[0]), float(lm.mean[1]))
+                  for lm in self.slam.live_landmarks()
+                  if lm.role == ClassRole.SUCCESS.value
+                  and lm.observations >= self.config.social.min_observations]
         for frontier in frontiers(grid, user[:2], self.config.navigation.body_radius_m,
-                                  explore, furniture):
+                                  explore, tables):
             # There, a look around, and back as far again: within the cut-off, with room to
             # spare for the walk to the seat.
             needed = 2 * frontier.distance_m / speed + self.config.social.scan_timeout_s
