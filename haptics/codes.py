@@ -71,6 +71,17 @@ def select_code(bearing_error: float, previous: TurnCode = TurnCode.STRAIGHT,
     return _BY_SIDE_LEVEL[(side, level)]
 
 
+def anticipating_thresholds(thresholds: CodeThresholds, stop_within_deg: float
+                            ) -> CodeThresholds:
+    """The thresholds for codes chosen from an anticipated error (the error left once what
+    was sent is acted on, ``navigation.turning``): a turn code holds until that error is
+    within ``stop_within_deg`` — the hysteresis reaches down to it — not the 10° the plain
+    hysteresis leaves, which an anticipated error need not keep in reserve."""
+    hysteresis = min(max(thresholds.hysteresis_deg, thresholds.soft_deg - stop_within_deg),
+                     0.99 * thresholds.soft_deg)
+    return thresholds.model_copy(update={"hysteresis_deg": hysteresis})
+
+
 class CodeSelector:
     """:func:`select_code` with its memory: one ``update`` per guidance step."""
 

@@ -10,6 +10,9 @@ from seatcane_common.config_base import FrozenModel
 
 
 class PlannerKind(StrEnum):
+    # Dijkstra over the configuration space's cells with a clearance-weighted cost
+    # (``navigation.clearance``): the only one of these that keeps a comfortable clearance.
+    CLEARANCE = "clearance"
     RRT_STAR = "rrtstar"
     INFORMED_RRT_STAR = "informed_rrtstar"
     BIT_STAR = "bitstar"
@@ -60,6 +63,61 @@ class ExploreConfig(FrozenModel):
     look_turn_deg: float = Field(360.0, gt=0.0)
 
 
+class TurningConfig(FrozenModel):
+    """Turn codes fitted to the user's reactions (``navigation.turning``)."""
+
+    # Off: the code follows the bearing error as it is (the paper's).
+    enabled: bool = True
+    # Before any response is seen: a typical reaction (PERF.md 6d: 0.2–1 s) plus half the
+    # heading's averaging window (``session.heading_window_s`` 1.2 s), and a hard code's
+    # full-speed turn and a soft one's half.
+    prior_delay_s: float = Field(0.9, ge=0.0, le=3.0)
+    prior_hard_rate_deg_s: float = Field(60.0, gt=0.0)
+    prior_soft_rate_deg_s: float = Field(30.0, gt=0.0)
+    # The heading's rate is measured over this window (the odometry's yaw is noisy frame to
+    # frame).
+    rate_window_s: float = Field(0.2, gt=0.0)
+    # A measured rate moves the estimate by this share (a few turns settle it).
+    rate_smoothing: float = Field(0.1, gt=0.0, le=1.0)
+    # The delay is the median of this many responses seen (one odd response does not move
+    # it), and a response later than max_delay_s is none (the user paused).
+    delay_samples: int = Field(5, ge=1)
+    max_delay_s: float = Field(2.5, gt=0.0)
+    history_s: float = Field(4.0, gt=0.0)   # codes and headings kept this long
+    # Walking: the body moves faster than this (a turn in place shuffles a few cm/s); its
+    # speed before any is measured is a guided gait's (PERF.md 6a).
+    walking_m_s: float = Field(0.15, gt=0.0)
+    prior_walking_speed_m_s: float = Field(0.7, gt=0.0)
+    # From a turn code given while walking to the body standing, before any is seen: the
+    # reaction alone (the position is not averaged as the heading is).
+    prior_stop_delay_s: float = Field(0.5, ge=0.0, le=3.0)
+    # A turn code, once on, ends when the error anticipated is within this (the code's own
+    # hysteresis would leave it at 10°: with the turn still to come known, it can aim at
+    # the waypoint itself).
+    stop_within_deg: float = Field(3.0, gt=0.0)
+
+class ReactiveConfig(FrozenModel):
+    """The reactive stop (``navigation.reactive``): something the map did not have, right
+    ahead of the walking user, in the latest depth frame."""
+
+    enabled: bool = True
+    # The corridor checked: this far beyond the body's front, the body's width. Not 0.5 m:
+    # the cane's camera, pitched down, sees the floor from 0.6–0.8 m ahead of the body
+    # (room 2's frames), so half a metre would see nothing; a metre is about the cane's tip
+    # (1.1 m from the body's centre), where the user is stopped before the cane strikes.
+    ahead_m: float = Field(1.0, gt=0.0)
+    # An obstacle's height band (the grid's: above the floor's noise, below a door frame).
+    min_height_m: float = Field(0.1, ge=0.0)
+    max_height_m: float = Field(1.9, gt=0.0)
+    # Fewer points than this is depth noise (the grid's stride 4 leaves ~40 points on a
+    # person's legs at 0.8 m).
+    min_points: int = Field(15, ge=1)
+    map_margin_cells: int = Field(2, ge=1)   # the map's own obstacles, grown (its edges)
+    # Clear for this long: the user goes on; blocked this long: the frame goes into the map
+    # and the path is planned round it.
+    clear_s: float = Field(0.5, ge=0.0)
+    replan_after_s: float = Field(3.0, gt=0.0)
+
 
 class NavConfig(FrozenModel):
     """Configuration space, planner, approach point and guidance."""
@@ -67,10 +125,17 @@ class NavConfig(FrozenModel):
     # The user's body plus the cane's sweep: obstacles are inflated by this (m).
     body_radius_m: float = Field(0.35, gt=0.0, le=2.0)
     unknown_is_obstacle: bool = True   # never plan through space the camera has not seen
-    # BIT* is the default: at the same 0.15 s budget it gave the shortest paths of the three
-    # (winding course 1.009× the shortest against RRT*'s 1.018×; café 1.120× against 1.128×,
-    # experiments/bench/bench_nav.py). RRT*, the paper's planner, stays one setting away.
-    planner: PlannerKind = PlannerKind.BIT_STAR
+    # The clearance-weighted grid path is the default: OMPL's planners here minimise length
+    # only (its Python bindings lack the clearance objectives), and length alone pulls every
+    # segment against the corners passed, where the swept cane touches them. Of OMPL's,
+    # BIT* gave the shortest paths at a 0.15 s budget (winding course 1.009× the shortest
+    # against RRT*'s 1.018×, experiments/bench/bench_nav.py); RRT*, the paper's planner, is
+    # one setting away.
+    planner: PlannerKind = PlannerKind.CLEARANCE
+    # The clearance-weighted cost: a metre walked at the body's limit costs 1 + this, at the
+    # comfortable clearance or more 1 (so a detour of up to this many metres per metre of
+    # brushing past an obstacle is taken).
+    clearance_weight: float = Field(4.0, ge=0.0)
     time_budget_s: float = Field(0.15, gt=0.0, le=30.0)
     max_iterations: int | None = Field(None, ge=1)  # with a seed: reproducible plans
     seed: int = 1
@@ -87,8 +152,27 @@ class NavConfig(FrozenModel):
     # 1.1 m ahead: 0.41 m, anchors/CANE.md) and 0.1 m to spare, from the user's centre line.
     # A path that must pass closer is announced ("… with a narrow passage").
     comfortable_clearance_m: float = Field(0.5, gt=0.0)
+    # The last stretch comes straight at the seat's front: when the path would come in
+    # more than this off the seat's approach line, it first goes to a point this far out
+    # on that line (0: no lead-in).
+    approach_lead_in_m: float = Field(0.6, ge=0.0)
+    approach_straight_deg: float = Field(30.0, ge=0.0, le=180.0)
+    # A turn in place sweeps the cane, held ahead, round to this reach (hand to tip,
+    # ``CaneGeometry.tip_reach_m``): each turn is slid up to turn_slide_m along the path to
+    # where that sweep touches least (0: turns where pruning left them).
+    turn_sweep_reach_m: float = Field(1.1, gt=0.0)
+    turn_slide_m: float = Field(0.6, ge=0.0)
     waypoint_radius_m: float = Field(0.3, gt=0.0)   # a waypoint is reached within this
+    # Told to walk straight this long, the body moved less than this: stuck against
+    # something the map lacks; the frame goes into the map and the path is planned again.
+    stuck_s: float = Field(3.0, gt=0.0)
+    stuck_progress_m: float = Field(0.2, gt=0.0)
+    # The user is steered at a point this far on along the segment walked (not at its end):
+    # a veer is corrected back onto the line. (0: at the waypoint, as the paper.)
+    lookahead_m: float = Field(1.0, ge=0.0)
     off_path_m: float = Field(0.6, gt=0.0)          # farther off the path: replan
     # The time to go assumes a guided gait (PERF.md 6a); the user's own speed is unknown.
     assumed_walking_speed_m_s: float = Field(0.7, gt=0.0)
     explore: ExploreConfig = Field(default_factory=ExploreConfig)
+    turning: TurningConfig = Field(default_factory=TurningConfig)
+    reactive: ReactiveConfig = Field(default_factory=ReactiveConfig)

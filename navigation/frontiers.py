@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
-from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from navigation.cellgraph import free_cell_graph
 from navigation.config import ExploreConfig
 from navigation.cspace import ConfigurationSpace
 from seatcane_common.grid import CellState, GridMap
@@ -60,22 +60,9 @@ def geodesic_distances(free: NDArray[np.bool_], start: tuple[int, int], resoluti
     r0, c0 = start
     if not (0 <= r0 < height and 0 <= c0 < width and free[r0, c0]):
         return out
-    index = np.full(free.shape, -1, dtype=np.int64)
-    rows, cols = np.nonzero(free)
-    index[rows, cols] = np.arange(len(rows))
-    sources, targets, weights = [], [], []
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):   # each undirected edge once
-        r2, c2 = rows + dr, cols + dc
-        inside = (r2 < height) & (c2 >= 0) & (c2 < width)
-        inside[inside] = free[r2[inside], c2[inside]]
-        sources.append(index[rows[inside], cols[inside]])
-        targets.append(index[r2[inside], c2[inside]])
-        weights.append(np.full(int(inside.sum()), resolution * math.hypot(dr, dc)))
-    n = len(rows)
-    graph = coo_matrix((np.concatenate(weights), (np.concatenate(sources),
-                                                  np.concatenate(targets))), shape=(n, n))
-    distances = dijkstra(graph.tocsr(), directed=False, indices=int(index[r0, c0]))
-    out[rows, cols] = distances
+    cells = free_cell_graph(free, resolution)
+    distances = dijkstra(cells.graph, directed=False, indices=int(cells.index[r0, c0]))
+    out[cells.rows, cells.cols] = distances
     return out
 
 

@@ -24,7 +24,7 @@ class ReplanReason(StrEnum):
 @dataclass(frozen=True)
 class GuidanceStep:
     target_index: int               # index of the waypoint being walked to
-    target: Point
+    target: Point                   # the point steered at, on the way to that waypoint
     bearing_error: float            # rad in (−π, π], counter-clockwise (left) positive
     distance_to_go_m: float         # along the rest of the path
     time_to_go_s: float
@@ -47,6 +47,19 @@ def _distance_to_segment(p: Point, a: Point, b: Point) -> float:
     return float(np.linalg.norm(p - (a + t * ab)))
 
 
+def _carrot(position: Point, a: Point, b: Point, lookahead_m: float) -> Point:
+    """The point to steer at: ``lookahead_m`` on from the user's foot on the segment a → b,
+    never past b. Steering at it brings a user who veered back onto the line (steering at
+    b itself would keep them on the veered line, nearer the obstacles beside it); it never
+    leaves the segment, so corners are not cut."""
+    ab = b - a
+    length = float(np.linalg.norm(ab))
+    if length == 0.0 or lookahead_m <= 0.0:
+        return b
+    along = float(np.clip((position - a) @ ab / length, 0.0, length))
+    return a + min(along + lookahead_m, length) / length * ab
+
+
 class Guidance:
     """Follows a pruned path to a seat; one :meth:`update` per guidance tick."""
 
@@ -65,27 +78,34 @@ class Guidance:
         self.index = 1
 
     def update(self, pose: tuple[float, float, float],
-               cspace: ConfigurationSpace | None = None) -> GuidanceStep:
+               cspace: ConfigurationSpace | None = None, lead_m: float = 0.0) -> GuidanceStep:
+        """``lead_m``: how far the user will still walk before a code given now takes effect
+        (their speed times their reaction delay): a waypoint counts as reached where they
+        will be by then, so the turn there is made at the waypoint, not past it."""
         cfg = self.config
         position = np.array(pose[:2], dtype=np.float64)
+        ahead = position + max(lead_m, 0.0) * np.array([math.cos(pose[2]), math.sin(pose[2])])
         reached = False
         last = len(self.waypoints) - 1
-        while self.index < last and \
-                np.linalg.norm(self.waypoints[self.index] - position) <= cfg.waypoint_radius_m:
+        while self.index < last and min(
+                np.linalg.norm(self.waypoints[self.index] - position),
+                np.linalg.norm(self.waypoints[self.index] - ahead)) <= cfg.waypoint_radius_m:
             self.index += 1
             reached = True
-        target = self.waypoints[self.index]
+        waypoint = self.waypoints[self.index]
+        target = _carrot(position, self.waypoints[self.index - 1], waypoint,
+                         cfg.lookahead_m)
         arrived = float(np.linalg.norm(self.seat - position)) - self.seat_radius <= \
             cfg.seat_reach_m or (self.cane_approach and self.index == last and float(
                 np.linalg.norm(self.waypoints[-1] - position)) <= cfg.waypoint_radius_m)
-        remaining = float(np.linalg.norm(target - position)) + sum(
+        remaining = float(np.linalg.norm(waypoint - position)) + sum(
             float(np.linalg.norm(b - a))
             for a, b in zip(self.waypoints[self.index:-1], self.waypoints[self.index + 1:],
                             strict=True))
         replan = None
         if not arrived:
             previous = self.waypoints[self.index - 1]
-            if _distance_to_segment(position, previous, target) > cfg.off_path_m:
+            if _distance_to_segment(position, previous, waypoint) > cfg.off_path_m:
                 replan = ReplanReason.OFF_PATH
             # The rest of the path as planned (not from where the user is: a veer close to
             # an obstacle is OFF_PATH's business, and would otherwise ask for a new plan at

@@ -8,6 +8,7 @@ reference length, drawings — are the runners' business, not the live loop's.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +17,7 @@ from scipy import ndimage
 
 from navigation.config import NavConfig
 from navigation.cspace import ConfigurationSpace
-from navigation.goal import approach_candidates
+from navigation.goal import approach_candidates, open_side
 from navigation.overview import overview_sentence
 from navigation.planner import NoPathReason, PlanResult, plan_path
 from seatcane_common.grid import CellState, GridMap
@@ -45,6 +46,9 @@ def plan_to_seat(grid: GridMap, start: tuple[float, float, float], seat: tuple[f
     cspace = ConfigurationSpace(grid, config.body_radius_m, config.unknown_is_obstacle)
     start_xy = np.array(start[:2])
     reach = config.seat_reach_m
+    if seat_yaw is None:
+        # The map's seats have no orientation: their open side, from the grid, is the front.
+        seat_yaw = open_side(grid, np.asarray(seat, dtype=np.float64), seat_radius)
     candidates = approach_candidates(cspace, np.array(seat), seat_radius, start_xy, reach,
                                      seat_yaw)
     if not candidates and config.cane_reach_m is not None \
@@ -59,11 +63,45 @@ def plan_to_seat(grid: GridMap, start: tuple[float, float, float], seat: tuple[f
         return SeatPlan(PlanResult(False, NoPathReason.GOAL_ENCLOSED), seat, "", cspace)
     target = candidates[0]
     # Near the seat the clearance is the seat's own (the user walks up to it): left out.
-    plan = _plan(cspace, start, target, seat, seat_class, config,
-                 ignore_within=(np.asarray(seat, dtype=np.float64),
-                                seat_radius + reach + config.body_radius_m))
+    ignore_within = (np.asarray(seat, dtype=np.float64), seat_radius + reach + config.body_radius_m)
+    plan = _plan(cspace, start, target, seat, seat_class, config, ignore_within=ignore_within)
+    lead = _lead_in(cspace, plan, np.asarray(seat, dtype=np.float64), target, config)
+    if lead is not None:
+        # The last stretch straight at the seat, from a point out on its approach line: the
+        # cane, swept ahead, finds the seat, not the table or the neighbour beside it.
+        led = _plan(cspace, start, lead, seat, seat_class, config, ignore_within=ignore_within)
+        if led.plan.found:
+            led.plan.waypoints.append(target)
+            led.plan.raw.append(target)
+            led.goal = (float(target[0]), float(target[1]))
+            plan = led
     plan.cane_approach = reach > config.seat_reach_m
     return plan
+
+
+def _lead_in(cspace: ConfigurationSpace, plan: SeatPlan, seat: NDArray[np.float64],
+             target: NDArray[np.float64], config: NavConfig) -> NDArray[np.float64] | None:
+    """Where the walk should turn onto the seat's approach line (``approach_lead_in_m`` out
+    from the approach point, away from the seat), when the planned last segment comes in
+    more than ``approach_straight_deg`` off that line and the lead-in point is free and
+    in sight of the approach point; else None."""
+    waypoints = plan.plan.waypoints
+    if not plan.plan.found or len(waypoints) < 2 or config.approach_lead_in_m <= 0:
+        return None
+    axis = target - seat
+    if float(np.linalg.norm(axis)) == 0.0:
+        return None
+    axis = axis / np.linalg.norm(axis)
+    last = np.asarray(waypoints[-1]) - np.asarray(waypoints[-2])
+    if float(np.linalg.norm(last)) == 0.0:
+        return None
+    off = math.degrees(math.acos(float(np.clip(-(last / np.linalg.norm(last)) @ axis, -1, 1))))
+    if off <= config.approach_straight_deg:
+        return None
+    lead = target + config.approach_lead_in_m * axis
+    if not cspace.is_free(*lead) or not cspace.segment_free(lead, target):
+        return None
+    return lead
 
 
 def plan_to_point(grid: GridMap, start: tuple[float, float, float], goal: tuple[float, float],

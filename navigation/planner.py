@@ -1,9 +1,13 @@
-"""OMPL's asymptotically optimal planners (BIT* by default; the paper's RRT* and Informed
-RRT* one setting away) from the user to an approach point, in the configuration space.
+"""Paths from the user to an approach point, in the configuration space: by default the
+clearance-weighted grid path (``navigation.clearance``: a comfortable clearance wherever the
+space allows), or one of OMPL's asymptotically optimal planners (BIT*, the paper's RRT*,
+Informed RRT*), which minimise length alone.
 
-Before sampling, the start and the goal are checked, and whether they lie in one connected
+Before planning, the start and the goal are checked, and whether they lie in one connected
 free region (a flood fill, exact and instant): a planner left to time out could not tell
-"no path exists" from "none found yet". The raw path is then pruned (the paper's rule).
+"no path exists" from "none found yet". The raw path is then pruned, keeping the clearance
+it had (the paper's rule under a clearance test), and each turn in place is slid along the
+path to where the held cane sweeps least.
 """
 
 from __future__ import annotations
@@ -19,9 +23,10 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+from navigation.clearance import grid_path, place_turns, prune_keeping_clearance
 from navigation.config import NavConfig, PlannerKind
 from navigation.cspace import ConfigurationSpace
-from navigation.prune import path_length, prune_path
+from navigation.prune import path_length
 
 logger = logging.getLogger(__name__)
 ou.setLogLevel(ou.LOG_WARN)
@@ -87,6 +92,16 @@ def plan_path(cspace: ConfigurationSpace, start: Point, goal: Point,
     if component is None or not component[rows[0], cols[0]]:
         return PlanResult(False, NoPathReason.GOAL_ENCLOSED,
                           plan_ms=(time.perf_counter() - began) * 1e3)
+    comfortable = config.comfortable_clearance_m
+    if config.planner is PlannerKind.CLEARANCE:
+        search_tree: list[tuple[Point, Point]] | None = [] if keep_tree else None
+        raw = grid_path(cspace, start, goal, comfortable, config.clearance_weight, search_tree)
+        if raw is None:   # the flood fill above said it is connected: not expected
+            return PlanResult(False, NoPathReason.NOT_FOUND,
+                              plan_ms=(time.perf_counter() - began) * 1e3)
+        return PlanResult(True, raw=raw, waypoints=_turns_placed(
+            prune_keeping_clearance(raw, cspace, comfortable), raw, cspace, config),
+            tree=search_tree or [], plan_ms=(time.perf_counter() - began) * 1e3)
     if cspace.segment_free(start, goal):
         # In plain sight: the straight line is the shortest path; no sampling needed.
         return PlanResult(True, raw=[start, goal], waypoints=[start, goal],
@@ -120,7 +135,8 @@ def plan_path(cspace: ConfigurationSpace, start: Point, goal: Point,
                           plan_ms=(time.perf_counter() - began) * 1e3)
     raw = [np.array([s[0], s[1]]) for s in setup.getSolutionPath().getStates()]
     raw[0], raw[-1] = start, goal
-    waypoints = prune_path(raw, cspace.segment_free)
+    waypoints = _turns_placed(prune_keeping_clearance(raw, cspace, comfortable), raw, cspace,
+                              config)
     tree: list[tuple[Point, Point]] = []
     if keep_tree:
         data = ob.PlannerData(info)
@@ -133,6 +149,13 @@ def plan_path(cspace: ConfigurationSpace, start: Point, goal: Point,
     del setup  # nanobind: release the planner before the states it refers to
     return PlanResult(True, raw=raw, waypoints=waypoints, tree=tree, plan_ms=elapsed,
                       iterations=iterations)
+
+
+def _turns_placed(waypoints: list[Point], raw: list[Point], cspace: ConfigurationSpace,
+                  config: NavConfig) -> list[Point]:
+    """The turns in place moved to where the held cane sweeps least (``place_turns``)."""
+    return place_turns(waypoints, raw, cspace, config.comfortable_clearance_m,
+                       config.turn_sweep_reach_m, config.turn_slide_m)
 
 
 def _make_planner(kind: PlannerKind, info: ob.SpaceInformation) -> ob.Planner:

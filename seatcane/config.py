@@ -60,6 +60,9 @@ class SessionConfig(FrozenModel):
         return self.seat_radius_by_class_m.get(cls, self.seat_radius_m)
     # Unknown ground this close to where the camera has been is free: the user stood there.
     stood_radius_m: float = Field(0.6, gt=0)
+    # Where the body, told to walk, made no way (``navigation.stuck_s``): a disc this wide
+    # just ahead of it is an obstacle in the grid (a chair seat below the camera's view).
+    bump_radius_m: float = Field(0.2, gt=0)
     # A person mapped this close to the goal while walking there: the seat is taken. Wider
     # than the scorer's availability radius (``social.taken_radius_m``): a seated person's
     # landmark sits in front of the seat's.

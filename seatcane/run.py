@@ -218,6 +218,8 @@ def session_report(config: SeatcaneConfig, session: Session) -> dict[str, Any]:
         **choice_report(session),
         # Why no path was found to the seats tried (landmark → reason): with no goal, what
         # the map said of each (the last try: through seen, then unseen space).
+        # When the reactive stop held the user: something ahead that the map did not have.
+        "reactive_stops": [round(t, 3) for t in log_.reactive_stops],
         "no_path": {f"L{k}": v for k, v in sorted(session.planner.failures.items())},
         "path_narrowest_clearance_m": log_.narrowest_m,
         # Walks further to look (no good seat in view): where to, what was expected there,

@@ -60,7 +60,6 @@ class SimCamera:
 
     def __init__(self, scene: VenueScene, config: CameraConfig | None = None,
                  rng: np.random.Generator | None = None, nthreads: int = 0) -> None:
-        self.scene = scene
         self.config = config or CameraConfig()
         self.intrinsics = Intrinsics.from_fov(self.config.width, self.config.height,
                                               self.config.hfov_deg)
@@ -68,9 +67,7 @@ class SimCamera:
         self.nthreads = nthreads
         self._rays_cam = self.intrinsics.pixel_rays().reshape(-1, 3)
         self._inverse_ray_norm = (1.0 / np.linalg.norm(self._rays_cam, axis=1)).astype(np.float32)
-        levels = np.arange(_LIGHT_LEVELS, dtype=np.float32) / (_LIGHT_LEVELS - 1)
-        self._shade_table = (np.clip(scene.color_of_geometry, 0, 255)[:, None, :]
-                             * levels[None, :, None]).astype(np.uint8).reshape(-1, 3)
+        self.scene = scene
         pixels = self.config.width * self.config.height
         self._noise_bank = self.rng.standard_normal(pixels * _NOISE_BANK_FACTOR,
                                                     dtype=np.float32)
@@ -78,6 +75,19 @@ class SimCamera:
         self._columns = np.broadcast_to(
             np.arange(self.config.width, dtype=np.float32)[None, :],
             (self.config.height, self.config.width))
+
+    @property
+    def scene(self) -> VenueScene:
+        return self._scene
+
+    @scene.setter
+    def scene(self, scene: VenueScene) -> None:
+        """A new scene (someone sat down, stepped in, left): its colours and object ids too
+        (kept from the old scene, a new object's pixels would name nobody)."""
+        self._scene = scene
+        levels = np.arange(_LIGHT_LEVELS, dtype=np.float32) / (_LIGHT_LEVELS - 1)
+        self._shade_table = (np.clip(scene.color_of_geometry, 0, 255)[:, None, :]
+                             * levels[None, :, None]).astype(np.uint8).reshape(-1, 3)
         self._object_ids = tuple(obj.id for obj in scene.venue.objects)
 
     def _bank_slice(self, bank: NDArray[np.float32]) -> NDArray[np.float32]:

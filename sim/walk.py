@@ -136,6 +136,10 @@ class SimWalk:
         obstacles change (the detector keeps its generator)."""
         self._change_venue(self.venue.with_person_seated(seat_id))
 
+    def step_in(self, person_id: str, x: float, y: float, yaw: float) -> None:
+        """A person steps in and stands at (x, y) (venue frame)."""
+        self._change_venue(self.venue.with_person_standing(person_id, x, y, yaw))
+
     def leave(self, person_id: str) -> None:
         """A person gets up and goes: gone from the venue, its scene and the detector."""
         self._change_venue(self.venue.without(person_id))

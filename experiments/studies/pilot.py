@@ -58,7 +58,8 @@ PAPER_TRIALS = 36
 
 SCENARIO_COLUMNS = ("key", "user", "room", "verbal", "order", "seed", "status",
                     "seat_found", "socially_preferred", "navigation_time_s", "collisions",
-                    "obstacles_touched", "body_contacts", "scan_time_s", "seat_chosen", "goal",
+                    "obstacles_touched", "body_contacts", "cane_contacts", "people_contacts",
+                    "scan_time_s", "seat_chosen", "goal",
                     "final_state", "error")
 
 
@@ -141,7 +142,9 @@ def run_pilot_trial(config_data: dict[str, Any], trial: Trial) -> dict[str, Any]
         "navigation_time_s": _walking_time(report) if found else None,
         "collisions": int(report["collisions"]),
         "obstacles_touched": int(report["obstacles_touched"]),
-        "body_contacts": sum(1 for c in report["contacts"] if c["part"] == "body"),
+        "body_contacts": int(report["body_contacts"]),
+        "cane_contacts": int(report["cane_contacts"]),
+        "people_contacts": int(report["people_contacts"]),
         "scan_time_s": _round(report["scan_time_s"]),
         "seat_chosen": bool(report["seat_found"]),
         "goal": (report["goal"] or {}).get("matched_object_id"),
@@ -190,6 +193,8 @@ def summarise(rows: list[Row]) -> dict[str, Any]:
         "mean_obstacles_touched": output.finite_mean([r["obstacles_touched"]
                                                       for r in results]),
         "mean_body_contacts": output.finite_mean([r["body_contacts"] for r in results]),
+        "mean_cane_contacts": output.finite_mean([r.get("cane_contacts") for r in results]),
+        "people_contacts": sum(r.get("people_contacts") or 0 for r in results),
         "zero_collision_rate": output.finite_mean([r["collisions"] == 0 for r in results]),
         "mean_scan_time_s": output.finite_mean([r["scan_time_s"] for r in results
                                    if r["scan_time_s"] is not None]),
@@ -216,7 +221,8 @@ def scenario_rows(rows: list[Row]) -> list[dict[str, Any]]:
             "seat_found": r.get("seat_found"), "socially_preferred": r.get("socially_preferred"),
             "navigation_time_s": r.get("navigation_time_s"), "collisions": r.get("collisions"),
             "obstacles_touched": r.get("obstacles_touched"),
-            "body_contacts": r.get("body_contacts"),
+            "body_contacts": r.get("body_contacts"), "cane_contacts": r.get("cane_contacts"),
+            "people_contacts": r.get("people_contacts"),
             "scan_time_s": r.get("scan_time_s"), "seat_chosen": r.get("seat_chosen"),
             "goal": r.get("goal"), "final_state": r.get("final_state"),
             "error": output.error_text(row)})
@@ -264,8 +270,11 @@ def table(data: dict[str, Any]) -> str:
         ("contacts per scenario (cane + body)", "—",
          _number(s["mean_collisions"], "", 2)
          + (f" ({_percent(s['zero_collision_rate'])} with none; body alone "
-            f"{_number(s['mean_body_contacts'], '', 2)})"
+            f"{_number(s['mean_body_contacts'], '', 2)}, cane alone "
+            f"{_number(s.get('mean_cane_contacts'), '', 2)})"
             if s["zero_collision_rate"] is not None else "")),
+        ("contacts with people, all scenarios", "0 with the person seated in room 3",
+         str(s.get("people_contacts", "—"))),
         ("mean scan time", "—", _number(s["mean_scan_time_s"], " s")),
         ("timed out (2.5 min) / failed trials", "0 / —", f"{s['timed_out']} / {s['failed']}"),
     ]

@@ -132,6 +132,10 @@ def simulated_report(config: SeatcaneConfig, venue: Venue, session: Session, sou
         "collisions": user.collisions if user is not None else 0,
         # Fig. 7 counts the obstacles a user touched, not the touches: both are kept.
         "obstacles_touched": len({c.object_id for c in contacts}),
+        # Apart: what the cane found, what the body ran into, and people touched at all.
+        "cane_contacts": sum(1 for c in contacts if c.part == "cane"),
+        "body_contacts": sum(1 for c in contacts if c.part == "body"),
+        "people_contacts": sum(1 for c in contacts if _is_person(venue, c.object_id)),
         "contacts": [{"t": round(c.t, 3), "object_id": c.object_id, "part": c.part}
                      for c in contacts],
         "world_in_venue": list(source.start),
@@ -141,3 +145,8 @@ def simulated_report(config: SeatcaneConfig, venue: Venue, session: Session, sou
                  "association_recall": score.recall,
                  "duplicate_landmarks": score.duplicates},
     }
+
+
+def _is_person(venue: Venue, object_id: str) -> bool:
+    """Whether a contact's object is a person (walls and drop-offs are not objects)."""
+    return any(obj.id == object_id and obj.cls == "person" for obj in venue.objects)

@@ -20,3 +20,5 @@ class Message(StrEnum):
     LOOKING_FURTHER = "No good seat in view; walking further to look."
     LOOKING_FURTHER_UNSEEN = "Much of the room is not yet seen; walking further to look."
     LOOK_AROUND = "Turn slowly in place, as the handle leads, to look around."
+    OBSTACLE_AHEAD = "Stop: something is in the way."
+    OBSTACLE_STAYS = "It is still there; going round it."

@@ -11,18 +11,23 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Sequence
 
 import numpy as np
 
+from navigation.reactive import blocking_points
 from seatcane.config import SeatcaneConfig
 from seatcane.session.state import SessionFrame
 from seatcane_common.cane import body_position
-from seatcane_common.grid import GridMap
+from seatcane_common.grid import CellState, GridMap
 from seatcane_common.pinhole import PinholeLike
 from seatcane_common.planes import FloorPlane
 from seatcane_common.transforms import compose_pose2
+from semantics.config import RoleConfig
+from semantics.detector import Detection
 from semantics.projection import project_all
-from semantics.roles import ClassRole
+from semantics.roles import ClassRole, role_of
+from slam.grid.depth_cloud import depth_to_world
 from slam.grid.mapping import GridMapper
 from slam.landmarks.departures import DepartureWatch, evidence
 from slam.landmarks.object_slam import ObjectSlam
@@ -66,6 +71,7 @@ class Perception:
         self.departures = DepartureWatch(config.slam.departures)
         self.poses: list[tuple[float, Pose2]] = []   # the camera's floor pose per frame
         self._grid: GridMap | None = None
+        self.bumped: list[tuple[float, float]] = []   # where the body was stopped (``bump``)
 
     def step(self, frame: SessionFrame, index: int, fuse_grid: bool) -> bool:
         """One frame (the session's ``index``-th) into the map; True when it became a
@@ -111,16 +117,19 @@ class Perception:
         now = self.pose()
         back = rotation(-now[2])
         floor_z = self.mapper.floor.height
-        views = [(seen.depth, seen.intrinsics, seen.T_world_camera) for seen in frame.earlier] \
-            if frame.earlier else [(frame.depth, frame.intrinsics, frame.T_world_camera)]
+        roles = self.config.semantics.roles
+        views = [(seen.depth, seen.intrinsics, seen.T_world_camera,
+                  _person_boxes(seen.detections, roles)) for seen in frame.earlier] \
+            if frame.earlier else [(frame.depth, frame.intrinsics, frame.T_world_camera,
+                                    _person_boxes(frame.detections, roles))]
         for landmark in self.slam.live_landmarks():
             if landmark.role != ClassRole.HUMAN.value:
                 continue
             place = transform_point(odometry, back @ (landmark.mean - np.array(now[:2])))
             detected = self.slam.frame_index in landmark.frames
-            for depth, intrinsics, pose in views:
+            for depth, intrinsics, pose, boxes in views:
                 seen = evidence(place, floor_z, depth, intrinsics, pose,
-                                self.config.slam.departures)
+                                self.config.slam.departures, boxes)
                 if self.departures.update(frame.t, landmark, seen, frame.detector_ran,
                                           detected=detected):
                     break
@@ -140,10 +149,54 @@ class Perception:
             cameras = [pose for _, pose in self.poses[::STOOD_POSE_STRIDE]] + [self.pose()]
             stood = np.array([pose[:2] for pose in cameras]
                              + [body_position(pose[:2], pose[2], cane) for pose in cameras])
-            self._grid = self.mapper.gridmap().stood_on(stood,
-                                                        self.config.session.stood_radius_m)
+            grid = self.mapper.gridmap().stood_on(stood, self.config.session.stood_radius_m)
+            if self.bumped:
+                states = grid.states.copy()
+                states[grid.near(np.array(self.bumped), self.config.session.bump_radius_m)] = \
+                    CellState.OCCUPIED
+                grid = GridMap(states, grid.resolution, grid.origin)
+            self._grid = grid
         return self._grid
+
+    def bump(self, point: tuple[float, float]) -> None:
+        """Something stands at ``point`` that the camera did not map (the body, told to
+        walk, made no way: what it presses against is below or beside the camera's view, or
+        the ground stood on was marked free over it): an obstacle in the grid from now on."""
+        self.bumped.append((float(point[0]), float(point[1])))
+        self._grid = None
+
+    def fuse(self, frame: SessionFrame) -> None:
+        """Take this frame's depth into the grid now (an obstacle that appeared while the
+        user walked, which the keyframes alone would take in late)."""
+        self.mapper.step(frame.depth, frame.T_world_camera)
+        self._grid = None
+
+    def obstacle_ahead(self, frame: SessionFrame, body: Pose2,
+                       ignore: tuple[tuple[float, float], float] | None = None) -> int:
+        """The frame's points in the corridor the body walks into next that the map does
+        not have (``navigation.reactive``); ``ignore``: the goal seat's surroundings."""
+        nav = self.config.navigation
+        points = depth_to_world(frame.depth, frame.intrinsics, frame.T_world_camera,
+                                depth_max=self.config.grid.depth_max_m,
+                                stride=self.config.grid.stride)
+        if points is None:
+            return 0
+        return blocking_points(points, self.mapper.floor.height, body, nav.body_radius_m,
+                               self.grid(), nav.reactive, ignore)
 
     def forget_grid(self) -> None:
         """Derive the grid afresh at the next :meth:`grid` (the user has moved on)."""
         self._grid = None
+
+
+def _person_boxes(detections: Sequence[Detection], roles: RoleConfig
+                  ) -> tuple[tuple[float, float, float, float], ...]:
+    """The image boxes of the frame's person detections, projected or not: where the
+    detector found someone, a person landmark is not missed (a standing person close by is
+    cut by the image's top and gives no observation, yet is plainly there)."""
+    boxes = []
+    for detection in detections:
+        if role_of(detection.cls, roles) is ClassRole.HUMAN:
+            x1, y1, x2, y2 = detection.box
+            boxes.append((float(x1), float(y1), float(x2), float(y2)))
+    return tuple(boxes)

@@ -18,11 +18,12 @@ import time
 
 import numpy as np
 
-from haptics.codes import CodeSelector, TurnCode, intensities
+from haptics.codes import CodeSelector, TurnCode, anticipating_thresholds, intensities
 from haptics.patterns import START_SEQUENCE, STOP_SEQUENCE, Pattern
 from navigation.cspace import ConfigurationSpace
 from navigation.frontiers import Frontier, frontiers
 from navigation.guidance import Guidance
+from navigation.turning import TurnAnticipator
 from seatcane.config import SeatcaneConfig
 from seatcane.session.messages import Message
 from seatcane.session.monitors import TrackingMonitor, goal_taken
@@ -96,7 +97,17 @@ class Session:
         self.log = SessionLog(poses=self.perception.poses, plan_ms=self.planner.plan_ms)
         self.goal: Goal | None = None
         self.guidance: Guidance | None = None
-        self.selector = CodeSelector(config.haptics.thresholds)
+        turning = config.navigation.turning
+        self.selector = CodeSelector(anticipating_thresholds(
+            config.haptics.thresholds, turning.stop_within_deg) if turning.enabled
+            else config.haptics.thresholds)
+        self.turns = TurnAnticipator(config.navigation.turning)
+        # The reactive stop: the frame being decided on, since when something blocks the
+        # way ahead, and since when it has been clear again.
+        self._frame: SessionFrame | None = None
+        self._blocked_since: float | None = None
+        self._clear_since: float | None = None
+        self._walk_check: tuple[float, Pose2] | None = None   # since when told to walk, where
         self._t0: float | None = None
         self._last_select_t = -math.inf
         self._sequence: tuple[Pattern, float] | None = None
@@ -140,6 +151,10 @@ class Session:
             say.append(Message.TRACKING_LOST)
             return self._output(frame.t, (0.0, 0.0), say=say)
         self.perception.step(frame, index, fuse_grid=self.state in _SCANNING)
+        self._frame = frame
+        if self.state in _WALKING:
+            body = self.user_pose()
+            self.turns.observe(frame.t, body[2], body[:2])
         if self.state in (SessionState.EXPLORING, SessionState.LOOKING):
             # The body's way, not the camera's: the camera swings with the cane's sweep.
             body = self.user_pose()
@@ -363,7 +378,10 @@ class Session:
             self.log.end_t = t
             say.append(Message.WALK_TIMED_OUT)
             return self._output(t, (0.0, 0.0), say=say)
-        step = self.guidance.update(self.user_pose(), self.cspace())
+        held = self._reactive_stop(t, say)
+        if held is not None:
+            return held
+        step = self.guidance.update(self.user_pose(), self.cspace(), self.turns.lead_m())
         if step.arrived:
             if self._frontier is not None:
                 return self._start_look(t, say)
@@ -374,8 +392,84 @@ class Session:
             if self._frontier is not None:
                 return self._replan_trip(t, say)
             return self._replan(t, say)
-        code = self.selector.update(step.bearing_error)
+        # The code from the error left once the codes already sent are acted on: it ends
+        # early enough for the turn to stop on the waypoint.
+        code = self.selector.update(self.turns.anticipated_error(t, step.bearing_error))
+        self.turns.sent(t, code.side, code.level)
+        if self._stuck(t, code):
+            # Told to walk, the body has not moved: something the map lacks is in the way
+            # (below the camera's view, or the user pressed against a corner).
+            log.info("t=%.1f s: no progress while told to walk: replanning", t)
+            if self._frame is not None:
+                self.perception.fuse(self._frame)
+            body = self.user_pose()
+            ahead = self.config.navigation.body_radius_m + self.config.session.bump_radius_m
+            self.perception.bump((body[0] + ahead * math.cos(body[2]),
+                                  body[1] + ahead * math.sin(body[2])))
+            self._cspace = None
+            return self._replan_trip(t, say) if self._frontier is not None \
+                else self._replan(t, say)
         return self._output(t, intensities(code, self.config.haptics), code=code, say=say)
+
+    def _stuck(self, t: float, code: TurnCode) -> bool:
+        """Whether the user, told to walk straight for ``navigation.stuck_s``, has moved less
+        than ``navigation.stuck_progress_m``."""
+        nav = self.config.navigation
+        if code is not TurnCode.STRAIGHT:
+            self._walk_check = None
+            return False
+        body = self.user_pose()
+        if self._walk_check is None:
+            self._walk_check = (t, body)
+            return False
+        since, there = self._walk_check
+        if t - since < nav.stuck_s:
+            return False
+        self._walk_check = None
+        return math.hypot(body[0] - there[0], body[1] - there[1]) < nav.stuck_progress_m
+
+    def _reactive_stop(self, t: float, say: list[str]) -> SessionOutput | None:
+        """Hold the user with the start/stop pattern while something the map did not have
+        stands right ahead (``navigation.reactive``); once it has cleared for a moment, go
+        on; if it stays, take it into the map and plan round it. None: walk on."""
+        reactive = self.config.navigation.reactive
+        frame = self._frame
+        if not reactive.enabled or frame is None:
+            return None
+        ignore = None
+        if self.goal is not None and self._frontier is None:
+            # The seat walked to: its sides, first seen close up, are no one stepping in.
+            ignore = (self.goal.position, self.config.session.seat_radius(self.goal.cls)
+                      + self.config.navigation.seat_reach_m)
+        blocked = self.perception.obstacle_ahead(frame, self.user_pose(), ignore) >= \
+            reactive.min_points
+        if blocked:
+            self._clear_since = None
+            if self._blocked_since is None:
+                self._blocked_since = t
+                self.log.reactive_stops.append(t)
+                log.info("t=%.1f s: something ahead the map did not have: stop", t)
+                say.append(Message.OBSTACLE_AHEAD)
+            if t - self._blocked_since >= reactive.replan_after_s:
+                self._blocked_since = None
+                self.perception.fuse(frame)
+                self._cspace = None
+                say.append(Message.OBSTACLE_STAYS)
+                self.turns.reset(t)
+                return self._replan_trip(t, say) if self._frontier is not None \
+                    else self._replan(t, say)
+        elif self._blocked_since is not None:
+            self._clear_since = self._clear_since if self._clear_since is not None else t
+            if t - self._clear_since >= reactive.clear_s:
+                self._blocked_since = self._clear_since = None
+                self.turns.reset(t)   # the user stood: no code sent before counts
+                return None
+        else:
+            return None
+        assert self._blocked_since is not None
+        duration = STOP_SEQUENCE.duration_ms or 1
+        return self._output(t, STOP_SEQUENCE.at(int((t - self._blocked_since) * 1e3) % duration),
+                            pattern=STOP_SEQUENCE, say=say)
 
     def arrive(self, t: float, say: list[str] | None = None) -> SessionOutput:
         """The seat is reached (by the map, or the source felt the cane touch it)."""
@@ -502,6 +596,7 @@ class Session:
         """The seats ranked on the map as it stands, without those this session gave up on.
         Once the user has walked further to look, from where they scanned first: the choice
         is the one made at the door, with more of the venue known."""
+        self.slam.merge_all()
         objects = map_objects(self.slam.live_landmarks(), self.config.social.min_observations)
         self._scored = {obj.id: landmark.id for landmark, obj in objects}
         kept = [obj for landmark, obj in objects
@@ -540,6 +635,8 @@ class Session:
         return pattern.at(int((t - since) * 1e3))
 
     def _enter(self, state: SessionState, t: float) -> None:
+        if state in _WALKING and self.state not in _WALKING:
+            self.turns.reset(t)   # the user stood until now: no code sent before counts
         if not self.log.states or self.log.states[-1][1] != state.value:
             self.log.states.append((t, state.value))
             log.info("t=%.1f s: %s", t, state.value)

@@ -126,6 +126,8 @@ class SessionLog:
     frame_ms: list[float] = field(default_factory=list)
     plan_ms: list[float] = field(default_factory=list)
     replans: list[float] = field(default_factory=list)
+    # When the reactive stop held the user (something ahead the map did not have).
+    reactive_stops: list[float] = field(default_factory=list)
     explorations: list[Exploration] = field(default_factory=list)
     # The least clearance along the planned walk (m; the seat's surroundings left out).
     narrowest_m: float | None = None

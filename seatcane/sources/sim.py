@@ -14,6 +14,7 @@ came from, for evaluation and for the user's goal (``follow_goal``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +44,15 @@ class SimEvents:
     person_leaves: tuple[str, float] | None = None
     # A newcomer sits down on a seat (venue id) this long after the run starts.
     person_sits: tuple[str, float] | None = None
+    # Someone steps in right in front of the user, once they walk this long after guidance
+    # began, and stands there for the second time given (then goes).
+    steps_in_front: tuple[float, float] | None = None
+
+
+# Where someone who steps in front of the walking user stands: this far ahead of the body's
+# centre (their front just past the cane's tip), facing the user.
+STEP_IN_AHEAD_M = 1.4
+STEPPED_IN_ID = "passer_by"
 
 
 class SimSource:
@@ -59,6 +69,8 @@ class SimSource:
         self._sat_down = False
         self._left = False
         self._newcomer = False
+        self._stepped_in = self._stepped_out = False
+        self.stepped_in_t: float | None = None   # when someone stepped in front of the user
         self._jump = np.eye(4)
         self.guidance_t: float | None = None
         self.goal_id: str | None = None
@@ -165,6 +177,17 @@ class SimSource:
         since = self._since_guidance()
         if since is None:
             return
+        if events.steps_in_front is not None and self.user is not None:
+            after, stays = events.steps_in_front
+            if since >= after and not self._stepped_in and self.user.state.walking:
+                self._stepped_in = True
+                self.stepped_in_t = self.t
+                x, y, yaw = self.user.pose
+                self.walk.step_in(STEPPED_IN_ID, x + STEP_IN_AHEAD_M * math.cos(yaw),
+                                  y + STEP_IN_AHEAD_M * math.sin(yaw), yaw + math.pi)
+            elif since >= after + stays and self._stepped_in and not self._stepped_out:
+                self._stepped_out = True
+                self.walk.leave(STEPPED_IN_ID)
         if events.odometry_jump_after_s is not None and since >= events.odometry_jump_after_s \
                 and np.array_equal(self._jump, np.eye(4)):
             self._jump = pose2_to_transform(events.jump_m, 0.0, 0.0)

@@ -142,6 +142,12 @@ class Venue:
                              posture="seated", parent=seat.id)
         return replace(self, objects=(*self.objects, person))
 
+    def with_person_standing(self, person_id: str, x: float, y: float, yaw: float) -> Venue:
+        """The venue after someone steps in and stands at (x, y)."""
+        person = VenueObject(person_id, "person", x, y, yaw, CLASSES["person"].size,
+                             posture="standing")
+        return replace(self, objects=(*self.objects, person))
+
     def without(self, object_id: str) -> Venue:
         """The venue after an object (a person who leaves) is gone."""
         self.object(object_id)   # a KeyError for an id the venue does not have

@@ -68,7 +68,7 @@ def classify(points: NDArray[np.floating], camera_xy: NDArray[np.floating], floo
     height = points[:, 2] - floor_z
     # Far floor reads higher than near floor (the depth's error grows with range, and a
     # degree of tilt is 5 cm at 3 m): an obstacle must stand clear of that error there.
-    lowest = np.float64(config.obstacle_min_height_m)
+    lowest: float | NDArray[np.float64] = float(config.obstacle_min_height_m)
     if config.obstacle_height_per_m > 0:
         reach_xy = np.hypot(points[:, 0] - float(np.ravel(camera_xy)[0]),
                             points[:, 1] - float(np.ravel(camera_xy)[1]))

@@ -75,6 +75,11 @@ class AssociationConfig(FrozenModel):
     # are one object: merged.
     merge_chi2: float = Field(5.99, gt=0)
     merge_radius_m: float = Field(0.6, gt=0)
+    # Closer than this, two objects of one kind would stand in one another (chairs side by
+    # side stand 0.45 m apart or more, centre to centre): one object, merged even when seen
+    # in one frame together (a split mask) or when the χ² refuses (two estimates of one
+    # chair, each too sure of itself, 18 cm apart in the hall test).
+    overlap_merge_m: float = Field(0.3, ge=0)
     # A measurement whose residual after optimisation exceeds this χ² (0.9999, 2 dof) was a
     # wrong association: its factor is removed.
     reject_chi2: float = Field(18.4, gt=0)
@@ -175,7 +180,11 @@ class DepartureConfig(FrozenModel):
     heights_m: tuple[float, ...] = (0.7, 1.0, 1.3)
     # Depth this much nearer than the place is something in front of it: hidden, no news.
     margin_m: float = Field(0.5, gt=0)
-    range_m: tuple[float, float] = (0.5, 5.0)   # where the depth is good enough to judge
+    # Where a view can judge: nearer than 1.2 m a standing person does not fit the frame
+    # (a down-pitched cane camera cuts their head or legs; the cut box gives no observation:
+    # a person 0.8 m from a user looking round was forgotten so); beyond 5 m the depth is
+    # too poor.
+    range_m: tuple[float, float] = (1.2, 5.0)
     window_px: int = Field(5, ge=1)              # the depth's median over a square this wide
 
 

@@ -33,14 +33,21 @@ log = logging.getLogger(__name__)
 class Evidence(Enum):
     OUT_OF_VIEW = "out of view"     # off the image, too near, too far, no depth
     OCCLUDED = "occluded"           # something nearer hides the place
+    # A person was detected over the place, but the detection gave no observation (cut by
+    # the image's border: a standing person close by has their head above the frame).
+    DETECTED_THERE = "a person detected there"
     VISIBLE = "visible"             # in view: a detector run would have found them there
+
+
+Box = tuple[float, float, float, float]   # x1, y1, x2, y2 (pixels)
 
 
 def evidence(place_world: NDArray[np.floating], floor_z: float, depth: NDArray[np.floating],
              intrinsics: PinholeLike, T_world_camera: NDArray[np.floating],  # noqa: N803
-             config: DepartureConfig) -> Evidence:
+             config: DepartureConfig, person_boxes: tuple[Box, ...] = ()) -> Evidence:
     """Whether the place ``place_world`` (x, y on the floor, in the frame of
-    ``T_world_camera``, the optical camera's pose) is in this frame's view."""
+    ``T_world_camera``, the optical camera's pose) is in this frame's view; with the boxes
+    of the frame's person detections, whether one of them covers it."""
     pose = np.asarray(T_world_camera, dtype=np.float64)
     x, y = float(place_world[0]), float(place_world[1])
     points = np.array([[x, y, floor_z + h] for h in config.heights_m])
@@ -70,7 +77,12 @@ def evidence(place_world: NDArray[np.floating], floor_z: float, depth: NDArray[n
         hidden += float(np.median(valid)) < zi - config.margin_m
     if seen == 0:
         return Evidence.OUT_OF_VIEW
-    return Evidence.OCCLUDED if hidden * 2 >= seen else Evidence.VISIBLE
+    if hidden * 2 >= seen:
+        return Evidence.OCCLUDED
+    if any(x1 <= ui <= x2 and y1 <= vi <= y2 for x1, y1, x2, y2 in person_boxes
+           for ui, vi in zip(u, v, strict=True)):
+        return Evidence.DETECTED_THERE
+    return Evidence.VISIBLE
 
 
 class DepartureWatch:

@@ -93,7 +93,9 @@ def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig
 
 
 def merge(landmarks: LandmarkMap, config: SlamConfig, everything: bool = False) -> None:
-    """Tie together two landmarks that are one object (close by χ², never seen in one frame).
+    """Tie together two landmarks that are one object: close by χ² and never seen in one
+    frame (two objects side by side are), or closer than two such objects can stand
+    (``overlap_merge_m``).
 
     Only pairs with a landmark that changed since the last check are tested (all pairs when
     ``everything``), with covariances as cached for gating: this runs every keyframe and
@@ -118,12 +120,17 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, everything: bool = False) 
             if not compatible(second.cls, second.role, first.cls, first.role,
                               cfg.seat_classes_interchangeable):
                 continue
-            if first.frames & second.frames:
-                continue
-            d2 = mahalanobis2(first.mean - second.mean, landmarks.covariance(first)
-                              + landmarks.covariance(second))
-            if d2 > cfg.merge_chi2:
-                continue
+            # Closer than two such objects can stand: one, whatever the shared frames and
+            # the χ² (two estimates of one chair 18 cm apart, each sure of itself, fail
+            # the χ² until the map settles).
+            overlapping = float(np.hypot(*(first.mean - second.mean))) <= cfg.overlap_merge_m
+            if not overlapping:
+                if first.frames & second.frames:
+                    continue
+                d2 = mahalanobis2(first.mean - second.mean, landmarks.covariance(first)
+                                  + landmarks.covariance(second))
+                if d2 > cfg.merge_chi2:
+                    continue
             kept, gone = (first, second) if first.id < second.id else (second, first)
             landmarks.tie(kept, gone)
             tied = True

@@ -204,6 +204,12 @@ class ObjectSlam:
             self.map.refresh_means()
         merge(self.map, self.config)
 
+    def merge_all(self) -> None:
+        """Merge every pair of landmarks that are one object, not only those changed since
+        the last keyframe: before a choice, a duplicate seen long ago (a chair by the door,
+        left behind) would split that seat's anchoring and stand for a second seat."""
+        merge(self.map, self.config, everything=True)
+
     # --- results ----------------------------------------------------------------------------
     def finish(self) -> None:
         """Settle the map: flush, let iSAM2 relinearise to convergence, re-check every

@@ -1,0 +1,245 @@
+"""Paths that keep a comfortable clearance where the space allows: a clearance-weighted
+shortest path over the configuration space's cells, and a pruning that keeps it.
+
+Why not OMPL here: OMPL 2.0.1's Python bindings expose neither its clearance objectives
+(``MaximizeMinClearanceObjective``, ``MultiOptimizationObjective``) nor a working
+``stateCost`` override (a Python subclass's cost is never called; shared/STACK_NOTES.md), so
+an OMPL planner can only minimise length. The objective is cheap to state on the grid the
+configuration space already is: each cell costs its step length times a factor that is 1 at
+the comfortable clearance or more and rises, quadratically, to ``1 + weight`` at the body's
+hard limit. Dijkstra over the eight-connected free cells (scipy's csgraph) finds the exact
+optimum of that cost on the grid, deterministically (a plan replays without a seed), in a
+few milliseconds in a room.
+
+The grid path is then pulled tight (:func:`prune_keeping_clearance`): a shortcut is kept only
+where it stays free and keeps the comfortable clearance wherever the path it replaces had
+it — the paper's pruning alone pulls every segment against the corners it passes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse.csgraph import dijkstra
+
+from navigation.cellgraph import free_cell_graph
+from navigation.cspace import ConfigurationSpace
+from seatcane_common.grid import CellState
+
+Point = NDArray[np.float64]
+# Clearances from the distance transform are between cell centres; a shortcut sampled
+# between them may read up to half a cell less than the cells it replaces.
+_SAMPLING_SLACK_CELLS = 0.5
+# The sweep of a turn in place: every 5° of it, from the hand (0.3 m ahead of the body's
+# centre) out to the cane's tip.
+_SWEEP_STEP_DEG = 5.0
+_SWEEP_FROM_M = 0.3
+_TREE_STRIDE = 3   # the search tree drawn: every third cell each way
+
+
+def clearance_factor(clearance_m: NDArray[np.floating], body_m: float, comfortable_m: float,
+                     weight: float) -> NDArray[np.float64]:
+    """Per cell, the cost of a metre walked there: 1 at ``comfortable_m`` of clearance or
+    more, ``1 + weight`` at ``body_m`` (the body's hard limit) or less, quadratic between
+    (a little closer is cheap, brushing past is dear)."""
+    clearance = np.asarray(clearance_m, dtype=np.float64)
+    span = max(comfortable_m - body_m, 1e-9)
+    shortfall = np.clip((comfortable_m - clearance) / span, 0.0, 1.0)
+    return 1.0 + weight * shortfall**2
+
+
+def comfort_clearance(cspace: ConfigurationSpace) -> NDArray[np.float64]:
+    """Per cell, the room beside what is there (m, to the nearest occupied cell's edge):
+    the cane touches objects, not unseen space (unseen space is already out of bounds for
+    the body when the space is not optimistic)."""
+    return cspace.occupied_clearance - 0.5 * cspace.grid.resolution
+
+
+def grid_path(cspace: ConfigurationSpace, start: Point, goal: Point, comfortable_m: float,
+              weight: float, tree: list[tuple[Point, Point]] | None = None
+              ) -> list[Point] | None:
+    """The cheapest eight-neighbour walk of cell centres from the start's cell to the goal's
+    (``start`` and ``goal`` themselves at its ends), or None when none leads there. With
+    ``tree``, the search's shortest-path tree over the cells no dearer than the goal (every
+    third cell each way, for drawing) is appended to it as (parent, child) segments."""
+    grid = cspace.grid
+    free = cspace.free_mask
+    height, width = free.shape
+    rows, cols = grid.cells(np.array([start[:2], goal[:2]], dtype=np.float64))
+    path_cells = [(int(r), int(c)) for r, c in zip(rows, cols, strict=True)]
+    for r, c in path_cells:
+        if not (0 <= r < height and 0 <= c < width and free[r, c]):
+            return None
+    factor = clearance_factor(comfort_clearance(cspace), cspace.body_radius, comfortable_m,
+                              weight)
+    cells = free_cell_graph(free, grid.resolution, factor)
+    free_rows, free_cols = cells.rows, cells.cols
+    source, target = int(cells.index[path_cells[0]]), int(cells.index[path_cells[1]])
+    costs, predecessors = dijkstra(cells.graph, directed=False, indices=source,
+                                   return_predecessors=True, min_only=False)
+    if source != target and predecessors[target] < 0:
+        return None
+    if tree is not None:
+        shown = (free_rows % _TREE_STRIDE == 0) & (free_cols % _TREE_STRIDE == 0) & \
+            (predecessors >= 0) & (costs <= costs[target])
+        children = np.flatnonzero(shown)
+        parents = predecessors[children]
+        child_xy = grid.centers(free_rows[children], free_cols[children])
+        parent_xy = grid.centers(free_rows[parents], free_cols[parents])
+        tree.extend(zip(parent_xy, child_xy, strict=True))
+    chain = [target]
+    while chain[-1] != source:
+        chain.append(int(predecessors[chain[-1]]))
+    chain.reverse()
+    centres = grid.centers(free_rows[chain], free_cols[chain])
+    points = [np.asarray(p, dtype=np.float64) for p in centres]
+    points[0] = np.asarray(start[:2], dtype=np.float64)
+    if len(points) == 1:
+        points.append(np.asarray(goal[:2], dtype=np.float64))
+    else:
+        points[-1] = np.asarray(goal[:2], dtype=np.float64)
+    return points
+
+
+def segment_samples(a: Point, b: Point, step: float) -> NDArray[np.float64]:
+    count = max(2, int(np.ceil(np.linalg.norm(b - a) / step)) + 1)
+    return a + np.linspace(0.0, 1.0, count)[:, None] * (b - a)
+
+
+def clearance_at(cspace: ConfigurationSpace, points: NDArray[np.floating]) -> NDArray[np.float64]:
+    """The comfort clearance (m) at each point (0 outside the grid)."""
+    rows, cols = cspace.grid.cells(np.asarray(points, dtype=np.float64))
+    height, width = cspace.grid.shape
+    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+    out = np.zeros(len(rows))
+    out[inside] = comfort_clearance(cspace)[rows[inside], cols[inside]]
+    return out
+
+
+def keeps_clearance(cspace: ConfigurationSpace, comfortable_m: float
+                    ) -> Callable[[Point, Point, float], bool]:
+    """A test of a shortcut a → b against the least clearance the path it replaces had
+    (capped at ``comfortable_m``): free for the body all along, and never closer to what is
+    there than that."""
+    slack = _SAMPLING_SLACK_CELLS * cspace.grid.resolution
+    room = comfort_clearance(cspace)
+    height, width = cspace.grid.shape
+
+    def test(a: Point, b: Point, replaced_min_m: float) -> bool:
+        samples = segment_samples(a, b, cspace.segment_step)
+        rows, cols = cspace.grid.cells(samples)
+        inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+        if not inside.all() or not cspace.free_mask[rows, cols].all():
+            return False
+        wanted = min(comfortable_m, replaced_min_m) - slack
+        return bool(room[rows, cols].min() >= wanted)
+
+    return test
+
+
+def prune_keeping_clearance(path: list[Point], cspace: ConfigurationSpace,
+                            comfortable_m: float) -> list[Point]:
+    """Pull a dense path tight without giving up its clearance: from each kept point, the
+    farthest later point reachable by a shortcut that ``keeps_clearance`` (string pulling),
+    then the paper's rule (drop a waypoint whose neighbours see each other) under the same
+    test. The first and the last points are kept."""
+    points = [np.asarray(p, dtype=np.float64) for p in path]
+    if len(points) <= 2:
+        return points
+    test = keeps_clearance(cspace, comfortable_m)
+    # The path's own least clearance per segment, for the shortcut's test: between two of
+    # its points, the least over the segments between them.
+    segment_min = np.array([
+        clearance_at(cspace, segment_samples(a, b, cspace.segment_step)).min()
+        for a, b in itertools.pairwise(points)])
+
+    def replaced(i: int, j: int) -> float:
+        return float(segment_min[i:j].min())
+
+    kept = [0]
+    i = 0
+    last = len(points) - 1
+    while i < last:
+        j = i + 1
+        # Extend while the shortcut holds (visibility along a grid path is near-monotone:
+        # the first failure ends the pull, which keeps this linear in the path's length).
+        while j < last and test(points[i], points[j + 1], replaced(i, j + 1)):
+            j += 1
+        kept.append(j)
+        i = j
+    # The paper's rule on what is left, under the same test.
+    changed = True
+    while changed and len(kept) > 2:
+        changed = False
+        k = 1
+        while k < len(kept) - 1:
+            a, b = kept[k - 1], kept[k + 1]
+            if test(points[a], points[b], replaced(a, b)):
+                del kept[k]
+                changed = True
+            else:
+                k += 1
+    return [points[k] for k in kept]
+
+
+def turn_sweep_hits(cspace: ConfigurationSpace, at: Point, heading_in: float,
+                    heading_out: float, reach_m: float) -> int:
+    """How many samples of the area the cane sweeps in a turn in place at ``at`` — held
+    ahead, from ``heading_in`` to ``heading_out`` the short way round, out to ``reach_m`` —
+    lie on occupied cells: what the cane will touch turning there."""
+    turn = math.remainder(heading_out - heading_in, 2 * math.pi)
+    steps = max(2, int(abs(math.degrees(turn)) / _SWEEP_STEP_DEG) + 1)
+    angles = heading_in + np.linspace(0.0, turn, steps)
+    radii = np.arange(_SWEEP_FROM_M, reach_m + 1e-9, cspace.grid.resolution)
+    points = np.asarray(at, dtype=np.float64)[None, None, :] + radii[None, :, None] * \
+        np.stack([np.cos(angles), np.sin(angles)], axis=-1)[:, None, :]
+    return int(np.count_nonzero(cspace.grid.state_at(points.reshape(-1, 2))
+                                == CellState.OCCUPIED))
+
+
+def place_turns(waypoints: list[Point], raw: list[Point], cspace: ConfigurationSpace,
+                comfortable_m: float, reach_m: float, slide_m: float) -> list[Point]:
+    """Move each turn (an inner waypoint, where the user turns in place and the held cane
+    sweeps round) along the path it was pruned from, by up to ``slide_m``, to where the
+    sweep touches least, keeping both its segments free and as clear as they were (capped
+    at ``comfortable_m``). The first and the last points stay."""
+    if len(waypoints) <= 2 or slide_m <= 0:
+        return [np.asarray(p, dtype=np.float64) for p in waypoints]
+    test = keeps_clearance(cspace, comfortable_m)
+    dense = np.vstack([segment_samples(np.asarray(a), np.asarray(b), cspace.grid.resolution)
+                       for a, b in itertools.pairwise(raw)])
+    along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
+    placed = [np.asarray(p, dtype=np.float64) for p in waypoints]
+    for k in range(1, len(placed) - 1):
+        before, here, after = placed[k - 1], placed[k], placed[k + 1]
+
+        def heading(a: Point, b: Point) -> float:
+            return math.atan2(float(b[1] - a[1]), float(b[0] - a[0]))
+
+        def segment_min(a: Point, b: Point) -> float:
+            return float(clearance_at(cspace, segment_samples(a, b, cspace.segment_step)).min())
+
+        floor_before, floor_after = segment_min(before, here), segment_min(here, after)
+        best = (turn_sweep_hits(cspace, here, heading(before, here), heading(here, after),
+                                reach_m), 0.0, here)
+        if best[0] == 0:
+            continue
+        nearest = int(np.argmin(np.linalg.norm(dense - here, axis=1)))
+        window = np.flatnonzero(np.abs(along - along[nearest]) <= slide_m)
+        for index in window:
+            candidate = dense[index]
+            shift = float(np.linalg.norm(candidate - here))
+            if np.allclose(candidate, before) or np.allclose(candidate, after):
+                continue
+            hits = turn_sweep_hits(cspace, candidate, heading(before, candidate),
+                                   heading(candidate, after), reach_m)
+            if (hits, shift) >= best[:2]:
+                continue
+            if test(before, candidate, floor_before) and test(candidate, after, floor_after):
+                best = (hits, shift, candidate)
+        placed[k] = np.asarray(best[2], dtype=np.float64)
+    return placed
