@@ -165,7 +165,9 @@ def _walking_time(report: dict[str, Any]) -> float | None:
     if report["navigation_time_s"] is None or SessionState.GUIDING not in first:
         return None
     sequence = first[SessionState.GUIDING] - first[SessionState.START]
-    return _round(report["navigation_time_s"] - sequence)
+    # The cane may touch the seat while the start sequence plays (the scan ended beside it):
+    # the walk then took no time.
+    return _round(max(report["navigation_time_s"] - sequence, 0.0))
 
 
 def _round(value: float | None) -> float | None:

@@ -102,8 +102,9 @@ def test_small_pilot_table_json_csv_and_plots(small_pilot: StudyOutput) -> None:
         assert scenario["body_contacts"] <= scenario["collisions"]
         assert scenario["scan_time_s"] > 0
         if scenario["seat_found"]:
-            # Timed from the end of the start sequence, within the 2.5 min cut-off.
-            assert 0 < scenario["navigation_time_s"] < 150
+            # Timed from the end of the start sequence, within the 2.5 min cut-off (0 when
+            # the cane touched the seat while the sequence played: the scan ended by it).
+            assert 0 <= scenario["navigation_time_s"] < 150
     assert data["summary"].keys() >= SUMMARY_KEYS
     assert data["paper"] == {"seat_found_rate": 1.0, "preferred_rate": pytest.approx(0.8333,
                              abs=1e-4), "mean_navigation_time_s": 45.0,

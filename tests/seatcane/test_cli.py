@@ -211,7 +211,9 @@ def test_nav_plan_cli(tmp_path: Path) -> None:
                                  str(out), "--png", str(png)])
     assert result.exit_code == 0, result.output
     data = json.loads(out.read_text())
-    assert data["found"] and data["length_m"] <= 1.05 * data["shortest_m"]
+    # The default path keeps clear of what it passes and comes straight at the seat's open
+    # side: up to 15 % longer than the shortest on this 2.2 m walk (bench_nav: 4–7 %).
+    assert data["found"] and data["length_m"] <= 1.15 * data["shortest_m"]
     assert data["overview"].startswith("Chair found about")
     assert {"waypoints", "plan_ms"} <= set(data)
     assert cv2.imread(str(png)) is not None
