@@ -108,6 +108,7 @@ class Session:
         self._blocked_since: float | None = None
         self._clear_since: float | None = None
         self._walk_check: tuple[float, Pose2] | None = None   # since when told to walk, where
+        self._closer_tried: set[int] = set()   # seats whose cane-reach walk was replanned
         self._t0: float | None = None
         self._last_select_t = -math.inf
         self._sequence: tuple[Pattern, float] | None = None
@@ -385,6 +386,9 @@ class Session:
         if step.arrived:
             if self._frontier is not None:
                 return self._start_look(t, say)
+            closer = self._closer_approach(t)
+            if closer is not None:
+                return closer
             return self.arrive(t, say)
         if step.replan is not None:
             log.info("replanning at t=%.1f s: %s", t, step.replan.value)
@@ -410,6 +414,22 @@ class Session:
             return self._replan_trip(t, say) if self._frontier is not None \
                 else self._replan(t, say)
         return self._output(t, intensities(code, self.config.haptics), code=code, say=say)
+
+    def _closer_approach(self, t: float) -> SessionOutput | None:
+        """At the end of a walk planned to stop within the cane's reach only (the seat's
+        surroundings were unseen when it was planned), once: a path on to within the arm's
+        reach, if the map now has one (the cane may not reach the seat from there)."""
+        assert self.guidance is not None and self.goal is not None
+        if not self.guidance.cane_approach or self.goal.landmark_id in self._closer_tried:
+            return None
+        self._closer_tried.add(self.goal.landmark_id)
+        landmark = self.slam.landmarks[self.slam.resolve(self.goal.landmark_id)]
+        path = self._path_to(landmark)
+        if path is None or path.plan.cane_approach:
+            return None
+        log.info("the seat's surroundings are seen now: on to within arm's reach")
+        self._follow(landmark, path)
+        return self._output(t, (0.0, 0.0))
 
     def _stuck(self, t: float, code: TurnCode) -> bool:
         """Whether the user, told to walk straight for ``navigation.stuck_s``, has moved less

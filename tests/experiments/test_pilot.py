@@ -196,3 +196,26 @@ def test_trials_are_plain_data() -> None:
     trial = pilot.pilot_trials(_config(), PilotDesign(users=1))[0]
     assert isinstance(trial, Trial)
     assert json.loads(json.dumps(dict(trial.params))) == dict(trial.params)
+
+
+@pytest.mark.parametrize(("seed", "key"), [
+    # The slowest participant at the study's seed 7 (0.81 s, 78°/s): timed out in rooms 1
+    # and 2 with the codes the paper's way, 53–96 contacts each.
+    (7, "u01/room2/silent/r0"),
+    # A walk planned when the seat's surroundings were unseen stopped 1.4 m short, within
+    # the cane's reach of the map's seat only: the session now walks on once they are seen.
+    (0, "u05/room3/silent/r0"),
+])
+def test_pilot_scenarios_that_failed_now_reach_the_seat(seed: int, key: str) -> None:
+    from seatcane.runners.sim_session import run_simulated_session
+    from sim.venues import load_venue
+
+    config = SeatcaneConfig()   # the study's own defaults, full camera, as the study runs
+    trial = next(t for t in pilot.pilot_trials(config, PilotDesign(users=6), seed=seed)
+                 if t.key == key)
+    trial_config = pilot.trial_config(config, trial)
+    report = run_simulated_session(trial_config, venue=load_venue(trial_config.venue)).report
+    assert report["reached"] and report["final_state"] == "arrived"
+    assert report["people_contacts"] == 0
+    # The paper's mean is 45 s; these two now take 10–20 s.
+    assert report["navigation_time_s"] < 45.0
