@@ -69,6 +69,9 @@ class PilotDesign(FrozenModel):
     users: int = Field(6, ge=1)        # the paper's n
     seeds: int = Field(1, ge=1)        # each scenario once, as in the paper
     rooms: tuple[str, ...] = PAPER_ROOMS
+    # The verbal-overview conditions run (the simulated participant does not listen, so one
+    # of them measures the walk at half the cost); the paper ran both.
+    verbal: tuple[bool, ...] = (True, False)
     participants: ParticipantRanges = Field(default_factory=ParticipantRanges)
 
 

@@ -98,7 +98,7 @@ def pilot_trials(config: SeatcaneConfig, design: PilotDesign | None = None, seed
         order = {s: k + 1 for k, s in enumerate(
             scenarios[i] for i in order_rng.permutation(len(scenarios)))}
         for room, verbal in sorted(scenarios, key=order.__getitem__):
-            if room not in rooms:
+            if room not in rooms or verbal not in design.verbal:
                 continue
             for repeat in range(design.seeds):
                 key = f"u{user:02d}/{room}/{'verbal' if verbal else 'silent'}/r{repeat}"

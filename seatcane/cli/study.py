@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -40,6 +41,14 @@ Seeds = Annotated[int | None, typer.Option(
     help="Repeats (layouts, or other noise) per design point (default: the design's).", min=1)]
 Design = Annotated[Path | None, typer.Option(
     "--design", help="A study design (YAML; see seatcane study design).")]
+
+
+class VerbalConditions(StrEnum):
+    """The pilot's verbal-overview conditions to run."""
+
+    BOTH = "both"
+    ON = "on"
+    OFF = "off"
 
 
 def _design(path: Path | None, seed: int | None, study: str,
@@ -127,6 +136,10 @@ def study_pilot(
     seeds: Seeds = None,
     rooms: Annotated[str | None, typer.Option(
         help="Comma-separated rooms of the study (default: room1,room2,room3).")] = None,
+    verbal: Annotated[VerbalConditions | None, typer.Option(
+        help="The verbal-overview conditions run: both (the paper's), on, or off (the "
+             "simulated participant does not listen: one measures the walk at half the "
+             "cost).")] = None,
     seed: Seed = None,
     out: Annotated[Path, typer.Option(help="Folder for the study's files.")]
     = Path("studies/pilot"),
@@ -143,7 +156,11 @@ def study_pilot(
 
     options = _options(workers, scheduler, resume, retry_failed, force)
     chosen = [r.strip() for r in rooms.split(",") if r.strip()] if rooms is not None else None
-    study = _design(design, seed, "pilot", {"users": users, "seeds": seeds, "rooms": chosen})
+    conditions = None if verbal is None else {VerbalConditions.BOTH: (True, False),
+                                              VerbalConditions.ON: (True,),
+                                              VerbalConditions.OFF: (False,)}[verbal]
+    study = _design(design, seed, "pilot", {"users": users, "seeds": seeds, "rooms": chosen,
+                                            "verbal": conditions})
     settings = load_config(config, simulated=True)
     with _progress_bar("pilot trials") as progress:
         output = run_pilot_study(settings, out, study.pilot, seed=study.seed,

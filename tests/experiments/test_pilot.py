@@ -72,6 +72,10 @@ def test_the_design_follows_the_paper_protocol() -> None:
     subset = pilot.pilot_trials(config, PilotDesign(users=1, rooms=("room2",)), seed=5)
     assert subset == [t for t in trials if t.params["user"] == 1
                       and t.params["room"] == "room2"]
+    # One verbal condition (``--verbal off``): the same trials of it, half of them.
+    silent = pilot.pilot_trials(config, PilotDesign(users=3, verbal=(False,)), seed=5)
+    assert silent == [t for t in trials if not t.params["verbal"]]
+    assert len(silent) * 2 == len(trials)
     # Another configuration gives other trials (so a resume cannot mix the two).
     other = pilot.pilot_trials(load_config(), PilotDesign(users=1), seed=5)
     assert other[0].params["config"] != trials[0].params["config"]
