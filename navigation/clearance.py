@@ -116,7 +116,10 @@ def clearance_at(cspace: ConfigurationSpace, points: NDArray[np.floating]) -> ND
     height, width = cspace.grid.shape
     inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
     out = np.zeros(len(rows))
-    out[inside] = comfort_clearance(cspace)[rows[inside], cols[inside]]
+    # Only the cells asked for (this runs per segment and per candidate turn: building the
+    # whole grid's array each call was most of the pruning's time).
+    out[inside] = cspace.occupied_clearance[rows[inside], cols[inside]] \
+        - 0.5 * cspace.grid.resolution
     return out
 
 
