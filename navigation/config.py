@@ -39,8 +39,11 @@ class ExploreConfig(FrozenModel):
     # Less unseen floor than this in view of a frontier is not worth the walk (a chair's
     # shadow is ~0.5 m², a table's ~1.5 m²).
     min_gain_m2: float = Field(3.0, ge=0.0)
-    # With a good seat in view, a walk further only where this much is unseen: much of the
-    # venue (the far half of a café, where the seats along its back wall are), not a corner.
+    # With a good seat in view, a walk further only while this much of the venue is unseen:
+    # inside the hull of what was seen (``frontiers.unseen_interior_m2``; the far side of a
+    # café or a classroom, 10–30 m² after the first scan, where the seats along its back
+    # wall are, not the shadows behind a room's furniture, 2–3 m²), or in view of one
+    # frontier onto open space (the far end of a hall, outside all that was seen).
     unseen_venue_m2: float = Field(8.0, ge=0.0)
     # No frontier farther than this walk (the way back counts against the 2.5 min too), and
     # none nearer than this: unseen space at the user's feet after a full turn is the

@@ -18,6 +18,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
@@ -49,6 +50,24 @@ def frontier_cells(grid: GridMap) -> NDArray[np.bool_]:
     unknown = np.pad(grid.unknown, 1, constant_values=True)
     beside = ndimage.binary_dilation(unknown, structure=_FOUR)[1:-1, 1:-1]
     return grid.free & beside
+
+
+def unseen_interior_m2(grid: GridMap) -> float:
+    """The unseen floor inside what the map has seen of the venue: the unknown area within
+    the convex hull of the occupied cells (the walls and furniture seen so far).
+
+    After a scan in place, a room the camera's 5 m cover holds only the shadows behind its
+    furniture (the paper's rooms: 2–3 m²); a café or a classroom whose far side lay beyond
+    the camera's range holds that side too (10–30 m²). A frontier's own gain cannot tell
+    these apart: from a place a few metres on, the tables and chairs in between stop most of
+    its rays."""
+    rows, cols = np.nonzero(grid.occupied)
+    if rows.size < 3:
+        return 0.0
+    hull = cv2.convexHull(np.stack([cols, rows], axis=1).astype(np.int32))
+    inside = np.zeros(grid.shape, dtype=np.uint8)
+    cv2.fillPoly(inside, [hull], 1)
+    return float(np.count_nonzero(grid.unknown & inside.astype(bool))) * grid.resolution ** 2
 
 
 def geodesic_distances(free: NDArray[np.bool_], start: tuple[int, int], resolution: float

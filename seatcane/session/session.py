@@ -21,7 +21,7 @@ import numpy as np
 from haptics.codes import CodeSelector, TurnCode, anticipating_thresholds, intensities
 from haptics.patterns import START_SEQUENCE, STOP_SEQUENCE, Pattern
 from navigation.cspace import ConfigurationSpace
-from navigation.frontiers import Frontier, frontiers
+from navigation.frontiers import Frontier, frontiers, unseen_interior_m2
 from navigation.guidance import Guidance
 from navigation.turning import TurnAnticipator
 from seatcane.config import SeatcaneConfig
@@ -276,9 +276,12 @@ class Session:
                 return self._scan_on(t, say)
             explore = self.config.navigation.explore
             poor = wants_to_look_further(selection, elapsed, seen, self.config.social)
-            # No good seat in view: any frontier worth a look. A good one: only where much
-            # of the venue is unseen (a café's far side, where a sighted person looks too).
-            trip = self._next_trip(grid, user, t, explore.min_gain_m2 if poor
+            # No good seat in view: any frontier worth a look. A good one: only while much
+            # of the venue is unseen (a café's far side, where a sighted person looks too):
+            # inside the walls and furniture seen, or past a frontier onto open space (the
+            # far end of a hall lies outside all that was seen, beyond the camera's range).
+            much_unseen = unseen_interior_m2(grid) >= explore.unseen_venue_m2
+            trip = self._next_trip(grid, user, t, explore.min_gain_m2 if poor or much_unseen
                                    else explore.unseen_venue_m2)
             if trip is not None:
                 self.log.selection = selection

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 from navigation.config import ExploreConfig
-from navigation.frontiers import frontier_cells, frontiers, geodesic_distances, view_gain
+from navigation.frontiers import (
+    frontier_cells,
+    frontiers,
+    geodesic_distances,
+    unseen_interior_m2,
+    view_gain,
+)
 from seatcane_common.grid import CellState, GridMap
 
 RES = 0.05
@@ -131,3 +137,33 @@ def test_unreachable_or_far_frontiers_are_left_out() -> None:
     assert frontiers(grid, (2.0, 4.0), BODY, ExploreConfig(min_gain_m2=60.0)) == []
     # A user nowhere near free space has nowhere to walk from.
     assert frontiers(grid, (0.2, 0.2), BODY) == []
+
+
+def test_unseen_interior_counts_the_far_side_not_what_lies_behind_the_walls() -> None:
+    # A 10 × 8 m café seen to 5 m from its front wall: the walls seen are the front and the
+    # first 5 m of the sides, the tables in the middle; its far 3 m is unknown.
+    states = _grid(12, 10)
+    _box(states, 1.0, 1.0, 11.0, 1.1, CellState.OCCUPIED)        # front wall
+    _box(states, 1.0, 1.0, 1.1, 6.0, CellState.OCCUPIED)         # side walls, seen to 5 m
+    _box(states, 10.9, 1.0, 11.0, 6.0, CellState.OCCUPIED)
+    _box(states, 1.1, 1.1, 10.9, 6.0, CellState.FREE)
+    _box(states, 4.0, 3.0, 4.8, 3.8, CellState.OCCUPIED)         # tables
+    _box(states, 7.0, 3.0, 7.8, 3.8, CellState.OCCUPIED)
+    _box(states, 4.0, 3.8, 4.8, 4.6, CellState.UNKNOWN)          # a shadow behind each
+    _box(states, 7.0, 3.8, 7.8, 4.6, CellState.UNKNOWN)
+    _box(states, 6.0, 8.9, 8.0, 9.0, CellState.OCCUPIED)         # a stretch of the back wall
+    grid = GridMap(states, RES, (0.0, 0.0))
+    # The unknown inside the hull of what was seen: the far band between the sides' ends and
+    # the back wall's stretch (a trapezoid, (9.8 + 2) / 2 × 2.9 m less the wall cells), and
+    # both shadows (0.64 m² each); nothing outside the walls. Cell rounding: ±0.3 m².
+    far_band = (9.8 + 2.0) / 2 * 2.9
+    assert unseen_interior_m2(grid) == pytest.approx(far_band + 2 * 0.64, abs=0.6)
+    # The whole room seen: only the shadows remain.
+    _box(states, 1.0, 6.0, 1.1, 9.0, CellState.OCCUPIED)
+    _box(states, 10.9, 6.0, 11.0, 9.0, CellState.OCCUPIED)
+    _box(states, 1.0, 8.9, 11.0, 9.0, CellState.OCCUPIED)
+    _box(states, 1.1, 6.0, 10.9, 8.9, CellState.FREE)
+    assert unseen_interior_m2(GridMap(states, RES, (0.0, 0.0))) == pytest.approx(
+        2 * 0.64, abs=0.1)
+    # Nothing seen: nothing to count.
+    assert unseen_interior_m2(GridMap(_grid(4, 4), RES, (0.0, 0.0))) == 0.0
