@@ -167,6 +167,14 @@ class ProjectionConfig(FrozenModel):
     # (tests/semantics/test_projection_accuracy.py measures it).
     centre_sigma_share: float = Field(0.6, ge=0)
     height_sigma_share: float = Field(0.25, ge=0)
+    # Where the floor is known and the camera is at least ``min_top_view_m`` above a
+    # table's top, its width and its middle across the line of sight come from the top (the
+    # points within ``top_band_m`` of its highest, ``min_top_points`` at least), not from
+    # its legs and near edge (``projection._table_top``).
+    table_top: bool = True
+    min_top_view_m: float = Field(0.05, ge=0)
+    top_band_m: float = Field(0.05, gt=0)
+    min_top_points: int = Field(8, ge=1)
     border_margin_px: int = Field(2, ge=0)     # a mask this near the border is cut by it
     # A mask cut only by the top border is kept: the camera on the cane looks down (25°),
     # so beyond about 2 m everything above ~0.7 m is out of view — every person, standing or

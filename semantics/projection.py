@@ -264,12 +264,27 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     kept = int(np.count_nonzero(members))
     if kept < config.min_depth_pixels:
         return DropReason.TOO_FEW_DEPTH
+    table_top: NDArray[np.float32] | None = None
+    if floor is not None and heights is not None and role is ClassRole.SUCCESS \
+            and config.table_top:
+        # A table's top, from every point of the mask not in front of its surface: seen at
+        # a grazing angle, its far rows lie a pixel row apart by more than a depth bin, and
+        # the surface's run of depths ends before them.
+        beyond = z >= float(z[members].min()) - bin_width
+        table_top = _table_top(points[:, beyond], heights[beyond], floor, config)
     if kept < z.size:
         points, z = points[:, members], z[members]
     surface = np.add.reduce(points, axis=1) / z.size
     sx, sy, sz = (float(value) for value in surface)
     norm = math.sqrt(sx * sx + sy * sy + sz * sz)
     ray = (sx / norm, sy / norm, sz / norm)
+    top_across = None
+    if table_top is not None and floor is not None:
+        across_axis = np.cross(np.asarray(floor.normal), ray)
+        across_axis /= np.linalg.norm(across_axis)
+        ordered_top = np.sort(across_axis @ table_top)
+        trim = min(_TOP_EXTENT_TRIM, (ordered_top.size - 1) // 2)
+        top_across = (across_axis, float(ordered_top[trim]), float(ordered_top[-1 - trim]))
     points[2] = ray[0] * points[0] + ray[1] * points[1] + ray[2] * points[2]
     # The footprint from the spread across the line of sight (x, in the image's horizontal),
     # the height from the spread in y, the depth from the spread along the ray.
@@ -284,8 +299,18 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     # seen flat-on, as deep as it is wide.
     near, far = float(ordered[2, k_low]), float(ordered[2, k_high])
     half_depth = max(radius, 0.5 * (far - near))
+    if top_across is not None:
+        # A table is as wide as its top across the line of sight, and at least as deep.
+        radius = max(radius, 0.5 * (top_across[2] - top_across[1]))
+        half_depth = max(half_depth, radius)
     shift = near + centre_offset * half_depth - norm
     centre = np.array([sx + shift * ray[0], sy + shift * ray[1], sz + shift * ray[2]])
+    if top_across is not None:
+        # … and centred on it across the line of sight: the legs and the top's edge that
+        # face the camera, most of its pixels, show the part the chairs round it leave in
+        # view, not where its middle is.
+        across_axis, low, high = top_across
+        centre = centre + (0.5 * (low + high) - float(across_axis @ centre)) * across_axis
     if floor is not None and role is ClassRole.SEAT \
             and floor.height(centre) > config.max_seat_height_m:
         return DropReason.TOO_HIGH
@@ -339,6 +364,23 @@ _RING_KERNEL = np.ones((5, 5), dtype=np.uint8)
 _LATTICE_RING_KERNEL = np.ones((3, 3), dtype=np.uint8)
 # The spread of the points is taken between these percentiles (robust to stray pixels).
 _LOW_SHARE, _HIGH_SHARE = 0.05, 0.95
+# A table top's extent: between its points this many from either end (a stray pixel or
+# two does not stretch it; its far rows are few, and a share of the points would drop them).
+_TOP_EXTENT_TRIM = 2
+
+
+def _table_top(points: NDArray[np.float32], heights: NDArray[np.floating],
+               floor: FloorPlane, config: ProjectionConfig) -> NDArray[np.float32] | None:
+    """A table's top: the points within ``top_band_m`` of its highest (the 95th height
+    percentile), or None when the camera is not at least ``min_top_view_m`` above it or
+    fewer than ``min_top_points`` lie on it."""
+    top = float(np.percentile(heights, 95))
+    if floor.height_m - top < config.min_top_view_m:
+        return None
+    band = heights >= top - config.top_band_m
+    if int(np.count_nonzero(band)) < config.min_top_points:
+        return None
+    return points[:, band]
 
 
 def _window(detection: Detection, top: int, left: int, bottom: int, right: int

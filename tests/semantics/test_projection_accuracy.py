@@ -5,13 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from seatcane_common.planes import FloorPlane
 from semantics.backends import SimulatedBackend
+from semantics.config import ProjectionConfig
 from semantics.projection import ProjectionStats, project_all
 from sim.camera import SimCamera
 from sim.detector import SimulatedDetector
 from sim.kinematics import ScanMotion
 from sim.scene import VenueScene
 from sim.venues import load_venue
+from sim.venues.loader import venue_from_dict
 
 
 def test_position_error_and_nees_on_the_simulated_rooms() -> None:
@@ -48,3 +51,48 @@ def test_position_error_and_nees_on_the_simulated_rooms() -> None:
     # heavy-tailed samples (occluded views weigh in the tail).
     assert 1.5 <= float(np.mean(nees)) <= 4.5
     assert stats.dropped  # truncated, small and far detections were dropped, and counted
+
+
+def _table_errors(venue_data: dict, seeds: range, config: ProjectionConfig) -> list[float]:
+    """Floor-plane errors of the tables' observations over full scans from the start."""
+    venue = venue_from_dict(venue_data)
+    scene = VenueScene(venue)
+    errors = []
+    for seed in seeds:
+        rng = np.random.default_rng(seed)
+        camera = SimCamera(scene, rng=rng)
+        detector = SimulatedBackend(SimulatedDetector(venue,
+                                                      rng=np.random.default_rng(seed + 10)))
+        scan = ScanMotion(venue.start.sample(rng))
+        for t in np.arange(0.0, scan.duration, 0.5):
+            pose = scan.camera_pose(float(t))
+            image = camera.render(pose, float(t))
+            for obs in project_all(detector.detect(image), image.depth, image.intrinsics,
+                                   float(t), config=config,
+                                   floor=FloorPlane.from_pose(pose, 0.0)):
+                if obs.true_object_id is None or obs.cls != "dining table":
+                    continue
+                obj = venue.object(obs.true_object_id)
+                world = pose[:3, :3] @ obs.position + pose[:3, 3]
+                errors.append(float(np.hypot(world[0] - obj.x, world[1] - obj.y)))
+    return errors
+
+
+def test_a_table_is_placed_by_its_top_not_by_the_legs_in_view() -> None:
+    """Desks seen from the back of a classroom, past the chairs in front of them, and café
+    tables ringed by chairs: most of a table's pixels are the legs and the top's edge that
+    face the camera, wherever the chairs leave them in view; the top spans the table."""
+    from sim.venues.families import classroom
+    from sim.venues.generate import cafe
+
+    on, off = ProjectionConfig(), ProjectionConfig(table_top=False)
+    # Measured (two scans each): the classroom's desks 0.21 m median (0.48 m without the
+    # top), the two cafés' tables 0.12 m (0.15 m); the limits leave a few centimetres for
+    # the detector's noise.
+    for venues, limit, share in (([classroom(size=2, seed=0)], 0.25, 0.6),
+                                 ([cafe(size=4, seed=0), cafe(size=4, seed=1)], 0.14, 0.9)):
+        with_top = [e for v in venues for e in _table_errors(v, range(2), on)]
+        without = [e for v in venues for e in _table_errors(v, range(2), off)]
+        assert len(with_top) >= 20
+        assert float(np.median(with_top)) <= limit
+        assert float(np.median(with_top)) <= share * float(np.median(without))
