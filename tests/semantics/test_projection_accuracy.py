@@ -3,18 +3,40 @@ covariance consistency (NEES)."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 from seatcane_common.planes import FloorPlane
 from semantics.backends import SimulatedBackend
 from semantics.config import ProjectionConfig
-from semantics.projection import ProjectionStats, project_all
+from semantics.projection import Observation, ProjectionStats, project_all
 from sim.camera import SimCamera
 from sim.detector import SimulatedDetector
 from sim.kinematics import ScanMotion
 from sim.scene import VenueScene
-from sim.venues import load_venue
+from sim.venues import Venue, load_venue
+from sim.venues.generate import VenueData
 from sim.venues.loader import venue_from_dict
+
+
+def _scan_observations(venue: Venue, seed: int, config: ProjectionConfig | None = None,
+                       with_floor: bool = False, stats: ProjectionStats | None = None
+                       ) -> Iterator[tuple[Observation, np.ndarray]]:
+    """Every observation of a true object over a full scan from the venue's start (seeded),
+    with the camera's pose."""
+    rng = np.random.default_rng(seed)
+    camera = SimCamera(VenueScene(venue), rng=rng)
+    detector = SimulatedBackend(SimulatedDetector(venue, rng=np.random.default_rng(seed + 10)))
+    scan = ScanMotion(venue.start.sample(rng))
+    for t in np.arange(0.0, scan.duration, 0.5):
+        pose = scan.camera_pose(float(t))
+        image = camera.render(pose, float(t))
+        floor = FloorPlane.from_pose(pose, 0.0) if with_floor else None
+        for obs in project_all(detector.detect(image), image.depth, image.intrinsics,
+                               float(t), config=config, stats=stats, floor=floor):
+            if obs.true_object_id is not None:
+                yield obs, pose
 
 
 def test_position_error_and_nees_on_the_simulated_rooms() -> None:
@@ -22,28 +44,16 @@ def test_position_error_and_nees_on_the_simulated_rooms() -> None:
     stats = ProjectionStats()
     for name in ("room1", "room2", "room3"):
         venue = load_venue(name)
-        scene = VenueScene(venue)
         for seed in range(4):
-            rng = np.random.default_rng(seed)
-            camera = SimCamera(scene, rng=rng)
-            detector = SimulatedBackend(SimulatedDetector(venue,
-                                                          rng=np.random.default_rng(seed + 10)))
-            scan = ScanMotion(venue.start.sample(rng))
-            for t in np.arange(0.0, scan.duration, 0.5):
-                pose = scan.camera_pose(float(t))
-                image = camera.render(pose, float(t))
-                for obs in project_all(detector.detect(image), image.depth, image.intrinsics,
-                                       float(t), stats=stats):
-                    if obs.true_object_id is None:
-                        continue
-                    obj = venue.object(obs.true_object_id)
-                    world = pose[:3, :3] @ obs.position + pose[:3, 3]
-                    truth = np.array([obj.x, obj.y, obj.base_z + obj.size[2] / 2])
-                    covariance = pose[:3, :3] @ obs.covariance @ pose[:3, :3].T
-                    error = world - truth
-                    nees.append(float(error @ np.linalg.solve(covariance, error)))
-                    if np.linalg.norm(obs.position) <= 3.0:
-                        errors.append(float(np.hypot(error[0], error[1])))
+            for obs, pose in _scan_observations(venue, seed, stats=stats):
+                obj = venue.object(str(obs.true_object_id))
+                world = pose[:3, :3] @ obs.position + pose[:3, 3]
+                truth = np.array([obj.x, obj.y, obj.base_z + obj.size[2] / 2])
+                covariance = pose[:3, :3] @ obs.covariance @ pose[:3, :3].T
+                error = world - truth
+                nees.append(float(error @ np.linalg.solve(covariance, error)))
+                if np.linalg.norm(obs.position) <= 3.0:
+                    errors.append(float(np.hypot(error[0], error[1])))
     assert len(nees) > 100 and len(errors) > 30
     # The acceptance: median ≤ 5 cm within 3 m with the default detector noise.
     assert float(np.median(errors)) <= 0.05
@@ -53,26 +63,15 @@ def test_position_error_and_nees_on_the_simulated_rooms() -> None:
     assert stats.dropped  # truncated, small and far detections were dropped, and counted
 
 
-def _table_errors(venue_data: dict, seeds: range, config: ProjectionConfig) -> list[float]:
+def _table_errors(venue_data: VenueData, seeds: range, config: ProjectionConfig
+                  ) -> list[float]:
     """Floor-plane errors of the tables' observations over full scans from the start."""
     venue = venue_from_dict(venue_data)
-    scene = VenueScene(venue)
     errors = []
     for seed in seeds:
-        rng = np.random.default_rng(seed)
-        camera = SimCamera(scene, rng=rng)
-        detector = SimulatedBackend(SimulatedDetector(venue,
-                                                      rng=np.random.default_rng(seed + 10)))
-        scan = ScanMotion(venue.start.sample(rng))
-        for t in np.arange(0.0, scan.duration, 0.5):
-            pose = scan.camera_pose(float(t))
-            image = camera.render(pose, float(t))
-            for obs in project_all(detector.detect(image), image.depth, image.intrinsics,
-                                   float(t), config=config,
-                                   floor=FloorPlane.from_pose(pose, 0.0)):
-                if obs.true_object_id is None or obs.cls != "dining table":
-                    continue
-                obj = venue.object(obs.true_object_id)
+        for obs, pose in _scan_observations(venue, seed, config, with_floor=True):
+            if obs.cls == "dining table":
+                obj = venue.object(str(obs.true_object_id))
                 world = pose[:3, :3] @ obs.position + pose[:3, 3]
                 errors.append(float(np.hypot(world[0] - obj.x, world[1] - obj.y)))
     return errors
