@@ -52,11 +52,15 @@ def clearance_factor(clearance_m: NDArray[np.floating], body_m: float, comfortab
     return 1.0 + weight * shortfall**2
 
 
-def comfort_clearance(cspace: ConfigurationSpace) -> NDArray[np.float64]:
-    """Per cell, the room beside what is there (m, to the nearest occupied cell's edge):
-    the cane touches objects, not unseen space (unseen space is already out of bounds for
-    the body when the space is not optimistic)."""
-    return cspace.occupied_clearance - 0.5 * cspace.grid.resolution
+def comfort_clearance(cspace: ConfigurationSpace,
+                      cells: tuple[NDArray[np.intp], NDArray[np.intp]] | None = None
+                      ) -> NDArray[np.float64]:
+    """Per cell (every cell, or the ``cells`` given as rows and columns), the room beside
+    what is there (m, to the nearest occupied cell's edge): the cane touches objects, not
+    unseen space (unseen space is already out of bounds for the body when the space is not
+    optimistic)."""
+    centres = cspace.occupied_clearance if cells is None else cspace.occupied_clearance[cells]
+    return np.asarray(centres - 0.5 * cspace.grid.resolution, dtype=np.float64)
 
 
 def grid_path(cspace: ConfigurationSpace, start: Point, goal: Point, comfortable_m: float,
@@ -118,8 +122,7 @@ def clearance_at(cspace: ConfigurationSpace, points: NDArray[np.floating]) -> ND
     out = np.zeros(len(rows))
     # Only the cells asked for (this runs per segment and per candidate turn: building the
     # whole grid's array each call was most of the pruning's time).
-    out[inside] = cspace.occupied_clearance[rows[inside], cols[inside]] \
-        - 0.5 * cspace.grid.resolution
+    out[inside] = comfort_clearance(cspace, (rows[inside], cols[inside]))
     return out
 
 

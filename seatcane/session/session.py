@@ -280,8 +280,8 @@ class Session:
             # of the venue is unseen (a café's far side, where a sighted person looks too):
             # inside the walls and furniture seen, or past a frontier onto open space (the
             # far end of a hall lies outside all that was seen, beyond the camera's range).
-            much_unseen = unseen_interior_m2(grid) >= explore.unseen_venue_m2
-            trip = self._next_trip(grid, user, t, explore.min_gain_m2 if poor or much_unseen
+            trip = self._next_trip(grid, user, t, explore.min_gain_m2 if poor or
+                                   unseen_interior_m2(grid) >= explore.unseen_venue_m2
                                    else explore.unseen_venue_m2)
             if trip is not None:
                 self.log.selection = selection
