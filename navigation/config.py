@@ -71,9 +71,10 @@ class TurningConfig(FrozenModel):
 
     # Off: the code follows the bearing error as it is (the paper's).
     enabled: bool = True
-    # Before any response is seen: a typical reaction (PERF.md 6d: 0.2–1 s) plus half the
-    # heading's averaging window (``session.heading_window_s`` 1.2 s), and a hard code's
-    # full-speed turn and a soft one's half.
+    # Before any response is seen: a slow reaction (PERF.md 6d: 0.2–1 s; the heading turning
+    # in place is averaged over 0.15 s only, ``session.standing_heading_window_s``), on the
+    # slow side because a turn stopped early only pauses while one stopped late swings the
+    # cane past the mark; and a hard code's full-speed turn and a soft one's half.
     prior_delay_s: float = Field(0.9, ge=0.0, le=3.0)
     prior_hard_rate_deg_s: float = Field(60.0, gt=0.0)
     prior_soft_rate_deg_s: float = Field(30.0, gt=0.0)
@@ -151,8 +152,9 @@ class NavConfig(FrozenModel):
     # user stops there and the cane, swept, finds the seat (the cane's reach, hand to tip,
     # ``CaneGeometry.tip_reach_m``). None: such a seat has no path.
     cane_reach_m: float | None = Field(1.1, gt=0.0)
-    # The clearance a cane user walks comfortably with: the cane's sweep half-width (±22° at
-    # 1.1 m ahead: 0.41 m, anchors/CANE.md) and 0.1 m to spare, from the user's centre line.
+    # The clearance a cane user walks comfortably with, from the user's centre line: the
+    # cane's sweep half-width (0.25–0.33 m, anchors/CANE.md; the simulated ±15° at 1.1 m
+    # ahead: 0.29 m) and about 0.2 m for the veer between two codes.
     # A path that must pass closer is announced ("… with a narrow passage").
     comfortable_clearance_m: float = Field(0.5, gt=0.0)
     # The last stretch comes straight at the seat's front: when the path would come in

@@ -36,6 +36,7 @@ class TurnAnticipator:
         self._sent: deque[tuple[float, int, int]] = deque()     # (t, side, level)
         # A start or a stop whose response is not yet seen: (when, side, level, from level).
         self._change: tuple[float, int, int, int] | None = None
+        self._responding_since: float | None = None   # the response to it first seen
         self._last_yaw: float | None = None
         self._positions: deque[tuple[float, float, float]] = deque()   # (t, x, y)
         self.walking_speed_m_s = cfg.prior_walking_speed_m_s
@@ -134,8 +135,25 @@ class TurnAnticipator:
         if self._sent:
             previous = self._sent[-1]
             # A start from standing or a stop from turning: its response times the delay.
+            # Only one that can be seen: a start while the heading is not already turning
+            # that way, a stop while it is still turning at speed (a turn code shorter than
+            # the delay ends before the turn it asked for begins; its "stop" would be timed
+            # at once, as no delay at all), and only from standing or turning in place.
             if (previous[2] == 0) != (level == 0):
-                self._change = (t, side if level else previous[1], level, previous[2])
+                rate = self.yaw_rate()
+                speed = self.speed_now()
+                if speed is not None and speed >= self.config.walking_m_s:
+                    # Walking, the heading is the camera's averaged over the cane's sweep:
+                    # too rough to time a response by (``stop_delays`` time those).
+                    visible = False
+                elif level:
+                    visible = rate is None or rate * side < 0.5 * self.rates[level]
+                else:
+                    visible = rate is not None and \
+                        rate * previous[1] >= 0.5 * self.rates[previous[2]]
+                if visible:   # (one that is not leaves the start before it still to see)
+                    self._change = (t, side if level else previous[1], level, previous[2])
+                    self._responding_since = None
             speed = self.speed_now()
             if previous[2] == 0 and level and speed is not None \
                     and speed >= self.config.walking_m_s:
@@ -167,11 +185,18 @@ class TurnAnticipator:
             responded = rate * side >= 0.5 * self.rates[level]
         else:
             responded = abs(rate) <= 0.5 * self.rates[from_level]
-        if responded:
-            # The rate is a difference over a window: it crosses half way half a window
-            # after the heading itself does.
-            self.delays.append(max(elapsed - 0.5 * self.config.rate_window_s, 0.0))
+        if not responded:
+            self._responding_since = None
+        elif self._responding_since is None:
+            self._responding_since = t
+        elif t - self._responding_since >= self.config.rate_window_s:
+            # Held over a whole rate window (the next, independent, one), not one window's
+            # worth of a walker's veer. The rate is a difference over a window: it crosses
+            # half way half a window after the heading itself does.
+            self.delays.append(max(self._responding_since - t_change
+                                   - 0.5 * self.config.rate_window_s, 0.0))
             self._change = None
+            self._responding_since = None
 
     def _learn_rate(self, t: float, rate: float) -> None:
         """While the code acted on has been one turn for the whole rate window, its rate is

@@ -69,7 +69,16 @@ class SessionConfig(FrozenModel):
     goal_taken_radius_m: float = Field(0.45, gt=0)
     navigation_timeout_s: float = Field(150.0, gt=0)  # the paper's 2.5 min cut-off
     start_snap_m: float = Field(0.6, gt=0)            # plan from the nearest free spot
-    heading_window_s: float = Field(1.2, gt=0)        # over one sweep of the cane
+    # The body's heading is the camera's averaged over one sweep of the cane while the user
+    # walks (the camera swings with the sweep); standing or turning in place, the cane is
+    # held ahead and the camera's heading is the body's: averaged over this short window
+    # only, or a turn would be seen half a sweep window late (at 80°/s and 1.2 s: 48°).
+    # Walking: the body (behind the grip, at the camera's latest heading) has moved faster
+    # than walking_m_s over walking_window_s.
+    heading_window_s: float = Field(1.2, gt=0)
+    standing_heading_window_s: float = Field(0.15, ge=0)
+    walking_window_s: float = Field(0.4, gt=0)
+    walking_m_s: float = Field(0.15, gt=0)
     plan_retry_budget_s: float = Field(1.0, gt=0)     # when the first budget found no path
     # A recorded or simulated session plans by iterations, not time, unless told how many
     # (``navigation.max_iterations``): its replay, or its saved configuration, plans the same.

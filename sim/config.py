@@ -58,8 +58,11 @@ class CameraConfig(_Model):
 class CaneMotionConfig(_Model):
     """How the cane moves in the hand (its mount: ``seatcane_common.cane.CaneGeometry``)."""
 
-    # The cane sweeps side to side while walking (two-point touch, about one arc per step).
-    sweep_amplitude_deg: float = Field(22.0, ge=0, le=60)
+    # The cane sweeps side to side while walking (two-point touch, about one arc per step),
+    # the tip 0.25–0.33 m to each side of the body's centre line as O&M instruction teaches
+    # it (anchors/CANE.md: an inch or two beyond the shoulders): ±15° at 1.1 m is 0.29 m.
+    # (The first wave's ±22°, 0.41 m, swept a body's width wider than taught.)
+    sweep_amplitude_deg: float = Field(15.0, ge=0, le=60)
     sweep_frequency_hz: float = Field(0.9, ge=0)
     # While turning in place the hand still wobbles a little.
     scan_wobble_deg: float = Field(3.0, ge=0)

@@ -83,6 +83,12 @@ class SimulatedUser:
         self._walk_time = 0.0
         self._last_contact_t: dict[str, float] = {}
         self._build_obstacles()
+        # The cane already resting against something where the scan left the user (a wall
+        # a metre ahead) is felt before the walk begins: a touch is a contact that starts
+        # during the walk, so one in place from the start counts only once it has let go and
+        # touched again.
+        for object_id in self._cane_touching(CaneState()):  # held ahead, as standing
+            self._last_contact_t[object_id] = t0
 
     # --- obstacles ------------------------------------------------------------------------
 
@@ -206,16 +212,21 @@ class SimulatedUser:
             return self._obstacle_ids[int(np.flatnonzero(near)[0])]
         return None
 
-    def _cane_contacts(self, t: float) -> None:
+    def _cane_touching(self, cane_state: CaneState) -> list[str]:
+        """What the cane, held so, touches: walls and obstacles, by id."""
         hand = self.mount.hand_position(self.state.pose)
-        tip = self.mount.cane_tip(self.state.pose, self.state.cane)
+        tip = self.mount.cane_tip(self.state.pose, cane_state)
         cane = LineString([(hand[0], hand[1]), tip])
-        if shapely.intersects(self._walls, cane):
-            self._touch(t, WALL_ID, "cane", tip)
-        if len(self._obstacles) == 0:
-            return
-        for index in np.flatnonzero(shapely.intersects(self._obstacles, cane)):
-            self._touch(t, self._obstacle_ids[int(index)], "cane", tip)
+        touching = [WALL_ID] if shapely.intersects(self._walls, cane) else []
+        if len(self._obstacles):
+            touching += [self._obstacle_ids[int(index)]
+                         for index in np.flatnonzero(shapely.intersects(self._obstacles, cane))]
+        return touching
+
+    def _cane_contacts(self, t: float) -> None:
+        tip = self.mount.cane_tip(self.state.pose, self.state.cane)
+        for object_id in self._cane_touching(self.state.cane):
+            self._touch(t, object_id, "cane", tip)
 
     def _touch(self, t: float, object_id: str, part: str, position: tuple[float, float]) -> None:
         if object_id == self.goal_id:

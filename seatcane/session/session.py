@@ -25,6 +25,7 @@ from navigation.frontiers import Frontier, frontiers, unseen_interior_m2
 from navigation.guidance import Guidance
 from navigation.turning import TurnAnticipator
 from seatcane.config import SeatcaneConfig
+from seatcane.session.heading import body_yaw, walking_since
 from seatcane.session.messages import Message
 from seatcane.session.monitors import TrackingMonitor, goal_taken
 from seatcane.session.perception import Perception
@@ -108,6 +109,7 @@ class Session:
         self._blocked_since: float | None = None
         self._clear_since: float | None = None
         self._walk_check: tuple[float, Pose2] | None = None   # since when told to walk, where
+        self._walking_since: float | None = None   # the body walking (not standing) since
         self._closer_tried: set[int] = set()   # seats whose cane-reach walk was replanned
         self._t0: float | None = None
         self._last_select_t = -math.inf
@@ -153,6 +155,7 @@ class Session:
             return self._output(frame.t, (0.0, 0.0), say=say)
         self.perception.step(frame, index, fuse_grid=self.state in _SCANNING)
         self._frame = frame
+        self.note_walking(frame.t)
         if self.state in _WALKING:
             body = self.user_pose()
             self.turns.observe(frame.t, body[2], body[:2])
@@ -172,22 +175,18 @@ class Session:
         return self.perception.pose()
 
     def user_pose(self) -> Pose2:
-        """The user's body: the camera's heading averaged over the cane's sweep (the camera
-        swings ±20° about once a second while walking), the body behind the grip."""
+        """The user's body: behind the grip, facing the camera's heading averaged over the
+        cane's sweep while walking, the camera's own while standing or turning in place
+        (``session.heading``)."""
         camera = self.pose()
-        poses = self.log.poses
-        if poses:
-            since = poses[-1][0] - self.config.session.heading_window_s
-            window = []
-            for t, pose in reversed(poses):
-                if t < since:
-                    break
-                window.append(pose[2])
-            yaws = np.array(window[::-1])   # in time order, as they were logged
-            yaw = math.atan2(float(np.sin(yaws).mean()), float(np.cos(yaws).mean()))
-        else:
-            yaw = camera[2]
+        yaw = body_yaw(self.log.poses, self._walking_since, self.config.session) \
+            if self.log.poses else camera[2]
         return (*body_position(camera[:2], yaw, self.config.cane), yaw)
+
+    def note_walking(self, t: float) -> None:
+        """Once per pose logged: whether, and since when, the body walks."""
+        self._walking_since = walking_since(self.log.poses, self._walking_since, t,
+                                            self.config)
 
     def grid(self) -> GridMap:
         """The occupancy grid, with the ground the user has stood on marked free."""

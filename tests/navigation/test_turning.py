@@ -104,3 +104,28 @@ def test_the_turn_to_come_counts_only_the_codes_sent_in_the_last_delay() -> None
     off = TurnAnticipator(TurningConfig(enabled=False))
     off.sent(0.0, TurnCode.HARD_RIGHT.side, TurnCode.HARD_RIGHT.level)
     assert off.anticipated_error(0.5, 0.3) == 0.3
+
+
+def test_a_turn_code_shorter_than_the_delay_teaches_no_delay() -> None:
+    """A turn asked for and called off before the user began it: its "stop" shows no turning
+    at once, which is no response at all, not a response after no delay. Only the start,
+    seen a delay later, is learnt."""
+    user_delay_s, rate = 0.8, math.radians(60.0)
+    turns = TurnAnticipator(TurningConfig())
+    turns.reset(0.0)
+    t, yaw = 0.0, 0.0
+    sent: list[tuple[float, int]] = [(-math.inf, 0)]
+
+    def acted(at: float) -> int:
+        return [level for when, level in sent if when <= at - user_delay_s][-1]
+
+    for k in range(int(4.0 / FRAME_S)):
+        t = (k + 1) * FRAME_S
+        yaw += rate * FRAME_S * (acted(t) > 0)
+        turns.observe(t, yaw)
+        level = 2 if 1.0 <= t < 1.3 else 0   # a 0.3 s hard left, shorter than the delay
+        if level != sent[-1][1]:
+            sent.append((t, level))
+        turns.sent(t, 1 if level else 0, level)
+    assert len(turns.delays) == 1
+    assert abs(turns.delays[0] - user_delay_s) < 0.15   # a frame and half a rate window

@@ -150,3 +150,23 @@ def test_user_follows_each_of_the_papers_five_codes() -> None:
         assert math.degrees(user.pose[2]) == pytest.approx(degrees_per_s, abs=1.5), code
         walked = math.dist(user.pose[:2], (3.0, 3.0))
         assert (walked > 0.5) == (code is TurnCode.STRAIGHT), code  # turns are in place
+
+
+def test_a_cane_resting_on_a_wall_when_the_walk_begins_is_no_touch_until_it_touches_again(
+        ) -> None:
+    """Where the scan left the user facing a wall a metre off, the cane held ahead already
+    rests on it: felt before the walk, not a touch of the walk. Turned away and back (the
+    contact let go for longer than the debounce), it is one."""
+    config = UserConfig(heading_noise_deg_per_sqrt_s=0.0, reaction_delay_s=0.0,
+                        turn_rate_deg_s=90.0)
+    user = SimulatedUser(_room(), (5.0, 3.0, 0.0), config)   # the wall at x = 6, 1 m ahead
+    user.start_guidance()
+    user.feel(0.0, 0.0, 0.0)
+    user.advance(0.01)
+    user.feel(user.state.t, 0.0, 0.0)   # standing still (the code is felt, not yet walked)
+    assert user.contacts == []
+    user.feel(user.state.t, HARD, 0.0)  # turn left, away from the wall: 2 s for 180°
+    user.advance(2.0)
+    user.feel(user.state.t, 0.0, HARD)  # and back
+    user.advance(2.0)
+    assert [c.object_id for c in user.contacts] == ["wall"]
