@@ -279,8 +279,14 @@ class Session:
             # of the venue is unseen (a café's far side, where a sighted person looks too):
             # inside the walls and furniture seen, or past a frontier onto open space (the
             # far end of a hall lies outside all that was seen, beyond the camera's range).
-            trip = self._next_trip(grid, user, t, explore.min_gain_m2 if poor or
-                                   unseen_interior_m2(grid) >= explore.unseen_venue_m2
+            # And a room seen whole (only the shadows behind its furniture unseen, 2–3 m²)
+            # hides no better seat than the poor one in view: only a frontier onto much
+            # open space is worth the walk then (room 3's free chair in mid-room, not
+            # anchored, had the user walked 4 m and turned round beside a stranger).
+            unseen = unseen_interior_m2(grid)
+            wide_open = unseen >= explore.unseen_venue_m2 or \
+                (poor and unseen >= explore.min_gain_m2)
+            trip = self._next_trip(grid, user, t, explore.min_gain_m2 if wide_open
                                    else explore.unseen_venue_m2)
             if trip is not None:
                 self.log.selection = selection
