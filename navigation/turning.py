@@ -139,10 +139,11 @@ class TurnAnticipator:
             # that way, a stop while it is still turning at speed (a turn code shorter than
             # the delay ends before the turn it asked for begins; its "stop" would be timed
             # at once, as no delay at all), and only from standing or turning in place.
+            speed = self.speed_now()
+            walking = speed is not None and speed >= self.config.walking_m_s
             if (previous[2] == 0) != (level == 0):
                 rate = self.yaw_rate()
-                speed = self.speed_now()
-                if speed is not None and speed >= self.config.walking_m_s:
+                if walking:
                     # Walking, the heading is the camera's averaged over the cane's sweep:
                     # too rough to time a response by (``stop_delays`` time those).
                     visible = False
@@ -154,9 +155,7 @@ class TurnAnticipator:
                 if visible:   # (one that is not leaves the start before it still to see)
                     self._change = (t, side if level else previous[1], level, previous[2])
                     self._responding_since = None
-            speed = self.speed_now()
-            if previous[2] == 0 and level and speed is not None \
-                    and speed >= self.config.walking_m_s:
+            if previous[2] == 0 and level and walking:
                 self._stop_change = t   # walking, told to turn: when does the body stand?
         self._sent.append((t, side, level))
         horizon = t - self.config.history_s

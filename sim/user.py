@@ -87,7 +87,7 @@ class SimulatedUser:
         # a metre ahead) is felt before the walk begins: a touch is a contact that starts
         # during the walk, so one in place from the start counts only once it has let go and
         # touched again.
-        for object_id in self._cane_touching(CaneState()):  # held ahead, as standing
+        for object_id in self._cane_touching(CaneState())[1]:  # held ahead, as standing
             self._last_contact_t[object_id] = t0
 
     # --- obstacles ------------------------------------------------------------------------
@@ -212,8 +212,9 @@ class SimulatedUser:
             return self._obstacle_ids[int(np.flatnonzero(near)[0])]
         return None
 
-    def _cane_touching(self, cane_state: CaneState) -> list[str]:
-        """What the cane, held so, touches: walls and obstacles, by id."""
+    def _cane_touching(self, cane_state: CaneState) -> tuple[tuple[float, float], list[str]]:
+        """Where the cane, held so, has its tip, and what it touches: walls and obstacles,
+        by id."""
         hand = self.mount.hand_position(self.state.pose)
         tip = self.mount.cane_tip(self.state.pose, cane_state)
         cane = LineString([(hand[0], hand[1]), tip])
@@ -221,11 +222,11 @@ class SimulatedUser:
         if len(self._obstacles):
             touching += [self._obstacle_ids[int(index)]
                          for index in np.flatnonzero(shapely.intersects(self._obstacles, cane))]
-        return touching
+        return tip, touching
 
     def _cane_contacts(self, t: float) -> None:
-        tip = self.mount.cane_tip(self.state.pose, self.state.cane)
-        for object_id in self._cane_touching(self.state.cane):
+        tip, touching = self._cane_touching(self.state.cane)
+        for object_id in touching:
             self._touch(t, object_id, "cane", tip)
 
     def _touch(self, t: float, object_id: str, part: str, position: tuple[float, float]) -> None:

@@ -275,18 +275,17 @@ class Session:
                 return self._scan_on(t, say)
             explore = self.config.navigation.explore
             poor = wants_to_look_further(selection, elapsed, seen, self.config.social)
-            # No good seat in view: any frontier worth a look. A good one: only while much
-            # of the venue is unseen (a café's far side, where a sighted person looks too):
-            # inside the walls and furniture seen, or past a frontier onto open space (the
-            # far end of a hall lies outside all that was seen, beyond the camera's range).
-            # And a room seen whole (only the shadows behind its furniture unseen, 2–3 m²)
-            # hides no better seat than the poor one in view: only a frontier onto much
-            # open space is worth the walk then (room 3's free chair in mid-room, not
-            # anchored, had the user walked 4 m and turned round beside a stranger).
+            # Any frontier worth a look while much of the venue is unseen inside the walls
+            # and furniture seen (a café's far side, where a sighted person looks too), or
+            # some of it with no good seat in view. Otherwise only a frontier onto much open
+            # space: the far end of a hall lies outside all that was seen, beyond the
+            # camera's range; a room seen whole (the shadows behind its furniture, 2–3 m²)
+            # hides no better seat than the poor one in view (room 3's free, unanchored
+            # chair in mid-room had the user walked 4 m and turned round beside a stranger).
             unseen = unseen_interior_m2(grid)
-            wide_open = unseen >= explore.unseen_venue_m2 or \
+            any_frontier = unseen >= explore.unseen_venue_m2 or \
                 (poor and unseen >= explore.min_gain_m2)
-            trip = self._next_trip(grid, user, t, explore.min_gain_m2 if wide_open
+            trip = self._next_trip(grid, user, t, explore.min_gain_m2 if any_frontier
                                    else explore.unseen_venue_m2)
             if trip is not None:
                 self.log.selection = selection

@@ -13,8 +13,6 @@ from seatcane_common.cane import body_position, hand_position
 
 FRAME_S = 1 / 30
 SWEEP_DEG, SWEEP_HZ = 15.0, 0.9   # the simulated cane's arc (anchors/CANE.md), one per step
-
-
 CONFIG = SeatcaneConfig()
 
 
@@ -38,8 +36,8 @@ class _Walker:
 
 def test_a_turn_in_place_is_seen_without_the_sweeps_averaging_lag() -> None:
     """At 80°/s, a 1.2 s average lags the turn by 48°: the turn code would be stopped a
-    reaction and half a second late. Standing, the heading is the camera's (within 1°: the
-    0.15 s window's own lag at that rate is 6°, halved)."""
+    reaction and half a second late. Standing, the heading is the camera's (within 7°: the
+    0.15 s window's own lag at that rate is 6°)."""
     walker = _Walker()
     rate = math.radians(80.0)
     t, yaw = 0.0, 0.0
