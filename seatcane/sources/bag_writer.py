@@ -29,6 +29,11 @@ log = logging.getLogger(__name__)
 
 STANDARD_GRAVITY = 9.80665
 RECORDER_SETTLE_S = 0.5
+# The accelerometer's readings from this long before the first frame go in (as if the
+# recording had begun just before it), not the whole file's: a TUM accelerometer file spans
+# its sequence, and a tail's first frame came after 12 s of readings (6,000 of them) that a
+# playback then spent seconds handing over before its first video frame.
+MOTION_LEAD_S = 0.5
 
 
 def write_db3(frames: Iterable[RawFrame], intrinsics: PinholeLike, depth_units_m: float,
@@ -75,7 +80,7 @@ def write_db3(frames: Iterable[RawFrame], intrinsics: PinholeLike, depth_units_m
     time.sleep(RECORDER_SETTLE_S)
     written = 0
     motion_number = 0
-    previous_t = -np.inf
+    previous_t: float | None = None
 
     def push_motion(stamp_s: float, xyz: Iterable[float]) -> None:
         nonlocal motion_number
@@ -91,6 +96,8 @@ def write_db3(frames: Iterable[RawFrame], intrinsics: PinholeLike, depth_units_m
     try:
         for number, frame in enumerate(frames):
             stamp_ms = frame.t * 1e3
+            if previous_t is None:
+                previous_t = frame.t - MOTION_LEAD_S
             if accelerometer is not None:
                 due = (accelerometer[:, 0] > previous_t) & (accelerometer[:, 0] <= frame.t)
                 for row in accelerometer[due]:

@@ -45,8 +45,15 @@ from slam.odometry.tracker import level_pose
 
 log = logging.getLogger(__name__)
 
-# A playback that delivers nothing for this long has ended (or its file is broken).
+# A playback that delivers nothing for this long has ended (or its file is broken); before
+# its first frame it may take longer (the file opened and indexed, on a loaded machine).
 PLAYBACK_WAIT_MS = 2000
+PLAYBACK_FIRST_WAIT_MS = 10000
+# A playback that is not in real time holds each frame until the motion readings up to its
+# moment are in (each sensor has its own thread, and a frame read before its readings is a
+# frame read differently), but no longer than this: a recording's motion may end early.
+PLAYBACK_MOTION_WAIT_S = 2.0
+PLAYBACK_MOTION_QUIET_S = 0.05
 LIVE_WAIT_MS = 5000
 # The first frame waits this long at most for a reading of gravity to level it by.
 GRAVITY_WAIT_S = 1.0
@@ -336,6 +343,10 @@ class RealSenseSource:
         self._gyro: deque[tuple[float, NDArray[np.float64]]] = deque(maxlen=20000)
         self._period_ms = 1e3 / camera.fps
         self.frames_read = 0
+        self._motion_newest_s = -math.inf
+        # Whether to hold frames for their motion readings (see PLAYBACK_MOTION_WAIT_S).
+        self._await_readings = bool(motion) and self.playback is not None \
+            and not config.source.realtime
 
     @property
     def start(self) -> CameraStart | None:
@@ -351,6 +362,7 @@ class RealSenseSource:
         return self.frames.dropped
 
     def _motion(self, kind: Any, stamp: float, reading: NDArray[np.float64]) -> None:
+        self._motion_newest_s = max(self._motion_newest_s, stamp)
         if kind == self._rs.stream.accel:
             self._accel.append((stamp, reading))
         else:
@@ -402,7 +414,8 @@ class RealSenseSource:
                 waited += 100.0
                 if self._ended() and self.frames.queue.empty():
                     raise EOFError
-                limit = PLAYBACK_WAIT_MS if self.playback is not None else LIVE_WAIT_MS
+                limit = LIVE_WAIT_MS if self.playback is None else \
+                    PLAYBACK_FIRST_WAIT_MS if self.frames_read == 0 else PLAYBACK_WAIT_MS
                 if waited >= limit:
                     if self.playback is not None:
                         if self.frames_read == 0:
@@ -454,12 +467,43 @@ class RealSenseSource:
                 return
             time.sleep(0.01)
 
+    def _await_motion(self, t: float) -> None:
+        """Hold a playback's frame at ``t`` until a motion reading after it is in (so all
+        before it are) or, once the file has been read to its end, until the motion thread
+        has handed over what it still held; a recording whose readings stop short is waited
+        for once."""
+        deadline = time.perf_counter() + PLAYBACK_MOTION_WAIT_S
+        quiet_since: float | None = None
+        while True:
+            before = self._motion_newest_s
+            self._drain_motion()
+            if self._motion_newest_s > t:
+                return
+            now = time.perf_counter()
+            if self._ended():
+                # The reader is done, the motion thread may not be: it is once it has been
+                # quiet for a while (its callbacks take microseconds each).
+                if quiet_since is None or self._motion_newest_s != before:
+                    quiet_since = now
+                elif now - quiet_since >= PLAYBACK_MOTION_QUIET_S:
+                    return
+            if now >= deadline:
+                log.warning("%s: no motion reading after %.3f s: frames play on without "
+                            "waiting for them", self._what, t)
+                self._await_readings = False
+                return
+            time.sleep(0.002)
+
     def frame(self) -> SessionFrame | None:
         while True:
             try:
                 depth_frame, color_frame, received = self._pair()
             except EOFError:
                 return None
+            if self._await_readings:
+                # The first frame levels by readings after it too (see _up).
+                after_s = ACCELEROMETER_WINDOW_S if self.camera.tracker.pose is None else 0.0
+                self._await_motion(depth_frame.get_timestamp() / 1e3 + after_s)
             if self._has_accel and self.camera.tracker.pose is None:
                 self._await_gravity(depth_frame.get_timestamp() / 1e3)
             if self._has_accel and self.camera.tracker.pose is None \
@@ -477,7 +521,14 @@ class RealSenseSource:
         if self.bgr:
             color = np.ascontiguousarray(color[:, :, ::-1])
         first = self.camera.tracker.pose is None
-        up = self._up(t, ACCELEROMETER_WINDOW_S if first else 0.0)
+        # The window before the frame, as the folder reader and a live camera have it; the
+        # first frame falls back on readings just after it when none came before (a
+        # playback's first motion frame is lost now and then). Readings after a moving
+        # camera's frame are of another tilt: the TUM rpy scan's first levelling 0.2 s late
+        # put a chair 26 cm off the folder's.
+        up = self._up(t)
+        if up is None and first:
+            up = self._up(t, ACCELEROMETER_WINDOW_S)
         if up is not None and first:
             levelling_pose(up, 1.0)   # a clear error when the reading is no gravity
         return self.camera.frame(RawFrame(t, color, raw, up, self._gyro_until(t),

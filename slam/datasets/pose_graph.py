@@ -228,6 +228,22 @@ def rms_position_difference(a: gtsam.Values, b: gtsam.Values) -> float:
     return float(math.sqrt(np.mean(d2)))
 
 
+def replaced_closures(original: gtsam.NonlinearFactorGraph,
+                      corrupted: gtsam.NonlinearFactorGraph) -> set[int]:
+    """Indices of the loop closures that ``with_wrong_loop_closures`` replaced (other keys or
+    another measurement; the kernels it puts on every closure do not count)."""
+    out = set()
+    for i in range(original.size()):
+        a, b = original.at(i), corrupted.at(i)
+        if list(a.keys()) != list(b.keys()):
+            out.add(i)
+        elif isinstance(a, gtsam.BetweenFactorPose2):
+            replacement: gtsam.BetweenFactorPose2 = b  # type: ignore[assignment]
+            if not a.measured().equals(replacement.measured(), 1e-9):
+                out.add(i)
+    return out
+
+
 def with_wrong_loop_closures(graph: gtsam.NonlinearFactorGraph, initial: gtsam.Values,
                              share: float, rng: np.random.Generator, robust: bool = True,
                              cauchy_k: float = 1.0) -> gtsam.NonlinearFactorGraph:

@@ -1,5 +1,6 @@
-"""The pilot study: a small one (1 participant, the six scenarios) on a LocalCluster — its
-table, files and figures, its determinism across worker counts, its resume."""
+"""The pilot study: a small one (1 participant, rooms 1–3 with the overview off: three of
+the six scenarios, the other three only the overview more) on a LocalCluster — its table,
+files and figures, its determinism across worker counts, its resume."""
 
 from __future__ import annotations
 
@@ -32,6 +33,9 @@ SUMMARY_KEYS = {"seat_found_rate", "preferred_rate", "mean_navigation_time_s",
                 "mean_collisions", "mean_obstacles_touched"}
 
 
+SMALL_DESIGN = PilotDesign(users=1, verbal=(False,))
+
+
 def _config() -> SeatcaneConfig:
     return load_config(overrides=SMALL_CAMERA)
 
@@ -39,8 +43,7 @@ def _config() -> SeatcaneConfig:
 @pytest.fixture(scope="module")
 def small_pilot(tmp_path_factory: pytest.TempPathFactory) -> StudyOutput:
     out = tmp_path_factory.mktemp("pilot")
-    return run_pilot_study(_config(), out, PilotDesign(users=1), seed=5,
-                           options=RunOptions(workers=2))
+    return run_pilot_study(_config(), out, SMALL_DESIGN, seed=5, options=RunOptions(workers=2))
 
 
 def _deterministic(row: dict[str, Any]) -> dict[str, Any]:
@@ -97,7 +100,7 @@ def test_a_trial_runs_the_participant_it_was_given() -> None:
 
 def test_small_pilot_table_json_csv_and_plots(small_pilot: StudyOutput) -> None:
     data = small_pilot.data
-    assert len(data["scenarios"]) == 6 and not data["failed"]
+    assert len(data["scenarios"]) == 3 and not data["failed"]
     for scenario in data["scenarios"]:
         assert scenario.keys() >= ISSUE_COLUMNS
         assert scenario["status"] == "ok"
@@ -121,7 +124,7 @@ def test_small_pilot_table_json_csv_and_plots(small_pilot: StudyOutput) -> None:
     assert summary["preferred_rate"] == pytest.approx(np.mean(choice))
     assert set(data["per_room"]) == set(PAPER_ROOMS)
     table = small_pilot.table
-    for text in ("paper (n=6, 36 scenarios)", "seatcane sim (n=1, 6 scenarios)", "100.0 %",
+    for text in ("paper (n=6, 36 scenarios)", "seatcane sim (n=1, 3 scenarios)", "100.0 %",
                  "83.3 %", "45 s", "room3", "verbal off"):
         assert text in table, text
     names = {p.name for p in small_pilot.files}
@@ -131,7 +134,7 @@ def test_small_pilot_table_json_csv_and_plots(small_pilot: StudyOutput) -> None:
     assert json.loads((folder / "pilot.json").read_text())["summary"] == summary
     with (folder / "pilot.csv").open() as source:
         rows = list(csv.DictReader(source))
-    assert len(rows) == 6 and set(rows[0]) >= ISSUE_COLUMNS
+    assert len(rows) == 3 and set(rows[0]) >= ISSUE_COLUMNS
     for png in ("fig7_collisions.png", "contacts.png", "navigation_time.png"):
         assert (folder / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert (folder / png).stat().st_size > 10_000      # a drawn figure, not a blank
@@ -139,11 +142,12 @@ def test_small_pilot_table_json_csv_and_plots(small_pilot: StudyOutput) -> None:
 
 def test_results_do_not_depend_on_the_number_of_workers(small_pilot: StudyOutput,
                                                          tmp_path: Path) -> None:
-    # Room 1's two scenarios again, on one worker: the same rows as on two.
-    alone = run_pilot_study(_config(), tmp_path, PilotDesign(users=1, rooms=("room1",)), seed=5,
-                            options=RunOptions(workers=1))
+    # Room 1's scenario again, on one worker: the same row as on two.
+    alone = run_pilot_study(_config(), tmp_path, PilotDesign(users=1, rooms=("room1",),
+                                                             verbal=(False,)),
+                            seed=5, options=RunOptions(workers=1))
     by_key = {r["key"]: r for r in small_pilot.rows}
-    assert len(alone.rows) == 2
+    assert len(alone.rows) == 1
     for row in alone.rows:
         assert _deterministic(row) == _deterministic(by_key[row["key"]])
 
@@ -153,14 +157,14 @@ def test_resume_skips_the_trials_in_the_results(small_pilot: StudyOutput,
     folder = small_pilot.files[0].parent
     (tmp_path / "results.jsonl").write_text((folder / "results.jsonl").read_text())
     updates: list[StudyProgress] = []
-    again = run_pilot_study(_config(), tmp_path, PilotDesign(users=1), seed=5,
+    again = run_pilot_study(_config(), tmp_path, SMALL_DESIGN, seed=5,
                             options=RunOptions(resume=True), progress=updates.append)
-    assert updates[0].done == updates[0].total == 6       # nothing left to run
+    assert updates[0].done == updates[0].total == 3       # nothing left to run
     assert again.data["summary"] == small_pilot.data["summary"]
     with pytest.raises(StudyError, match="exists: resume it"):
-        run_pilot_study(_config(), tmp_path, PilotDesign(users=1), seed=5)
+        run_pilot_study(_config(), tmp_path, SMALL_DESIGN, seed=5)
     with pytest.raises(StudyError, match="other settings"):
-        run_pilot_study(_config(), tmp_path, PilotDesign(users=1), seed=6,
+        run_pilot_study(_config(), tmp_path, SMALL_DESIGN, seed=6,
                         options=RunOptions(resume=True))
 
 

@@ -78,10 +78,12 @@ def test_the_recording_maps_the_same_landmarks_as_the_folder(recorded: tuple[Pat
                                      key=lambda item: (item[0], float(item[1][0])))
     tum, bag = landmarks["tum"], landmarks["bag"]
     assert [cls for cls, _ in tum] == [cls for cls, _ in bag] and len(tum) >= 3
-    # The issue's bound: 5 cm (the same frames and readings give the same map but for the
-    # order the two threads deliver them in).
+    # The same frames and readings give the same map: the recording stores the accelerometer
+    # in float32, which moves nothing by a millimetre. (The issue allowed 5 cm; a playback
+    # that levelled its first frame by readings 0.2 s after it, and read frames before
+    # their readings had come through the motion thread, was 8–26 cm off.)
     gaps = [float(np.linalg.norm(a - b)) for (_, a), (_, b) in zip(tum, bag, strict=True)]
-    assert max(gaps) < 0.05, gaps
+    assert max(gaps) < 0.001, gaps
 
 
 def test_broken_recordings_are_clear_errors(recorded: tuple[Path, Path], tmp_path: Path

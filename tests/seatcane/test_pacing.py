@@ -14,22 +14,25 @@ from seatcane.sources.camera import RawFrame
 from seatcane.sources.pacing import PacedFrames
 
 RATE_HZ = 100.0
+# A loop that does nothing but take frames keeps up with 10 Hz even on a loaded 2-core CI
+# machine (a 10 ms period did not: a 10 ms stall there dropped a frame).
+KEPT_UP_RATE_HZ = 10.0
 
 
-def _frames(count: int) -> Iterator[RawFrame]:
+def _frames(count: int, rate_hz: float = RATE_HZ) -> Iterator[RawFrame]:
     for k in range(count):
-        yield RawFrame(1000.0 + k / RATE_HZ, np.zeros((2, 2, 3), np.uint8),
+        yield RawFrame(1000.0 + k / rate_hz, np.zeros((2, 2, 3), np.uint8),
                        np.full((2, 2), k, np.uint16))
 
 
 def test_a_loop_that_keeps_up_gets_every_frame_in_order() -> None:
-    paced = PacedFrames(lambda: _frames(20))
+    paced = PacedFrames(lambda: _frames(10, KEPT_UP_RATE_HZ))
     got = []
     while (frame := paced.next()) is not None:
         got.append(int(frame.depth[0, 0]))
         assert frame.received_s is not None
     paced.close()
-    assert got == list(range(20)) and paced.dropped == 0 and paced.delivered == 20
+    assert got == list(range(10)) and paced.dropped == 0 and paced.delivered == 10
 
 
 def test_a_slow_loop_gets_the_newest_frame_and_drops_are_counted() -> None:

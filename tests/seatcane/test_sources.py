@@ -18,8 +18,10 @@ from seatcane.sources.recording import RecordingError
 from seatcane.speech import TextSpeaker
 from slam.landmarks.planar import planar_pose
 from tests.conftest import shared_data
+from tests.seatcane.tum_folders import tum_subset
 
 FRAMES = 30   # a second of the 30 Hz scan
+SESSION_FRAMES = 140
 
 
 def test_a_tum_folder_gives_levelled_frames_with_real_detections() -> None:
@@ -48,12 +50,14 @@ def test_a_tum_folder_gives_levelled_frames_with_real_detections() -> None:
     assert source.intrinsics.width == 640 and source.intrinsics.fx == pytest.approx(517.3)
 
 
-def test_the_session_runs_on_the_tum_folder_until_its_frames_end() -> None:
-    """A source that ends ends the run (the session is still scanning after 9.6 s)."""
+def test_the_session_runs_on_the_tum_folder_until_its_frames_end(tmp_path: Path) -> None:
+    """A source that ends ends the run (the session is still scanning after its 4.7 s). The
+    scan's first 140 frames: all 274 took 90 s of the suite and add nothing here."""
     config = load_config(overrides={"session": {"speech": False}})
-    source = open_source(f"tum:{shared_data('rgbd/tum_fr1_rpy_tail')}", config)
+    folder = tum_subset(tmp_path / "tum", SESSION_FRAMES)
+    source = open_source(f"tum:{folder}", config)
     session = run_session(config, source, source_name="tum", speaker=TextSpeaker())
-    assert len(session.log.frame_ms) == len(source.frames) == 274   # the association list's
+    assert len(session.log.frame_ms) == len(source.frames) == SESSION_FRAMES
     assert session.state is SessionState.SCANNING
     mapped = Counter(lm.cls for lm in session.slam.live_landmarks() if lm.observations >= 20)
     assert mapped["chair"] >= 1 and mapped["person"] >= 1, mapped

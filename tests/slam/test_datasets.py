@@ -1,11 +1,10 @@
-"""Our backend on the real datasets (Victoria Park, INTEL, M3500) and on broken dataset
-files."""
+"""Our backend on the real datasets (Victoria Park, INTEL; M3500 in
+experiments/bench/bench_wrong_closures.py) and on broken dataset files."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import gtsam
 import numpy as np
 import pytest
 
@@ -16,6 +15,7 @@ from slam.datasets.pose_graph import (
     batch_solve,
     incremental_solve,
     max_position_difference,
+    replaced_closures,
     rms_position_difference,
     robust_solve,
     run_pose_graph,
@@ -35,28 +35,12 @@ def test_intel_incremental_isam2_reaches_the_batch_optimum() -> None:
     assert report["incremental_error"] < report["batch_from_file_error"]
 
 
-def _replaced(original: gtsam.NonlinearFactorGraph, corrupted: gtsam.NonlinearFactorGraph
-              ) -> set[int]:
-    """Indices of the loop closures that ``with_wrong_loop_closures`` replaced."""
-    out = set()
-    for i in range(original.size()):
-        a, b = original.at(i), corrupted.at(i)
-        if list(a.keys()) != list(b.keys()) or (
-                isinstance(a, gtsam.BetweenFactorPose2)
-                and not a.measured().equals(b.measured(), 1e-9)):  # type: ignore[attr-defined]
-            out.add(i)
-    return out
-
-
 @pytest.mark.parametrize(("name", "rms_m", "worst_m", "against_plain"), [
     # INTEL, a 1228-pose lab: 10 cm RMS, 50 cm worst keeps the map usable to walk. Here the
     # same corrupted graph is also solved without kernels and gates, to show what they buy.
+    # (M3500, three times the size, is the same check in
+    # experiments/bench/bench_wrong_closures.py: 2 min, too long for the suite.)
     ("INTEL", 0.10, 0.5, True),
-    # M3500, 3500 poses of a simulated Manhattan-world walk: the kernels alone end metres off
-    # here (Cauchy 16.9 m RMS, GNC-TLS 28 m: the initial guess is too far for them); gated and
-    # pruned, it must stay as close as INTEL. Its plain iSAM2 solve (~50 s, metres off) is
-    # left out: INTEL makes that point at a tenth of the cost.
-    ("M3500", 0.10, 0.5, False),
 ])
 def test_five_percent_wrong_loop_closures_stay_near_the_clean_map(
         name: str, rms_m: float, worst_m: float, against_plain: bool) -> None:
@@ -68,7 +52,7 @@ def test_five_percent_wrong_loop_closures_stay_near_the_clean_map(
     clean = batch_solve(with_wrong_loop_closures(graph, initial, 0.0, np.random.default_rng(0)),
                         clean)
     wrong = with_wrong_loop_closures(graph, initial, 0.05, np.random.default_rng(1))
-    replaced = _replaced(graph, wrong)
+    replaced = replaced_closures(graph, wrong)
     solution = robust_solve(wrong, initial)
     rms = rms_position_difference(solution.values, clean)
     worst = max_position_difference(solution.values, clean)

@@ -169,18 +169,22 @@ def test_score_counts_duplicates_and_misses() -> None:
     assert score.recall == pytest.approx((5 + 4) / (7 + 5 + 3))
 
 
+ROOM_SEEDS = 4
+
+
 @pytest.mark.parametrize("room", ["room1", "room2", "room3"])
 def test_rooms_meet_the_acceptance_with_the_ekf_beside(room: str,
                                                        capsys: pytest.CaptureFixture[str]
                                                        ) -> None:
-    """Ten seeds per room with the default detector noise. Precision and recall are the
-    means of the ten runs; the seat RMSE is taken over the seats of all ten; no run may have
-    a duplicate seat landmark."""
+    """Four seeds per room with the default detector noise (ten took 4 min of the suite;
+    `seatcane study association` runs the wider sweep). Precision and recall are the means
+    of the runs; the seat RMSE is taken over the seats of all of them; no run may have a
+    duplicate seat landmark."""
     venue = load_venue(room)
     ours: Counter[str] = Counter()
     ekf: Counter[str] = Counter()
     seat_sq: dict[str, list[float]] = {"ours": [], "ekf": []}
-    for seed in range(10):
+    for seed in range(ROOM_SEEDS):
         walk = landmark_walk(venue, seed, {"run": SlamConfig()})
         mine, theirs = walk.score("run"), walk.ekf_score("run")
         assert mine.duplicate_seats == 0, f"seed {seed}"
@@ -191,13 +195,15 @@ def test_rooms_meet_the_acceptance_with_the_ekf_beside(room: str,
             seat_sq[name].append(score.seat_rmse_m ** 2)
     ours_rmse = math.sqrt(float(np.mean(seat_sq["ours"])))
     ekf_rmse = math.sqrt(float(np.mean(seat_sq["ekf"])))
+    mean = {name: {key: tally[key] / ROOM_SEEDS for key in ("precision", "recall")}
+            for name, tally in (("ours", ours), ("ekf", ekf))}
     with capsys.disabled():
-        print(f"\n{room}: ours P {ours['precision'] / 10:.3f} R {ours['recall'] / 10:.3f} "
+        print(f"\n{room}: ours P {mean['ours']['precision']:.3f} R {mean['ours']['recall']:.3f} "
               f"dup {ours['duplicates']} seat RMSE {ours_rmse:.3f} m | EKF P "
-              f"{ekf['precision'] / 10:.3f} R {ekf['recall'] / 10:.3f} dup "
+              f"{mean['ekf']['precision']:.3f} R {mean['ekf']['recall']:.3f} dup "
               f"{ekf['duplicates']} seat RMSE {ekf_rmse:.3f} m")
-    assert ours["precision"] / 10 >= 0.99
-    assert ours["recall"] / 10 >= 0.95
+    assert mean["ours"]["precision"] >= 0.99
+    assert mean["ours"]["recall"] >= 0.95
     assert ours_rmse <= 0.10
 
 
