@@ -343,7 +343,9 @@ class RealSenseSource:
         self._gyro: deque[tuple[float, NDArray[np.float64]]] = deque(maxlen=20000)
         self._period_ms = 1e3 / camera.fps
         self.frames_read = 0
-        self._motion_newest_s = -math.inf
+        # The newest reading of each motion stream: each has its own thread, so a frame's
+        # readings are all in once every stream has one after it.
+        self._motion_newest_s = {profile.stream_type(): -math.inf for _, profile in motion}
         # Whether to hold frames for their motion readings (see PLAYBACK_MOTION_WAIT_S).
         self._await_readings = bool(motion) and self.playback is not None \
             and not config.source.realtime
@@ -362,7 +364,7 @@ class RealSenseSource:
         return self.frames.dropped
 
     def _motion(self, kind: Any, stamp: float, reading: NDArray[np.float64]) -> None:
-        self._motion_newest_s = max(self._motion_newest_s, stamp)
+        self._motion_newest_s[kind] = max(self._motion_newest_s.get(kind, -math.inf), stamp)
         if kind == self._rs.stream.accel:
             self._accel.append((stamp, reading))
         else:
@@ -468,22 +470,22 @@ class RealSenseSource:
             time.sleep(0.01)
 
     def _await_motion(self, t: float) -> None:
-        """Hold a playback's frame at ``t`` until a motion reading after it is in (so all
-        before it are) or, once the file has been read to its end, until the motion thread
-        has handed over what it still held; a recording whose readings stop short is waited
-        for once."""
+        """Hold a playback's frame at ``t`` until every motion stream has a reading after it
+        (so all before it are in) or, once the file has been read to its end, until the
+        motion threads have handed over what they still held; a recording whose readings
+        stop short is waited for once."""
         deadline = time.perf_counter() + PLAYBACK_MOTION_WAIT_S
         quiet_since: float | None = None
         while True:
-            before = self._motion_newest_s
+            before = tuple(self._motion_newest_s.values())
             self._drain_motion()
-            if self._motion_newest_s > t:
+            if min(self._motion_newest_s.values()) > t:
                 return
             now = time.perf_counter()
             if self._ended():
                 # The reader is done, the motion thread may not be: it is once it has been
                 # quiet for a while (its callbacks take microseconds each).
-                if quiet_since is None or self._motion_newest_s != before:
+                if quiet_since is None or tuple(self._motion_newest_s.values()) != before:
                     quiet_since = now
                 elif now - quiet_since >= PLAYBACK_MOTION_QUIET_S:
                     return
@@ -501,9 +503,10 @@ class RealSenseSource:
             except EOFError:
                 return None
             if self._await_readings:
-                # The first frame levels by readings after it too (see _up).
-                after_s = ACCELEROMETER_WINDOW_S if self.camera.tracker.pose is None else 0.0
-                self._await_motion(depth_frame.get_timestamp() / 1e3 + after_s)
+                # Up to the frame only: the reader runs a 16-frame queue ahead (0.12 s at
+                # 90 Hz), and readings after the first frame are only a fall-back
+                # (_await_gravity waits for those).
+                self._await_motion(depth_frame.get_timestamp() / 1e3)
             if self._has_accel and self.camera.tracker.pose is None:
                 self._await_gravity(depth_frame.get_timestamp() / 1e3)
             if self._has_accel and self.camera.tracker.pose is None \
