@@ -14,26 +14,12 @@ is the same test at three times the size (2 min here), so it lives here.
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
-import numpy as np
-
-from slam.datasets.pose_graph import (
-    _prior,
-    _read_g2o,
-    batch_solve,
-    incremental_solve,
-    max_position_difference,
-    replaced_closures,
-    rms_position_difference,
-    robust_solve,
-    with_wrong_loop_closures,
-)
+from slam.datasets.pose_graph import wrong_closure_trial
 
 POSE_GRAPHS = Path(__file__).resolve().parents[3] / "shared" / "data" / "posegraphs"
 WRONG_SHARE = 0.05
-
 
 
 def main() -> None:
@@ -43,30 +29,13 @@ def main() -> None:
                         help="also solve each corrupted graph with the kernels alone")
     args = parser.parse_args()
     for name in args.graphs:
-        graph, initial = _read_g2o(POSE_GRAPHS / f"{name}.g2o")
-        _prior(graph, initial)
-        clean, _ = incremental_solve(graph, initial)
-        clean = batch_solve(with_wrong_loop_closures(graph, initial, 0.0,
-                                                     np.random.default_rng(0)), clean)
-        wrong = with_wrong_loop_closures(graph, initial, WRONG_SHARE, np.random.default_rng(1))
-        replaced = replaced_closures(graph, wrong)
-        begin = time.perf_counter()
-        solution = robust_solve(wrong, initial)
-        robust_s = time.perf_counter() - begin
-        wrong_kept = len(solution.kept & replaced)
-        true_lost = solution.loops - len(replaced) - len(solution.kept - replaced)
-        print(f"{name}: {len(replaced)} of {solution.loops} loop closures wrong; robust RMS "
-              f"{rms_position_difference(solution.values, clean):.3f} m, max "
-              f"{max_position_difference(solution.values, clean):.3f} m, "
-              f"{solution.gated_out} refused, {solution.pruned} removed after, "
-              f"{wrong_kept} wrong kept, {true_lost} true lost, {robust_s:.1f} s")
-        if args.plain:
-            begin = time.perf_counter()
-            plain, _ = incremental_solve(with_wrong_loop_closures(
-                graph, initial, WRONG_SHARE, np.random.default_rng(1), robust=False), initial)
-            print(f"{name}: kernels and gates off, RMS "
-                  f"{rms_position_difference(plain, clean):.2f} m, "
-                  f"{time.perf_counter() - begin:.1f} s")
+        trial = wrong_closure_trial(POSE_GRAPHS / f"{name}.g2o", WRONG_SHARE, plain=args.plain)
+        print(f"{name}: {trial.wrong} of {trial.loops} loop closures wrong; robust RMS "
+              f"{trial.rms_m:.3f} m, max {trial.worst_m:.3f} m, {trial.refused} refused, "
+              f"{trial.removed} removed after, {trial.wrong_kept} wrong kept, "
+              f"{trial.true_lost} true lost, {trial.robust_s:.1f} s")
+        if trial.plain_rms_m is not None:
+            print(f"{name}: kernels and gates off, RMS {trial.plain_rms_m:.2f} m")
 
 
 if __name__ == "__main__":

@@ -273,6 +273,52 @@ def with_wrong_loop_closures(graph: gtsam.NonlinearFactorGraph, initial: gtsam.V
     return out
 
 
+@dataclass(frozen=True)
+class WrongClosureTrial:
+    """A pose graph with a share of its loop closures made wrong, solved robustly, against
+    the clean solution (the same cost without the wrong ones: the difference is what they
+    do)."""
+
+    loops: int            # loop closures in the graph
+    wrong: int            # of them replaced by wrong ones
+    rms_m: float          # robust solution against the clean one
+    worst_m: float
+    refused: int          # gated out on arrival
+    removed: int          # accepted, then removed against the finished map
+    wrong_kept: int
+    true_lost: int
+    robust_s: float
+    plain_rms_m: float | None   # kernels alone, no gates (when asked for)
+
+
+def wrong_closure_trial(path: Path, share: float, plain: bool = False) -> WrongClosureTrial:
+    """``share`` of the g2o file's loop closures replaced (seed 1), solved by
+    :func:`robust_solve`; with ``plain``, also by iSAM2 with the kernels alone."""
+    graph, initial = _read_g2o(path)
+    _prior(graph, initial)
+    clean, _ = incremental_solve(graph, initial)
+    clean = batch_solve(with_wrong_loop_closures(graph, initial, 0.0, np.random.default_rng(0)),
+                        clean)
+    wrong = with_wrong_loop_closures(graph, initial, share, np.random.default_rng(1))
+    replaced = replaced_closures(graph, wrong)
+    begin = time.perf_counter()
+    solution = robust_solve(wrong, initial)
+    robust_s = time.perf_counter() - begin
+    plain_rms = None
+    if plain:
+        kernels_only, _ = incremental_solve(with_wrong_loop_closures(
+            graph, initial, share, np.random.default_rng(1), robust=False), initial)
+        plain_rms = rms_position_difference(kernels_only, clean)
+    return WrongClosureTrial(
+        loops=solution.loops, wrong=len(replaced),
+        rms_m=rms_position_difference(solution.values, clean),
+        worst_m=max_position_difference(solution.values, clean),
+        refused=solution.gated_out, removed=solution.pruned,
+        wrong_kept=len(solution.kept & replaced),
+        true_lost=solution.loops - len(replaced) - len(solution.kept - replaced),
+        robust_s=robust_s, plain_rms_m=plain_rms)
+
+
 def _is_loop(factor: gtsam.NonlinearFactor) -> bool:
     keys = list(factor.keys())
     return len(keys) == 2 and abs(int(keys[1]) - int(keys[0])) != 1

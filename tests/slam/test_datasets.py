@@ -5,22 +5,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from slam.datasets.loaders import load_landmark_dataset
-from slam.datasets.pose_graph import (
-    _prior,
-    _read_g2o,
-    batch_solve,
-    incremental_solve,
-    max_position_difference,
-    replaced_closures,
-    rms_position_difference,
-    robust_solve,
-    run_pose_graph,
-    with_wrong_loop_closures,
-)
+from slam.datasets.pose_graph import run_pose_graph, wrong_closure_trial
 from slam.errors import DatasetError
 from tests.conftest import shared_data
 
@@ -44,35 +32,23 @@ def test_intel_incremental_isam2_reaches_the_batch_optimum() -> None:
 ])
 def test_five_percent_wrong_loop_closures_stay_near_the_clean_map(
         name: str, rms_m: float, worst_m: float, against_plain: bool) -> None:
-    graph, initial = _read_g2o(shared_data(f"posegraphs/{name}.g2o"))
-    _prior(graph, initial)
-    # The clean solution: the same cost (Cauchy kernels on the closures) without the wrong
-    # ones, so the difference is what the wrong closures do.
-    clean, _ = incremental_solve(graph, initial)
-    clean = batch_solve(with_wrong_loop_closures(graph, initial, 0.0, np.random.default_rng(0)),
-                        clean)
-    wrong = with_wrong_loop_closures(graph, initial, 0.05, np.random.default_rng(1))
-    replaced = replaced_closures(graph, wrong)
-    solution = robust_solve(wrong, initial)
-    rms = rms_position_difference(solution.values, clean)
-    worst = max_position_difference(solution.values, clean)
-    wrong_kept = len(solution.kept & replaced)
-    true_lost = solution.loops - len(replaced) - len(solution.kept - replaced)
-    print(f"\n{name}, {len(replaced)} of {solution.loops} loop closures wrong: robust RMS "
-          f"{rms:.3f} m, max {worst:.3f} m ({solution.gated_out} refused, {solution.pruned} "
-          f"removed after; {wrong_kept} wrong kept, {true_lost} true lost)")
+    # Against the clean solution: the same cost (Cauchy kernels on the closures) without the
+    # wrong ones, so the difference is what the wrong closures do.
+    trial = wrong_closure_trial(shared_data(f"posegraphs/{name}.g2o"), 0.05,
+                                plain=against_plain)
+    rms, worst = trial.rms_m, trial.worst_m
+    print(f"\n{name}, {trial.wrong} of {trial.loops} loop closures wrong: robust RMS "
+          f"{rms:.3f} m, max {worst:.3f} m ({trial.refused} refused, {trial.removed} "
+          f"removed after; {trial.wrong_kept} wrong kept, {trial.true_lost} true lost)")
     assert rms <= rms_m and worst <= worst_m
-    assert wrong_kept == 0
+    assert trial.wrong_kept == 0
     # A true closure may be refused when the estimate is poor at its arrival (INTEL's
     # nearly singular noise models make a few look impossible): at most 2 %.
-    assert true_lost <= 0.02 * solution.loops
+    assert trial.true_lost <= 0.02 * trial.loops
     if against_plain:
-        plain, _ = incremental_solve(with_wrong_loop_closures(graph, initial, 0.05,
-                                                              np.random.default_rng(1),
-                                                              robust=False), initial)
-        plain_rms = rms_position_difference(plain, clean)
-        print(f"without the kernel and the gates RMS {plain_rms:.2f} m")
-        assert plain_rms > 10 * rms
+        assert trial.plain_rms_m is not None
+        print(f"without the kernel and the gates RMS {trial.plain_rms_m:.2f} m")
+        assert trial.plain_rms_m > 10 * rms
 
 
 @pytest.mark.parametrize(("text", "message"), [
