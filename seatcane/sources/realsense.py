@@ -23,6 +23,7 @@ from the real TUM frames (``seatcane.sources.bag_writer``).
 from __future__ import annotations
 
 import contextlib
+import datetime
 import logging
 import math
 import queue
@@ -121,8 +122,8 @@ class _Frames:
     """Every sensor's frames, by callback: video into one queue (with the time each
     arrived), motion readings into another (small and many: they never push video out)."""
 
-    def __init__(self, rs: Any, sensors: list[tuple[Any, list[Any]]], real_time: bool
-                 ) -> None:
+    def __init__(self, rs: Any, sensors: list[tuple[Any, list[Any]]], real_time: bool,
+                 playback: Any = None) -> None:
         self._motion_kinds = (rs.stream.accel, rs.stream.gyro)
         self.queue: queue.Queue[tuple[Any, float]] = queue.Queue(maxsize=QUEUE_FRAMES)
         self.motion: queue.SimpleQueue[Any] = queue.SimpleQueue()
@@ -131,13 +132,27 @@ class _Frames:
         self._lock = threading.Lock()
         self.dropped = 0          # video frames a live camera's queue let go
         self.sensors = sensors
+        # A playback's newest timestamp per stream: what the seek to the file's start hands
+        # over a second time (an item read before the pause took hold) is not taken twice.
+        self._newest_ms: dict[Any, float] | None = None if playback is None else {}
         started: list[Any] = []
         try:
             for sensor, profiles in sensors:
                 sensor.open(profiles)
                 started.append(sensor)
+            if playback is not None:
+                # A playback reads its file from the first sensor's start and hands a sensor
+                # not started yet nothing: the readings of the moments before the last
+                # sensor's start were lost, as many as the starts' timing made (0 to all
+                # 250 accelerometer readings before the TUM scan's first frame, which then
+                # levelled by other readings: a chair 0.5 m off). Paused while the sensors
+                # start, read again from the file's start, it hands every sensor all.
+                playback.pause()
             for sensor, _ in sensors:
                 sensor.start(self._arrived)
+            if playback is not None:
+                playback.seek(datetime.timedelta(0))
+                playback.resume()
         except BaseException:   # nobody else holds the sensors to stop them
             self.sensors = [(sensor, []) for sensor in started]
             self.close()
@@ -145,6 +160,11 @@ class _Frames:
 
     def _arrived(self, frame: Any) -> None:
         kind = frame.get_profile().stream_type()
+        if self._newest_ms is not None:
+            stamp_ms = frame.get_timestamp()
+            if stamp_ms <= self._newest_ms.get(kind, -math.inf):
+                return
+            self._newest_ms[kind] = stamp_ms   # each stream has its one dispatching thread
         if kind in self._motion_kinds:
             # Read out now, not kept: a playback waits for its frames' memory to come back.
             data = frame.as_motion_frame().get_motion_data()
@@ -323,7 +343,8 @@ class RealSenseSource:
         for sensor, profile in [depth, color, *motion]:
             by_sensor.setdefault(id(sensor), (sensor, []))[1].append(profile)
         try:
-            self.frames = _Frames(rs, list(by_sensor.values()), config.source.realtime)
+            self.frames = _Frames(rs, list(by_sensor.values()), config.source.realtime,
+                                  self.playback)
         except RuntimeError as exc:
             self.camera.close()
             raise (CameraError if self.file is None else SourceError)(

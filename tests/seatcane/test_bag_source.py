@@ -13,7 +13,7 @@ import pytest
 from seatcane.config import load_config
 from seatcane.run import run_session
 from seatcane.sources import SourceError, open_source
-from seatcane.sources.bag_writer import tum_to_db3
+from seatcane.sources.bag_writer import MOTION_LEAD_S, tum_to_db3
 from seatcane.sources.tum import load_tum_folder
 from seatcane.speech import TextSpeaker
 from tests.seatcane.tum_folders import tum_subset
@@ -49,8 +49,20 @@ def test_a_db3_of_real_frames_plays_back_as_the_folder_reads(recorded: tuple[Pat
             played.append(frame)
         stamps = [t for t, _ in bag.camera.trajectory]   # type: ignore[attr-defined]
         assert bag.start is not None and bag.start.up_from == "accelerometer"  # type: ignore[attr-defined]
+        bag._drain_motion()   # type: ignore[attr-defined]
+        played_accel = [stamp for stamp, _ in bag._accel]   # type: ignore[attr-defined]
     finally:
         bag.close()
+    # Every accelerometer reading the recording holds, once each and in order, the ones
+    # before the first frame too (a playback started sensor by sensor lost 0 to all 250 of
+    # those, as the starts' timing fell).
+    tum = load_tum_folder(folder)
+    assert tum.accelerometer is not None
+    first_t, last_t = tum.frames[0].t, tum.frames[-1].t
+    stored = tum.accelerometer[(tum.accelerometer[:, 0] > first_t - MOTION_LEAD_S)
+                               & (tum.accelerometer[:, 0] <= last_t), 0]
+    # Stamps go through librealsense in milliseconds as a double: equal to a microsecond.
+    np.testing.assert_allclose(played_accel, stored, rtol=0, atol=1e-6)
     # Every frame, the first too (librealsense's syncer lost it; the source reads the
     # sensors' callbacks instead).
     assert len(played) == FRAMES
