@@ -3,6 +3,8 @@ assignment per frame (two detections of one frame never go to one landmark)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
@@ -53,16 +55,18 @@ def information_fuse(mean_a: NDArray[np.float64], cov_a: NDArray[np.float64],
     return mean, 0.5 * (cov + cov.T)
 
 
-def rigid_from_two(local_a: NDArray[np.float64], local_b: NDArray[np.float64],
-                   world_a: NDArray[np.float64], world_b: NDArray[np.float64]
-                   ) -> tuple[float, float, float]:
-    """The planar pose that maps two points seen locally onto two world points."""
+def rigid_from_pairs(local_a: NDArray[np.float64], local_b: NDArray[np.float64],
+                     world_a: NDArray[np.float64], world_b: NDArray[np.float64]
+                     ) -> NDArray[np.float64]:
+    """The planar poses that map two points seen locally onto each pair of world points
+    (rows of ``world_a`` and ``world_b``): (x, y, yaw) as rows."""
     local = local_b - local_a
     world = world_b - world_a
-    yaw = float(np.arctan2(world[1], world[0]) - np.arctan2(local[1], local[0]))
+    yaw = np.arctan2(world[:, 1], world[:, 0]) - math.atan2(local[1], local[0])
     c, s = np.cos(yaw), np.sin(yaw)
-    t = world_a - np.array([c * local_a[0] - s * local_a[1], s * local_a[0] + c * local_a[1]])
-    return float(t[0]), float(t[1]), float(np.arctan2(s, c))
+    tx = world_a[:, 0] - (c * local_a[0] - s * local_a[1])
+    ty = world_a[:, 1] - (s * local_a[0] + c * local_a[1])
+    return np.column_stack([tx, ty, np.arctan2(s, c)])
 
 
 def best_pose_hypothesis(local: NDArray[np.float64], local_var: NDArray[np.float64],
@@ -84,32 +88,33 @@ def best_pose_hypothesis(local: NDArray[np.float64], local_var: NDArray[np.float
     itself shifted by one chair).
     """
     n = len(local)
-    hypotheses: list[tuple[float, float, float]] = []
+    found: list[NDArray[np.float64]] = []
+    room = max_hypotheses
     spread = 3.0 * np.sqrt(local_var[:, None] + local_var[None, :])
     for i in range(n):
         for j in range(i + 1, n):
             separation = float(np.hypot(*(local[j] - local[i])))
-            if separation < 0.3 or not len(candidates[i]) or not len(candidates[j]):
+            if room <= 0 or separation < 0.3 or not len(candidates[i]) \
+                    or not len(candidates[j]):
                 continue
             ci, cj = candidates[i], candidates[j]
             gaps = np.hypot(*(means[ci][:, None, :] - means[cj][None, :, :]).transpose(2, 0, 1))
-            for a, b in zip(*np.nonzero(np.abs(gaps - separation) <= spread[i, j]),
-                            strict=True):
-                if ci[a] != cj[b]:
-                    hypotheses.append(rigid_from_two(local[i], local[j], means[ci[a]],
-                                                     means[cj[b]]))
-                if len(hypotheses) >= max_hypotheses:
-                    break
-    if not hypotheses:   # one observation, or no consistent pair: keep the prior's heading
+            a, b = np.nonzero(np.abs(gaps - separation) <= spread[i, j])
+            distinct = ci[a] != cj[b]
+            a, b = a[distinct][:room], b[distinct][:room]
+            if len(a):
+                found.append(rigid_from_pairs(local[i], local[j], means[ci[a]], means[cj[b]]))
+                room -= len(a)
+    if not found:   # one observation, or no consistent pair: keep the prior's heading
         c, s = np.cos(prior[2]), np.sin(prior[2])
         rot = np.array([[c, -s], [s, c]])
         for i in range(n):
-            for index in candidates[i][:max_hypotheses]:
-                t = means[index] - rot @ local[i]
-                hypotheses.append((float(t[0]), float(t[1]), prior[2]))
-    if not hypotheses:
+            if len(candidates[i]):
+                t = means[candidates[i][:max_hypotheses]] - rot @ local[i]
+                found.append(np.column_stack([t, np.full(len(t), prior[2])]))
+    if not found:
         return prior, 0, 0
-    poses = np.array(hypotheses)
+    poses = np.concatenate(found)
     # The prior's gate, in the world frame (the heading error wrapped).
     error = poses - np.array(prior)
     error[:, 2] = np.remainder(error[:, 2] + np.pi, 2 * np.pi) - np.pi

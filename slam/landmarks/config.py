@@ -80,6 +80,12 @@ class AssociationConfig(FrozenModel):
     # in one frame together (a split mask) or when the χ² refuses (two estimates of one
     # chair, each too sure of itself, 18 cm apart in the hall test).
     overlap_merge_m: float = Field(0.3, ge=0)
+    # Two landmarks seen more than ``recent_keyframes`` apart: the odometry's drift between
+    # their sightings enters their χ², they merge by the overlap rule only while that drift
+    # is under this (1σ), and by the χ² only when no third landmark passes it too (else it
+    # is a loop closure's to match, with the map around it: one landmark drifted onto
+    # another proves nothing — a lap of 400 m laid a chair 14 m off onto the first one).
+    merge_drift_sigma_m: float = Field(0.15, ge=0)
     # A measurement whose residual after optimisation exceeds this χ² (0.9999, 2 dof) was a
     # wrong association: its factor is removed.
     reject_chi2: float = Field(18.4, gt=0)
@@ -99,8 +105,12 @@ class LoopClosureConfig(FrozenModel):
     search_radius_m: float = Field(6.0, gt=0)
     # A match needs this many landmark pairs brought together by one rigid transform.
     min_matches: int = Field(5, ge=2)
-    # ... and this many more than any rival transform more than a metre away.
+    # ... and this many more than any rival transform more than a metre away, and more
+    # than this share of them at most: along a row of like objects a transform shifted by
+    # some of them matches nearly as well (a 400 m lap of chairs 2 m apart matched 9 of its
+    # last 10 onto the first ones, shifted by 15 chairs, against a rival's 7).
     min_margin: int = Field(2, ge=1)
+    max_rival_share: float = Field(0.5, ge=0, le=1)
     # How well two maps of one place agree, per landmark (σ), the χ² a pair must pass
     # (0.95, 2 dof: tight, a false loop is worse than a missed one), and a rotation between
     # the maps allowed beyond the heading drift of the odometry chain.

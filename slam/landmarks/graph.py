@@ -197,6 +197,15 @@ class LandmarkGraph:
     def landmark_covariance(self, landmark: int) -> NDArray[np.float64]:
         return np.asarray(self.isam.marginalCovariance(L(landmark)))
 
+    def separation_covariance(self, first: int, second: int) -> NDArray[np.float64]:
+        """The covariance of one landmark's position minus another's, from their joint
+        marginal: what a loop closure between them has settled counts, and the drift they
+        share does not (milliseconds in a large graph: for the few pairs that need it)."""
+        joint = self.isam.jointMarginalCovariance([L(first), L(second)])
+        a, b = L(first), L(second)
+        cross = np.asarray(joint.at(a, b))
+        return np.asarray(joint.at(a, a)) + np.asarray(joint.at(b, b)) - cross - cross.T
+
     def live_factors(self) -> gtsam.NonlinearFactorGraph:
         """Every factor not removed (the graph iSAM2 holds)."""
         graph = gtsam.NonlinearFactorGraph()

@@ -53,6 +53,9 @@ class KeyframeChain:
         # Cumulative odometry variance along the chain (x-y per axis, yaw).
         self._xy: list[float] = [0.0]
         self._yaw: list[float] = [0.0]
+        # Each keyframe's odometry position: the drift bound's lever (a path's reach is the
+        # same in the odometry's frame, and reading it costs no iSAM2 estimates).
+        self._positions: list[tuple[float, float]] = []
         self._previous_odometry: Pose2 = (0.0, 0.0, 0.0)
         self._given_covariance: NDArray[np.float64] | None = None  # since the keyframe
         # The gyro's heading change and variance since the last keyframe.
@@ -114,6 +117,7 @@ class KeyframeChain:
         self.odometry = frame.odometry
         self.t = frame.t
         self.times.append(frame.t)
+        self._positions.append((frame.odometry[0], frame.odometry[1]))
         return True
 
     def relative(self, since: int, keyframe: int) -> NDArray[np.float64]:
@@ -128,7 +132,6 @@ class KeyframeChain:
         elapsed = self.times[keyframe] - self.times[since]
         drift_yaw = self._yaw[keyframe] - self._yaw[since] \
             + (self.config.odometry.yaw_bias_sigma_rad_per_s * elapsed) ** 2
-        here = np.array(self.graph.pose(keyframe)[:2])
-        lever = max(float(np.hypot(*(np.array(self.graph.pose(i)[:2]) - here)))
-                    for i in range(since, keyframe + 1, LEVER_SAMPLE_KEYFRAMES))
+        path = np.asarray(self._positions[since:keyframe + 1:LEVER_SAMPLE_KEYFRAMES])
+        lever = float(np.max(np.hypot(*(path - np.asarray(self._positions[keyframe])).T)))
         return self._xy[keyframe] - self._xy[since] + lever**2 * drift_yaw, drift_yaw

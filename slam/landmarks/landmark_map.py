@@ -34,6 +34,7 @@ class Landmark:
     covariance_keyframe: int = -1
     merged_into: int | None = None
     last_keyframe: int = 0       # the latest keyframe that saw it
+    first_keyframe: int = 0      # the earliest keyframe that saw it
     departed_t: float | None = None   # a person seen gone at this time (``departures``)
     # Its uncertainty relative to the poses that saw it (their measurements fused), for
     # gating while the chain of odometry since then is short.
@@ -75,6 +76,9 @@ class LandmarkMap:
         self.landmarks: dict[int, Landmark] = {}
         # Landmarks whose estimate changed since the merge test last looked at them.
         self.dirty: set[int] = set()
+        # Pairs seen far apart in time that ``merge`` refused after their joint marginal
+        # (milliseconds each), by the keyframe it did: not asked again for a while.
+        self.refused_merges: dict[tuple[int, int], int] = {}
 
     def live(self) -> list[Landmark]:
         return [lm for lm in self.landmarks.values()
@@ -107,6 +111,12 @@ class LandmarkMap:
         gone.merged_into = kept.id
         kept.classes.update(gone.classes)
         kept.frames |= gone.frames
+        kept.first_keyframe = min(kept.first_keyframe, gone.first_keyframe)
+        if gone.last_keyframe > kept.last_keyframe:
+            # The object is the one seen lately: gated as the newer was (else the next
+            # sighting, the kept one too old to be a candidate, starts another duplicate).
+            kept.last_keyframe = gone.last_keyframe
+            kept.local_covariance = gone.local_covariance.copy()
         self.stats.merged += 1
         log.debug("landmarks %d and %d merged", kept.id, gone.id)
 

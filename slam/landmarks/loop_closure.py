@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import logging
 import math
+from math import inf
 
 import numpy as np
+from numpy.typing import NDArray
 
 from slam.landmarks.association import assign, best_pose_hypothesis, compatible, mahalanobis2
-from slam.landmarks.config import SlamConfig
+from slam.landmarks.config import AssociationConfig, SlamConfig
 from slam.landmarks.keyframes import KeyframeChain
-from slam.landmarks.landmark_map import LandmarkMap
+from slam.landmarks.landmark_map import Landmark, LandmarkMap
 from slam.landmarks.planar import transform_point
 
 log = logging.getLogger(__name__)
@@ -52,11 +54,16 @@ def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig
     local = np.array([lm.mean for lm in recent]) - centre
     means = np.array([lm.mean for lm in old]) - centre
     match_var = loop.match_sigma_m ** 2
-    candidates = [np.array([j for j, o in enumerate(old)
-                            if compatible(r.cls, r.role, o.cls, o.role,
-                                          cfg.seat_classes_interchangeable)
-                            and np.hypot(*(o.mean - r.mean)) <= reach], dtype=np.intp)
-                  for r in recent]
+    # A landmark's class is a vote count: read once per landmark, not once per pair.
+    old_kinds = [(o.cls, o.role) for o in old]
+    within = np.hypot(*(local[:, None, :] - means[None, :, :]).transpose(2, 0, 1)) <= reach
+    candidates = []
+    for row, r in enumerate(recent):
+        kind = (r.cls, r.role)
+        candidates.append(np.array([j for j in np.flatnonzero(within[row])
+                                    if compatible(*kind, *old_kinds[j],
+                                                  cfg.seat_classes_interchangeable)],
+                                   dtype=np.intp))
     # The shift between the two maps is the drift of the odometry chain since the old
     # landmarks were last seen: its variance bounds the transform (the heading's share
     # acts through the loop's size). The absolute pose marginal would be far looser,
@@ -68,13 +75,14 @@ def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig
         local, np.full(len(recent), match_var), candidates, means,
         np.full(len(old), match_var), (0.0, 0.0, 0.0),
         np.diag([shift_var, shift_var, turn_var]), loop.match_chi2, loop.pose_gate_chi2)
-    if inliers < loop.min_matches or rival > inliers - loop.min_margin:
+    if inliers < loop.min_matches or rival > inliers - loop.min_margin \
+            or rival > loop.max_rival_share * inliers:
         return False   # too few, or as good a match elsewhere: no loop is safer than a false one
     costs = np.full((len(recent), len(old)), np.inf)
     for row, landmark in enumerate(recent):
         moved = transform_point(transform, landmark.mean - centre)
-        for column in candidates[row]:
-            costs[row, column] = float(np.sum((means[column] - moved) ** 2)) / (2 * match_var)
+        columns = candidates[row]
+        costs[row, columns] = np.sum((means[columns] - moved) ** 2, axis=1) / (2 * match_var)
     pairs = [(r, c) for r, c in assign(costs, loop.match_chi2)
              if not recent[r].frames & old[c].frames]
     if len(pairs) < loop.min_matches:
@@ -92,10 +100,42 @@ def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig
     return True
 
 
+def sighting_gap(first: Landmark, second: Landmark) -> tuple[int, int] | None:
+    """The keyframes (last of the one seen earlier, first of the other) between two
+    landmarks' sightings, or None when they were seen over overlapping keyframes."""
+    if first.last_keyframe < second.first_keyframe:
+        return first.last_keyframe, second.first_keyframe
+    if second.last_keyframe < first.first_keyframe:
+        return second.last_keyframe, first.first_keyframe
+    return None
+
+
+def _rivalled(first: Landmark, second: Landmark, live: list[Landmark],
+              means: NDArray[np.float64], separation: NDArray[np.float64],
+              cfg: AssociationConfig) -> bool:
+    """Whether another landmark of a compatible class passes the merge's χ² with either of
+    the pair, at their separation's covariance: then the pair's match proves nothing."""
+    information = np.linalg.inv(separation)
+    for anchor in (first, second):
+        offsets = means - anchor.mean
+        d2 = np.einsum("ni,ij,nj->n", offsets, information, offsets)
+        for index in np.flatnonzero(d2 <= cfg.merge_chi2):
+            other = live[index]
+            if other.id in (first.id, second.id) or other.merged_into is not None:
+                continue
+            if compatible(other.cls, other.role, anchor.cls, anchor.role,
+                          cfg.seat_classes_interchangeable):
+                return True
+    return False
+
+
 def merge(landmarks: LandmarkMap, config: SlamConfig, everything: bool = False) -> None:
     """Tie together two landmarks that are one object: close by χ² and never seen in one
     frame (two objects side by side are), or closer than two such objects can stand
-    (``overlap_merge_m``).
+    (``overlap_merge_m``). For two seen far apart in time the χ² takes their joint
+    marginal (the drift between their sightings, less what a loop closure settled), the
+    overlap rule holds only while that is small (``merge_drift_sigma_m``), and no other
+    landmark may pass the χ² with either: an ambiguous pair is a loop closure's to match.
 
     Only pairs with a landmark that changed since the last check are tested (all pairs when
     ``everything``), with covariances as cached for gating: this runs every keyframe and
@@ -108,6 +148,7 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, everything: bool = False) 
     if len(live) < 2 or not changed:
         return
     means = np.array([lm.mean for lm in live])
+    keyframe = landmarks.graph.keyframes - 1
     tied = False
     for first in changed:
         if first.merged_into is not None:
@@ -120,17 +161,38 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, everything: bool = False) 
             if not compatible(second.cls, second.role, first.cls, first.role,
                               cfg.seat_classes_interchangeable):
                 continue
+            gap = sighting_gap(first, second)
+            across = gap is not None and gap[1] - gap[0] > cfg.recent_keyframes
+            separation = landmarks.covariance(first) + landmarks.covariance(second)
+            pair = (min(first.id, second.id), max(first.id, second.id))
+            if across:
+                if keyframe - landmarks.refused_merges.get(pair, -inf) \
+                        < cfg.marginal_refresh_keyframes:
+                    continue
+                distance = float(np.hypot(*(first.mean - second.mean)))
+                if distance > cfg.overlap_merge_m and \
+                        mahalanobis2(first.mean - second.mean, separation) > cfg.merge_chi2:
+                    continue   # the joint marginal, tighter (the drift they share), refuses too
+                # Seen far apart in time: how they stand to each other is as uncertain as
+                # the drift between the sightings, less what a loop closure settled — their
+                # joint marginal (the cached ones hold the drift they share as well).
+                separation = landmarks.graph.separation_covariance(first.id, second.id)
+                landmarks.refused_merges[pair] = keyframe   # forgotten below if merged
             # Closer than two such objects can stand: one, whatever the shared frames and
             # the χ² (two estimates of one chair 18 cm apart, each sure of itself, fail
-            # the χ² until the map settles).
-            overlapping = float(np.hypot(*(first.mean - second.mean))) <= cfg.overlap_merge_m
+            # the χ² until the map settles) — unless the drift between their sightings
+            # could have laid one object onto another.
+            overlapping = float(np.hypot(*(first.mean - second.mean))) <= cfg.overlap_merge_m \
+                and (not across or float(np.max(np.linalg.eigvalsh(separation)))
+                     <= cfg.merge_drift_sigma_m ** 2)
             if not overlapping:
                 if first.frames & second.frames:
                     continue
-                d2 = mahalanobis2(first.mean - second.mean, landmarks.covariance(first)
-                                  + landmarks.covariance(second))
-                if d2 > cfg.merge_chi2:
+                if mahalanobis2(first.mean - second.mean, separation) > cfg.merge_chi2:
                     continue
+                if across and _rivalled(first, second, live, means, separation, cfg):
+                    continue   # one of several it could be: a loop closure's to match
+            landmarks.refused_merges.pop(pair, None)
             kept, gone = (first, second) if first.id < second.id else (second, first)
             landmarks.tie(kept, gone)
             tied = True

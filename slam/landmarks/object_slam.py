@@ -173,6 +173,7 @@ class ObjectSlam:
                             covariance=track.covariance.copy(),
                             covariance_keyframe=self.graph.keyframes - 1,
                             last_keyframe=track.last_keyframe,
+                            first_keyframe=min(r.keyframe for r in track.buffered),
                             local_covariance=track.covariance.copy())
         self._next_landmark += 1
         self.graph.add_landmark(landmark.id, track.mean)

@@ -131,6 +131,39 @@ def test_two_landmarks_of_one_object_are_merged() -> None:
     assert slam.resolve(99) == first.id
 
 
+def test_a_lap_along_evenly_spaced_chairs_ties_no_two_chairs() -> None:
+    """The benchmark's hall walked past its start: after some 12 m of drift along a row of
+    chairs about 2 m apart, a landmark drifted onto the first chair, or the last ten matched
+    as a rigid map onto the first ten, fits as well shifted by a few chairs. Nothing may tie
+    two chairs (before: a merge by overlap tied chair 191 to chair 0 at keyframe 987, map
+    matching 8 more pairs at 1,014, each 15 chairs apart), and the lap still maps each chair
+    once until it comes round (ids: slam.datasets.hall tags each observation with its
+    chair)."""
+    from slam.datasets.hall import hall_lap, mixed_landmarks
+    from slam.landmarks.config import OdometryNoise
+
+    slam = ObjectSlam(SlamConfig(odometry=OdometryNoise(yaw_bias_sigma_rad_per_s=0.0)))
+    for frame in hall_lap(1100):
+        slam.step(frame)
+    assert mixed_landmarks(slam) == []
+    # 200 chairs, the first ~20 seen twice (the odometry cannot say where the lap closed).
+    assert 200 <= len(slam.live_landmarks()) <= 225
+
+
+def test_the_poses_from_pairs_map_the_local_pair_onto_each_world_pair() -> None:
+    from slam.landmarks.association import rigid_from_pairs
+    from slam.landmarks.planar import transform_point
+
+    rng = np.random.default_rng(3)
+    local_a, local_b = np.array([1.0, 0.5]), np.array([-0.5, 2.0])
+    truths = rng.uniform([-5, -5, -np.pi], [5, 5, np.pi], (6, 3))
+    world_a = np.array([transform_point(tuple(p), local_a) for p in truths])
+    world_b = np.array([transform_point(tuple(p), local_b) for p in truths])
+    # Exact geometry: equal to rounding.
+    np.testing.assert_allclose(rigid_from_pairs(local_a, local_b, world_a, world_b), truths,
+                               atol=1e-9)
+
+
 def test_outputs_are_written(tmp_path: Path) -> None:
     rng = np.random.default_rng(7)
     seen = Sightings()
