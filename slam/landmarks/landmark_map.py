@@ -105,16 +105,15 @@ class LandmarkMap:
             landmark.covariance_keyframe = self.graph.keyframes - 1
         return landmark.covariance
 
-    def tie(self, kept: Landmark, gone: Landmark) -> None:
-        """``gone`` is ``kept``: a tie in the graph, their tallies joined."""
+    def tie(self, kept: Landmark, gone: Landmark, carry_on: bool = False) -> None:
+        """``gone`` is ``kept``: a tie in the graph, their tallies joined; with
+        ``carry_on`` the kept one is gated from now on as the one seen later was."""
         self.graph.tie_landmarks(kept.id, gone.id)
         gone.merged_into = kept.id
         kept.classes.update(gone.classes)
         kept.frames |= gone.frames
         kept.first_keyframe = min(kept.first_keyframe, gone.first_keyframe)
-        if gone.last_keyframe > kept.last_keyframe:
-            # The object is the one seen lately: gated as the newer was (else the next
-            # sighting, the kept one too old to be a candidate, starts another duplicate).
+        if carry_on and gone.last_keyframe > kept.last_keyframe:
             kept.last_keyframe = gone.last_keyframe
             kept.local_covariance = gone.local_covariance.copy()
         self.stats.merged += 1

@@ -194,7 +194,11 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, everything: bool = False) 
                     continue   # one of several it could be: a loop closure's to match
             landmarks.refused_merges.pop(pair, None)
             kept, gone = (first, second) if first.id < second.id else (second, first)
-            landmarks.tie(kept, gone)
+            # A duplicate of a landmark seen lately carries on as one seen lately (else its
+            # next sighting, the kept one no candidate, starts another); an old landmark a
+            # recent one merges into stays old, an anchor for map matching (carried on, the
+            # café walked round lost the closure of its lap: 3 duplicates → 4).
+            landmarks.tie(kept, gone, carry_on=not across)
             tied = True
             if gone is first:
                 break
