@@ -132,9 +132,11 @@ class _Frames:
         self._lock = threading.Lock()
         self.dropped = 0          # video frames a live camera's queue let go
         self.sensors = sensors
-        # A playback's newest timestamp per stream: what the seek to the file's start hands
-        # over a second time (an item read before the pause took hold) is not taken twice.
-        self._newest_ms: dict[Any, float] | None = None if playback is None else {}
+        # A playback's first timestamp per stream, until the stream has gone past it: what
+        # the seek to the file's start hands over a second time (an item read before the
+        # pause took hold) is not taken twice. Only then: a recording's own repeated or
+        # backward stamps (a D435i's IMU has them) are the recording's, kept.
+        self._first_ms: dict[tuple[Any, int], float] | None = None if playback is None else {}
         started: list[Any] = []
         try:
             for sensor, profiles in sensors:
@@ -159,12 +161,19 @@ class _Frames:
             raise
 
     def _arrived(self, frame: Any) -> None:
-        kind = frame.get_profile().stream_type()
-        if self._newest_ms is not None:
+        profile = frame.get_profile()
+        kind = profile.stream_type()
+        if self._first_ms is not None:
+            # Each stream has its one dispatching thread: no lock for its own entry.
+            stream = (kind, profile.stream_index())
+            first = self._first_ms.get(stream)
             stamp_ms = frame.get_timestamp()
-            if stamp_ms <= self._newest_ms.get(kind, -math.inf):
-                return
-            self._newest_ms[kind] = stamp_ms   # each stream has its one dispatching thread
+            if first is None:
+                self._first_ms[stream] = stamp_ms
+            elif first != -math.inf:
+                if stamp_ms <= first:
+                    return
+                self._first_ms[stream] = -math.inf   # past its start: no more checks
         if kind in self._motion_kinds:
             # Read out now, not kept: a playback waits for its frames' memory to come back.
             data = frame.as_motion_frame().get_motion_data()

@@ -32,6 +32,9 @@ class Landmark:
     mean: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
     covariance: NDArray[np.float64] = field(default_factory=lambda: np.eye(2))
     covariance_keyframe: int = -1
+    # Whether ``covariance`` is iSAM2's marginal (a newly confirmed landmark's is its
+    # tentative's, the measurements alone: no drift in it).
+    covariance_from_graph: bool = False
     merged_into: int | None = None
     last_keyframe: int = 0       # the latest keyframe that saw it
     first_keyframe: int = 0      # the earliest keyframe that saw it
@@ -103,6 +106,7 @@ class LandmarkMap:
         if self.graph.keyframes - 1 - landmark.covariance_keyframe >= every:
             landmark.covariance = self.graph.landmark_covariance(landmark.id)
             landmark.covariance_keyframe = self.graph.keyframes - 1
+            landmark.covariance_from_graph = True
         return landmark.covariance
 
     def tie(self, kept: Landmark, gone: Landmark, carry_on: bool = False) -> None:

@@ -129,7 +129,8 @@ def _rivalled(first: Landmark, second: Landmark, live: list[Landmark],
     return False
 
 
-def merge(landmarks: LandmarkMap, config: SlamConfig, everything: bool = False) -> None:
+def merge(landmarks: LandmarkMap, config: SlamConfig, everything: bool = False,
+          chain: KeyframeChain | None = None) -> None:
     """Tie together two landmarks that are one object: close by χ² and never seen in one
     frame (two objects side by side are), or closer than two such objects can stand
     (``overlap_merge_m``). For two seen far apart in time the χ² takes their joint
@@ -163,21 +164,32 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, everything: bool = False) 
                 continue
             gap = sighting_gap(first, second)
             across = gap is not None and gap[1] - gap[0] > cfg.recent_keyframes
-            separation = landmarks.covariance(first) + landmarks.covariance(second)
             pair = (min(first.id, second.id), max(first.id, second.id))
-            if across:
-                if keyframe - landmarks.refused_merges.get(pair, -inf) \
+            if across and gap is not None:
+                if not everything and keyframe - landmarks.refused_merges.get(pair, -inf) \
                         < cfg.marginal_refresh_keyframes:
                     continue
-                distance = float(np.hypot(*(first.mean - second.mean)))
-                if distance > cfg.overlap_merge_m and \
-                        mahalanobis2(first.mean - second.mean, separation) > cfg.merge_chi2:
-                    continue   # the joint marginal, tighter (the drift they share), refuses too
+                # A bound first, cheap: iSAM2's marginals hold the drift the two share as
+                # well, so the joint marginal, tighter, refuses what they refuse (the cached
+                # ones, not refreshed: they only shrink as a landmark is seen again). A
+                # landmark just confirmed holds its measurements' covariance alone: the
+                # odometry chain's drift between the sightings (a loose bound) goes on top.
+                cached = first.covariance + second.covariance
+                bound: NDArray[np.float64] | None = cached
+                if not (first.covariance_from_graph and second.covariance_from_graph):
+                    bound = None if chain is None else \
+                        cached + chain.drift(*gap)[0] * np.eye(2)
+                if bound is not None and \
+                        float(np.hypot(*(first.mean - second.mean))) > cfg.overlap_merge_m \
+                        and mahalanobis2(first.mean - second.mean, bound) > cfg.merge_chi2:
+                    continue
                 # Seen far apart in time: how they stand to each other is as uncertain as
                 # the drift between the sightings, less what a loop closure settled — their
                 # joint marginal (the cached ones hold the drift they share as well).
                 separation = landmarks.graph.separation_covariance(first.id, second.id)
                 landmarks.refused_merges[pair] = keyframe   # forgotten below if merged
+            else:
+                separation = landmarks.covariance(first) + landmarks.covariance(second)
             # Closer than two such objects can stand: one, whatever the shared frames and
             # the χ² (two estimates of one chair 18 cm apart, each sure of itself, fail
             # the χ² until the map settles) — unless the drift between their sightings
