@@ -26,9 +26,8 @@ SIGHT_M = 4.0
 STEP_S = 3.0            # frames this far apart: one keyframe per step
 
 
-def hall_chairs(seed: int = 0) -> NDArray[np.float64]:
+def hall_chairs(rng: np.random.Generator) -> NDArray[np.float64]:
     """The chairs beside the walkway (rows: x, y), about 2 m apart."""
-    rng = np.random.default_rng(seed)
     angles = np.linspace(0, 2 * math.pi, CHAIRS, endpoint=False)
     radius = 1.5 + rng.uniform(-0.3, 0.3, CHAIRS)
     return np.column_stack([(A_M + radius) * np.cos(angles), (B_M + radius) * np.sin(angles)])
@@ -37,8 +36,7 @@ def hall_chairs(seed: int = 0) -> NDArray[np.float64]:
 def hall_lap(keyframes: int, seed: int = 0) -> Iterator[PlanarFrame]:
     """The walk's frames, one per step (``keyframes`` of them), chairs by index."""
     rng = np.random.default_rng(seed)
-    chairs = hall_chairs(seed)
-    rng.uniform(size=CHAIRS)   # the draws hall_chairs made: the walk's noise follows them
+    chairs = hall_chairs(rng)   # then the walk's noise, from the same stream
     truth = (A_M, 0.0, math.pi / 2)
     odometry = truth
     for k in range(keyframes):

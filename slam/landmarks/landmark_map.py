@@ -104,10 +104,14 @@ class LandmarkMap:
         large graph; the cached one only shrinks as the landmark is seen again)."""
         every = self.config.association.marginal_refresh_keyframes
         if self.graph.keyframes - 1 - landmark.covariance_keyframe >= every:
-            landmark.covariance = self.graph.landmark_covariance(landmark.id)
-            landmark.covariance_keyframe = self.graph.keyframes - 1
-            landmark.covariance_from_graph = True
+            self.refresh_covariance(landmark)
         return landmark.covariance
+
+    def refresh_covariance(self, landmark: Landmark) -> None:
+        """The landmark's marginal from iSAM2 now."""
+        landmark.covariance = self.graph.landmark_covariance(landmark.id)
+        landmark.covariance_keyframe = self.graph.keyframes - 1
+        landmark.covariance_from_graph = True
 
     def tie(self, kept: Landmark, gone: Landmark, carry_on: bool = False) -> None:
         """``gone`` is ``kept``: a tie in the graph, their tallies joined; with

@@ -129,14 +129,36 @@ def _rivalled(first: Landmark, second: Landmark, live: list[Landmark],
     return False
 
 
-def merge(landmarks: LandmarkMap, config: SlamConfig, everything: bool = False,
-          chain: KeyframeChain | None = None) -> None:
+def _separation_across(landmarks: LandmarkMap, chain: KeyframeChain, first: Landmark,
+                       second: Landmark, gap: tuple[int, int], cfg: AssociationConfig
+                       ) -> NDArray[np.float64] | None:
+    """For two landmarks seen far apart in time, the covariance of their separation from
+    their joint marginal (the drift between the sightings, less what a loop closure
+    settled; the cached marginals hold the drift they share as well), or None when a cheap
+    bound refuses the pair already.
+
+    The bound: iSAM2's marginals, cached (they only shrink as a landmark is seen again),
+    hold the shared drift too, so the joint, tighter, refuses what they refuse. A landmark
+    just confirmed holds its measurements' covariance alone: the odometry chain's drift
+    between the sightings (a loose bound) goes on top."""
+    offset = first.mean - second.mean
+    bound = first.covariance + second.covariance
+    if not (first.covariance_from_graph and second.covariance_from_graph):
+        bound = bound + chain.drift(*gap)[0] * np.eye(2)
+    if float(np.hypot(*offset)) > cfg.overlap_merge_m and \
+            mahalanobis2(offset, bound) > cfg.merge_chi2:
+        return None
+    return landmarks.graph.separation_covariance(first.id, second.id)
+
+
+def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
+          everything: bool = False) -> None:
     """Tie together two landmarks that are one object: close by χ² and never seen in one
     frame (two objects side by side are), or closer than two such objects can stand
     (``overlap_merge_m``). For two seen far apart in time the χ² takes their joint
-    marginal (the drift between their sightings, less what a loop closure settled), the
-    overlap rule holds only while that is small (``merge_drift_sigma_m``), and no other
-    landmark may pass the χ² with either: an ambiguous pair is a loop closure's to match.
+    marginal (``_separation_across``; ``chain`` bounds it cheaply first), the overlap rule
+    holds only while that is small (``merge_drift_sigma_m``), and no other landmark may
+    pass the χ² with either: an ambiguous pair is a loop closure's to match.
 
     Only pairs with a landmark that changed since the last check are tested (all pairs when
     ``everything``), with covariances as cached for gating: this runs every keyframe and
@@ -165,28 +187,14 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, everything: bool = False,
             gap = sighting_gap(first, second)
             across = gap is not None and gap[1] - gap[0] > cfg.recent_keyframes
             pair = (min(first.id, second.id), max(first.id, second.id))
-            if across and gap is not None:
+            if gap is not None and across:
                 if not everything and keyframe - landmarks.refused_merges.get(pair, -inf) \
                         < cfg.marginal_refresh_keyframes:
                     continue
-                # A bound first, cheap: iSAM2's marginals hold the drift the two share as
-                # well, so the joint marginal, tighter, refuses what they refuse (the cached
-                # ones, not refreshed: they only shrink as a landmark is seen again). A
-                # landmark just confirmed holds its measurements' covariance alone: the
-                # odometry chain's drift between the sightings (a loose bound) goes on top.
-                cached = first.covariance + second.covariance
-                bound: NDArray[np.float64] | None = cached
-                if not (first.covariance_from_graph and second.covariance_from_graph):
-                    bound = None if chain is None else \
-                        cached + chain.drift(*gap)[0] * np.eye(2)
-                if bound is not None and \
-                        float(np.hypot(*(first.mean - second.mean))) > cfg.overlap_merge_m \
-                        and mahalanobis2(first.mean - second.mean, bound) > cfg.merge_chi2:
+                joint = _separation_across(landmarks, chain, first, second, gap, cfg)
+                if joint is None:
                     continue
-                # Seen far apart in time: how they stand to each other is as uncertain as
-                # the drift between the sightings, less what a loop closure settled — their
-                # joint marginal (the cached ones hold the drift they share as well).
-                separation = landmarks.graph.separation_covariance(first.id, second.id)
+                separation = joint
                 landmarks.refused_merges[pair] = keyframe   # forgotten below if merged
             else:
                 separation = landmarks.covariance(first) + landmarks.covariance(second)

@@ -203,13 +203,13 @@ class ObjectSlam:
         if self.places is not None and self.places.recognise():
             self.stats.loop_closures += 1
             self.map.refresh_means()
-        merge(self.map, self.config, chain=self.chain)
+        merge(self.map, self.config, self.chain)
 
     def merge_all(self) -> None:
         """Merge every pair of landmarks that are one object, not only those changed since
         the last keyframe: before a choice, a duplicate seen long ago (a chair by the door,
         left behind) would split that seat's anchoring and stand for a second seat."""
-        merge(self.map, self.config, everything=True, chain=self.chain)
+        merge(self.map, self.config, self.chain, everything=True)
 
     # --- results ----------------------------------------------------------------------------
     def finish(self) -> None:
@@ -221,15 +221,13 @@ class ObjectSlam:
         self.map.reject([r for r in self.graph.measurements if not r.removed])
         self._refresh_all()
         if self.config.loop_closure.enabled:
-            merge(self.map, self.config, everything=True, chain=self.chain)
+            merge(self.map, self.config, self.chain, everything=True)
         self._refresh_all()
 
     def _refresh_all(self) -> None:
         for landmark in self.landmarks.values():
             landmark.mean = self.graph.landmark(landmark.id)
-            landmark.covariance = self.graph.landmark_covariance(landmark.id)
-            landmark.covariance_keyframe = self.graph.keyframes - 1
-            landmark.covariance_from_graph = True
+            self.map.refresh_covariance(landmark)
 
     @property
     def landmarks(self) -> dict[int, Landmark]:
