@@ -35,7 +35,7 @@ Point = NDArray[np.float64]
 # between them may read up to half a cell less than the cells it replaces.
 _SAMPLING_SLACK_CELLS = 0.5
 # The sweep of a turn in place: every 5° of it, from the hand (0.3 m ahead of the body's
-# centre) out to the cane's tip.
+# centre, ``CaneGeometry.mount_forward_m``) out to the cane's tip, its reach on from there.
 _SWEEP_STEP_DEG = 5.0
 _SWEEP_FROM_M = 0.3
 _TREE_STRIDE = 3   # the search tree drawn: every third cell each way
@@ -199,20 +199,54 @@ def turn_sweep_hits(cspace: ConfigurationSpace, at: Point, heading_in: float,
     lie on occupied cells: what the cane will touch turning there."""
     turn = math.remainder(heading_out - heading_in, 2 * math.pi)
     steps = max(2, int(abs(math.degrees(turn)) / _SWEEP_STEP_DEG) + 1)
-    angles = heading_in + np.linspace(0.0, turn, steps)
-    radii = np.arange(_SWEEP_FROM_M, reach_m + 1e-9, cspace.grid.resolution)
-    points = np.asarray(at, dtype=np.float64)[None, None, :] + radii[None, :, None] * \
+    return _occupied_in_fan(cspace, np.asarray(at, dtype=np.float64),
+                            heading_in + np.linspace(0.0, turn, steps), reach_m)
+
+
+def walk_end_hits(cspace: ConfigurationSpace, at: Point, heading: float, reach_m: float,
+                  half_angle_deg: float) -> int:
+    """How many samples of the area the walking cane sweeps past a turn at ``at`` lie on
+    occupied cells: walking in at ``heading``, the cane swept ``half_angle_deg`` to each side
+    reaches ``reach_m`` on from the hand ahead of the body, so before the body stands on the
+    turn the tip has been that far past it. A turn short of a wall ahead touches the wall."""
+    steps = max(2, int(2 * half_angle_deg / _SWEEP_STEP_DEG) + 1)
+    spread = math.radians(half_angle_deg)
+    return _occupied_in_fan(cspace, np.asarray(at, dtype=np.float64),
+                            heading + np.linspace(-spread, spread, steps), reach_m)
+
+
+def _occupied_in_fan(cspace: ConfigurationSpace, at: Point, angles: NDArray[np.float64],
+                     reach_m: float) -> int:
+    """Occupied samples on the rays at ``angles`` from ``at``, from the hand out to the
+    cane's tip (``reach_m`` on from the hand), a cell apart."""
+    radii = np.arange(_SWEEP_FROM_M, _SWEEP_FROM_M + reach_m + 1e-9, cspace.grid.resolution)
+    points = at[None, None, :] + radii[None, :, None] * \
         np.stack([np.cos(angles), np.sin(angles)], axis=-1)[:, None, :]
     return int(np.count_nonzero(cspace.grid.state_at(points.reshape(-1, 2))
                                 == CellState.OCCUPIED))
 
 
+def _turn_touches(cspace: ConfigurationSpace, before: Point, at: Point, after: Point,
+                  reach_m: float, walk_half_angle_deg: float) -> int:
+    """What the cane touches at a turn from ``before`` → ``at`` onto ``at`` → ``after``:
+    the turn's sweep, and the walking cane's reach past it on the way in."""
+    heading_in = math.atan2(float(at[1] - before[1]), float(at[0] - before[0]))
+    heading_out = math.atan2(float(after[1] - at[1]), float(after[0] - at[0]))
+    touched = turn_sweep_hits(cspace, at, heading_in, heading_out, reach_m)
+    if walk_half_angle_deg > 0:
+        touched += walk_end_hits(cspace, at, heading_in, reach_m, walk_half_angle_deg)
+    return touched
+
+
 def place_turns(waypoints: list[Point], raw: list[Point], cspace: ConfigurationSpace,
-                comfortable_m: float, reach_m: float, slide_m: float) -> list[Point]:
+                comfortable_m: float, reach_m: float, slide_m: float,
+                walk_half_angle_deg: float = 0.0) -> list[Point]:
     """Move each turn (an inner waypoint, where the user turns in place and the held cane
-    sweeps round) along the path it was pruned from, by up to ``slide_m``, to where the
-    sweep touches least, keeping both its segments free and as clear as they were (capped
-    at ``comfortable_m``). The first and the last points stay."""
+    sweeps round) along the path it was pruned from, by up to ``slide_m``, to where the cane
+    touches least — the sweep of the turn, and (``walk_half_angle_deg`` > 0) the walking
+    cane's reach past the turn on the way in (``walk_end_hits``) — keeping both its segments
+    free and as clear as they were (capped at ``comfortable_m``). The first and the last
+    points stay."""
     if len(waypoints) <= 2 or slide_m <= 0:
         return [np.asarray(p, dtype=np.float64) for p in waypoints]
     test = keeps_clearance(cspace, comfortable_m)
@@ -222,16 +256,11 @@ def place_turns(waypoints: list[Point], raw: list[Point], cspace: ConfigurationS
     placed = [np.asarray(p, dtype=np.float64) for p in waypoints]
     for k in range(1, len(placed) - 1):
         before, here, after = placed[k - 1], placed[k], placed[k + 1]
-
-        def heading(a: Point, b: Point) -> float:
-            return math.atan2(float(b[1] - a[1]), float(b[0] - a[0]))
-
-        def segment_min(a: Point, b: Point) -> float:
-            return float(clearance_at(cspace, segment_samples(a, b, cspace.segment_step)).min())
-
-        floor_before, floor_after = segment_min(before, here), segment_min(here, after)
-        best = (turn_sweep_hits(cspace, here, heading(before, here), heading(here, after),
-                                reach_m), 0.0, here)
+        floor_before, floor_after = (
+            float(clearance_at(cspace, segment_samples(a, b, cspace.segment_step)).min())
+            for a, b in ((before, here), (here, after)))
+        best = (_turn_touches(cspace, before, here, after, reach_m, walk_half_angle_deg),
+                0.0, here)
         if best[0] == 0:
             continue
         nearest = int(np.argmin(np.linalg.norm(dense - here, axis=1)))
@@ -241,8 +270,8 @@ def place_turns(waypoints: list[Point], raw: list[Point], cspace: ConfigurationS
             shift = float(np.linalg.norm(candidate - here))
             if np.allclose(candidate, before) or np.allclose(candidate, after):
                 continue
-            hits = turn_sweep_hits(cspace, candidate, heading(before, candidate),
-                                   heading(candidate, after), reach_m)
+            hits = _turn_touches(cspace, before, candidate, after, reach_m,
+                                 walk_half_angle_deg)
             if (hits, shift) >= best[:2]:
                 continue
             if test(before, candidate, floor_before) and test(candidate, after, floor_after):

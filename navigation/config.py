@@ -163,10 +163,14 @@ class NavConfig(FrozenModel):
     approach_lead_in_m: float = Field(0.6, ge=0.0)
     approach_straight_deg: float = Field(30.0, ge=0.0, le=180.0)
     # A turn in place sweeps the cane, held ahead, round to this reach (hand to tip,
-    # ``CaneGeometry.tip_reach_m``): each turn is slid up to turn_slide_m along the path to
-    # where that sweep touches least (0: turns where pruning left them).
+    # ``CaneGeometry.tip_reach_m``, on from the hand 0.3 m ahead of the body): each turn is
+    # slid up to turn_slide_m along the path to where the cane touches least (0: turns
+    # where pruning left them) — that sweep, and the walking cane's past the turn on the
+    # way in, swept this far to each side (the simulated ±15°, anchors/CANE.md's 0.25–0.33 m
+    # at the tip, and 5° of veer; 0: not counted).
     turn_sweep_reach_m: float = Field(1.1, gt=0.0)
     turn_slide_m: float = Field(0.6, ge=0.0)
+    walk_sweep_half_angle_deg: float = Field(20.0, ge=0.0, le=90.0)
     waypoint_radius_m: float = Field(0.3, gt=0.0)   # a waypoint is reached within this
     # Told to walk straight this long, the body moved less than this: stuck against
     # something the map lacks; the frame goes into the map and the path is planned again.

@@ -155,7 +155,8 @@ def _turns_placed(waypoints: list[Point], raw: list[Point], cspace: Configuratio
                   config: NavConfig) -> list[Point]:
     """The turns in place moved to where the held cane sweeps least (``place_turns``)."""
     return place_turns(waypoints, raw, cspace, config.comfortable_clearance_m,
-                       config.turn_sweep_reach_m, config.turn_slide_m)
+                       config.turn_sweep_reach_m, config.turn_slide_m,
+                       config.walk_sweep_half_angle_deg)
 
 
 def _make_planner(kind: PlannerKind, info: ob.SpaceInformation) -> ob.Planner:

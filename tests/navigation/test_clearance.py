@@ -14,6 +14,8 @@ from navigation.clearance import (
     grid_path,
     prune_keeping_clearance,
     segment_samples,
+    turn_sweep_hits,
+    walk_end_hits,
 )
 from navigation.config import NavConfig, PlannerKind
 from navigation.cspace import ConfigurationSpace
@@ -128,3 +130,34 @@ def test_every_segment_of_a_grid_path_is_free_for_the_body_even_past_corners() -
         assert all(cspace.segment_free(a, b) for a, b in itertools.pairwise(raw))
         plan = plan_path(cspace, np.array([1.0, 1.0]), goal, NavConfig())
         assert all(cspace.segment_free(a, b) for a, b in itertools.pairwise(plan.waypoints))
+
+
+# Open floor, a 0.2 m post at (3.3, 2.0): 1.3 m ahead of a user standing at (2.0, 2.0).
+POST = """
+walls: [[0, 0], [6, 0], [6, 4], [0, 4]]
+objects:
+  - {id: post, class: box, pose: [3.3, 2.0, 0], size: [0.2, 0.2, 1.0]}
+start: {pose: [1.0, 2.0, 0.0]}
+"""
+REACH_M = NavConfig().turn_sweep_reach_m
+
+
+def test_a_turn_in_place_sweeps_out_to_the_canes_tip_past_the_hand() -> None:
+    """The held cane reaches from the hand, 0.3 m ahead of the body, 1.1 m on: its tip 1.4 m
+    out. A post 1.3 m off is in the sweep of a turn past it; one 1.6 m off is not."""
+    cspace = _cspace(POST)
+    user = np.array([2.0, 2.0])
+    assert turn_sweep_hits(cspace, user, np.radians(-60), np.radians(60), REACH_M) > 0
+    assert turn_sweep_hits(cspace, user, np.radians(30), np.radians(150), REACH_M) == 0
+    farther = np.array([1.7, 2.0])
+    assert turn_sweep_hits(cspace, farther, np.radians(-60), np.radians(60), REACH_M) == 0
+
+
+def test_the_walking_cane_reaches_past_a_turn_short_of_what_is_ahead() -> None:
+    """Walking in towards the post and turning 1.3 m short of it, the cane, swept ahead, has
+    touched it before the body stands on the turn; walking in alongside it, not."""
+    cspace = _cspace(POST)
+    turn = np.array([2.0, 2.0])
+    assert walk_end_hits(cspace, turn, 0.0, REACH_M, 20.0) > 0
+    assert walk_end_hits(cspace, turn, np.radians(90), REACH_M, 20.0) == 0
+    assert walk_end_hits(cspace, turn, 0.0, REACH_M, 0.0) > 0       # the cane held straight
