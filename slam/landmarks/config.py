@@ -137,6 +137,10 @@ class PlaceRecognitionConfig(FrozenModel):
     enabled: bool = True
     min_age_keyframes: int = Field(40, ge=1)
     cloud_search_radius_m: float = Field(3.0, gt=0)
+    # Farther, with the drift's 3σ (and the view's turn widened by its heading's 3σ), up to
+    # this: global registration needs no guess, and the match is gated on that drift.
+    max_search_radius_m: float = Field(10.0, gt=0)
+    far_search_spacing_keyframes: int = Field(10, ge=1)
     # Old views facing the new one within this turn can overlap it enough to register.
     max_view_turn_deg: float = Field(45.0, gt=0, le=180)
     # Ranking old views: a turn of one radian separates two views about as much as a walk

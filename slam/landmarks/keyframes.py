@@ -135,3 +135,16 @@ class KeyframeChain:
         path = np.asarray(self._positions[since:keyframe + 1:LEVER_SAMPLE_KEYFRAMES])
         lever = float(np.max(np.hypot(*(path - np.asarray(self._positions[keyframe])).T)))
         return self._xy[keyframe] - self._xy[since] + lever**2 * drift_yaw, drift_yaw
+
+    def drift_to(self, keyframe: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`drift` from every keyframe up to ``keyframe`` at once (index ``i``: from
+        keyframe ``i``), the lever from every keyframe's odometry position between."""
+        end = keyframe + 1
+        elapsed = self.times[keyframe] - np.asarray(self.times[:end])
+        drift_yaw = self._yaw[keyframe] - np.asarray(self._yaw[:end]) \
+            + (self.config.odometry.yaw_bias_sigma_rad_per_s * elapsed) ** 2
+        positions = np.asarray(self._positions[:end], dtype=np.float64)
+        reach = np.hypot(*(positions - positions[-1]).T)
+        lever = np.maximum.accumulate(reach[::-1])[::-1]   # the farthest from i on
+        shift = self._xy[keyframe] - np.asarray(self._xy[:end]) + lever**2 * drift_yaw
+        return np.asarray(shift, dtype=np.float64), np.asarray(drift_yaw, dtype=np.float64)

@@ -212,6 +212,7 @@ class PlaceRecognizer:
         self._prepared: OrderedDict[int, PreparedCloud] = OrderedDict()
         self._pending: list[PlaceMatch] = []
         self._last_registration = -(10**9)
+        self._last_far_search = -(10**9)
 
     def add(self, keyframe: int, cloud: NDArray[np.float32]) -> None:
         self._clouds[keyframe] = cloud
@@ -224,20 +225,39 @@ class PlaceRecognizer:
                 keyframe - self._last_registration < config.registration_spacing_keyframes:
             return False
         here = self.graph.pose(keyframe)
-        nearby = []
+        self._pending = [m for m in self._pending
+                         if keyframe - m.new <= config.consistency_window_keyframes]
+        nearby: list[tuple[float, int]] = []
+        far: list[tuple[float, int]] = []
+        far_search = bool(self._pending) or \
+            keyframe - self._last_far_search >= config.far_search_spacing_keyframes
+        shift_var, yaw_var = self.chain.drift_to(keyframe)
         for index in self._clouds:
             if keyframe - index < config.min_age_keyframes:
                 continue
             step = between_pose2(self.graph.pose(index), here)
-            # Near, and facing about the same way: the two views must overlap. The closest
-            # views first, a turn counting as a walk of ``view_turn_m`` per radian (views
-            # from one spot in a scan differ only by their heading).
+            # Near, and facing about the same way: the two views must overlap — as far as
+            # the estimate can tell, which the odometry's drift since blurs (after a long
+            # walk the old place may be metres from where the estimate has it: its 3σ, up
+            # to ``max_search_radius_m``). The closest views first, a turn counting as a
+            # walk of ``view_turn_m`` per radian (views from one spot in a scan differ only
+            # by their heading).
             distance = math.hypot(step[0], step[1])
-            if distance <= config.cloud_search_radius_m and \
-                    abs(step[2]) < math.radians(config.max_view_turn_deg):
+            turned = abs(math.degrees(step[2]))
+            if distance <= config.cloud_search_radius_m and turned < config.max_view_turn_deg:
                 nearby.append((distance + config.view_turn_m * abs(step[2]), index))
-        self._pending = [m for m in self._pending
-                         if keyframe - m.new <= config.consistency_window_keyframes]
+            elif far_search and distance <= min(
+                    max(config.cloud_search_radius_m, 3 * math.sqrt(shift_var[index])),
+                    config.max_search_radius_m) and turned < min(
+                    config.max_view_turn_deg + 3 * math.degrees(math.sqrt(yaw_var[index])),
+                    180.0):
+                far.append((distance + config.view_turn_m * abs(step[2]), index))
+        if not nearby and far:
+            # A registration costs a few hundred ms: views only the drift makes near are
+            # tried every ``far_search_spacing_keyframes``, and every keyframe while a match
+            # waits for the one that confirms it.
+            nearby = far
+            self._last_far_search = keyframe
         for _, old in sorted(nearby)[:config.place_candidates]:
             match = self._register(old, keyframe)
             if match is not None:

@@ -17,9 +17,12 @@ from sim.kinematics import CaneMount
 from sim.scene import VenueScene
 from sim.venues import load_venue
 from slam.grid.depth_cloud import camera_frame_points
-from slam.landmarks.config import PlaceRecognitionConfig
-from slam.landmarks.place_recognition import level_cloud, register
-from slam.landmarks.planar import planar_pose
+from slam.landmarks.config import OdometryNoise, PlaceRecognitionConfig, SlamConfig
+from slam.landmarks.graph import LandmarkGraph
+from slam.landmarks.keyframes import KeyframeChain
+from slam.landmarks.landmark_map import SlamStats
+from slam.landmarks.place_recognition import PlaceRecognizer, level_cloud, register
+from slam.landmarks.planar import PlanarFrame, planar_pose
 
 
 def _cloud(venue_name: str, user: tuple[float, float, float], seed: int
@@ -93,3 +96,35 @@ def test_a_registration_is_the_same_in_every_run_and_on_any_thread_count(tmp_pat
                               timeout=120)
     assert np.allclose([float(v) for v in threaded.stdout.split()], figures[0], rtol=0,
                        atol=1e-9)
+
+
+def _drifted_revisit(place_config: PlaceRecognitionConfig) -> tuple[PlaceRecognizer, SlamStats]:
+    """Room 2 seen from one place, then again from beside it after a walk the odometry got
+    4.5 m wrong (it says the walk went 4.5 m sideways; it came back): an odometry drifting
+    1.5 m per metre walked, so the drift's 3σ (6.4 m) reaches the old place."""
+    config = SlamConfig(odometry=OdometryNoise(translation_sigma_per_m=1.5),
+                        place_recognition=place_config)
+    graph = LandmarkGraph(config)
+    chain = KeyframeChain(config, graph)
+    stats = SlamStats()
+    places = PlaceRecognizer(place_config, chain, stats)
+    old, _ = _cloud("room2", (1.8, 1.0, math.pi / 2), seed=1)
+    new, _ = _cloud("room2", (2.05, 1.3, math.pi / 2 + 0.15), seed=2)
+    for k in range(11):
+        # (The heading as the views have it: the position alone drifted.)
+        chain.advance(PlanarFrame(float(k), (0.45 * k, 0.0, math.pi / 2 + 0.015 * k), []))
+    places.add(0, old)
+    places.add(10, new)
+    return places, stats
+
+
+def test_an_old_place_the_drift_has_moved_metres_off_is_still_searched() -> None:
+    """The estimate has the revisit 4.5 m from the old view, past the 3 m search radius;
+    the drift since says it may be that far wrong: the views are registered and the match
+    enters the graph (one match is enough here)."""
+    near_only = PlaceRecognitionConfig(min_age_keyframes=10, min_consistent_matches=1,
+                                       max_search_radius_m=3.0)
+    places, stats = _drifted_revisit(near_only)
+    assert not places.recognise() and stats.place_matches == 0
+    places, stats = _drifted_revisit(near_only.model_copy(update={"max_search_radius_m": 10.0}))
+    assert places.recognise() and stats.place_matches == 1
