@@ -195,8 +195,9 @@ def prune_keeping_clearance(path: list[Point], cspace: ConfigurationSpace,
 def turn_sweep_hits(cspace: ConfigurationSpace, at: Point, heading_in: float,
                     heading_out: float, reach_m: float) -> int:
     """How many samples of the area the cane sweeps in a turn in place at ``at`` — held
-    ahead, from ``heading_in`` to ``heading_out`` the short way round, out to ``reach_m`` —
-    lie on occupied cells: what the cane will touch turning there."""
+    ahead, from ``heading_in`` to ``heading_out`` the short way round, from the hand out to
+    its tip (``reach_m`` on from the hand) — lie on occupied cells: what the cane will touch
+    turning there."""
     turn = math.remainder(heading_out - heading_in, 2 * math.pi)
     steps = max(2, int(abs(math.degrees(turn)) / _SWEEP_STEP_DEG) + 1)
     return _occupied_in_fan(cspace, np.asarray(at, dtype=np.float64),
@@ -209,7 +210,7 @@ def walk_end_hits(cspace: ConfigurationSpace, at: Point, heading: float, reach_m
     occupied cells: walking in at ``heading``, the cane swept ``half_angle_deg`` to each side
     reaches ``reach_m`` on from the hand ahead of the body, so before the body stands on the
     turn the tip has been that far past it. A turn short of a wall ahead touches the wall."""
-    steps = max(2, int(2 * half_angle_deg / _SWEEP_STEP_DEG) + 1)
+    steps = int(2 * half_angle_deg / _SWEEP_STEP_DEG) + 1 if half_angle_deg > 0 else 1
     spread = math.radians(half_angle_deg)
     return _occupied_in_fan(cspace, np.asarray(at, dtype=np.float64),
                             heading + np.linspace(-spread, spread, steps), reach_m)

@@ -166,8 +166,9 @@ class NavConfig(FrozenModel):
     # ``CaneGeometry.tip_reach_m``, on from the hand 0.3 m ahead of the body): each turn is
     # slid up to turn_slide_m along the path to where the cane touches least (0: turns
     # where pruning left them) — that sweep, and the walking cane's past the turn on the
-    # way in, swept this far to each side (the simulated ±15°, anchors/CANE.md's 0.25–0.33 m
-    # at the tip, and 5° of veer; 0: not counted).
+    # way in: a fan from the body out to the tip this far to each side (at the tip ±0.48 m:
+    # the simulated ±15° about the hand, 0.29 m, the hand 0.12 m right of the centre line,
+    # and the veer; 0: not counted).
     turn_sweep_reach_m: float = Field(1.1, gt=0.0)
     turn_slide_m: float = Field(0.6, ge=0.0)
     walk_sweep_half_angle_deg: float = Field(20.0, ge=0.0, le=90.0)

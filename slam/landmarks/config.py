@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from seatcane_common.config_base import FrozenModel
 
@@ -137,8 +137,9 @@ class PlaceRecognitionConfig(FrozenModel):
     enabled: bool = True
     min_age_keyframes: int = Field(40, ge=1)
     cloud_search_radius_m: float = Field(3.0, gt=0)
-    # Farther, with the drift's 3σ (and the view's turn widened by its heading's 3σ), up to
-    # this: global registration needs no guess, and the match is gated on that drift.
+    # When no old view is that near: as far as the drift's 3σ (the view's turn widened by
+    # its heading's 3σ), up to this, every far_search_spacing_keyframes — global
+    # registration needs no guess, and the match is still gated on the drift (``drift``).
     max_search_radius_m: float = Field(10.0, gt=0)
     far_search_spacing_keyframes: int = Field(10, ge=1)
     # Old views facing the new one within this turn can overlap it enough to register.
@@ -179,6 +180,14 @@ class PlaceRecognitionConfig(FrozenModel):
     sigma_xy_m: float = Field(0.05, gt=0)
     sigma_yaw_rad: float = Field(math.radians(1.0), gt=0)
     cauchy_k: float = Field(10.0, gt=0)   # in σ: the match is verified against the drift first
+
+    @model_validator(mode="after")
+    def _far_reaches_past_near(self) -> PlaceRecognitionConfig:
+        if self.max_search_radius_m < self.cloud_search_radius_m:
+            raise ValueError(f"max_search_radius_m ({self.max_search_radius_m} m) is under "
+                             f"cloud_search_radius_m ({self.cloud_search_radius_m} m): the "
+                             "search as far as the drift allows would reach less far")
+        return self
 
 
 class DepartureConfig(FrozenModel):

@@ -231,7 +231,7 @@ class PlaceRecognizer:
         far: list[tuple[float, int]] = []
         far_search = bool(self._pending) or \
             keyframe - self._last_far_search >= config.far_search_spacing_keyframes
-        shift_var, yaw_var = self.chain.drift_to(keyframe)
+        shift_var, yaw_var = self.chain.drift_to(keyframe) if far_search else (None, None)
         for index in self._clouds:
             if keyframe - index < config.min_age_keyframes:
                 continue
@@ -246,7 +246,7 @@ class PlaceRecognizer:
             turned = abs(math.degrees(step[2]))
             if distance <= config.cloud_search_radius_m and turned < config.max_view_turn_deg:
                 nearby.append((distance + config.view_turn_m * abs(step[2]), index))
-            elif far_search and distance <= min(
+            elif shift_var is not None and yaw_var is not None and distance <= min(
                     max(config.cloud_search_radius_m, 3 * math.sqrt(shift_var[index])),
                     config.max_search_radius_m) and turned < min(
                     config.max_view_turn_deg + 3 * math.degrees(math.sqrt(yaw_var[index])),

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from seatcane_common.transforms import between_pose2
 from sim.camera import SimCamera
@@ -98,11 +99,12 @@ def test_a_registration_is_the_same_in_every_run_and_on_any_thread_count(tmp_pat
                        atol=1e-9)
 
 
-def _drifted_revisit(place_config: PlaceRecognitionConfig) -> tuple[PlaceRecognizer, SlamStats]:
+def _drifted_revisit(place_config: PlaceRecognitionConfig, drift_per_m: float = 1.5
+                     ) -> tuple[PlaceRecognizer, SlamStats]:
     """Room 2 seen from one place, then again from beside it after a walk the odometry got
-    4.5 m wrong (it says the walk went 4.5 m sideways; it came back): an odometry drifting
-    1.5 m per metre walked, so the drift's 3σ (6.4 m) reaches the old place."""
-    config = SlamConfig(odometry=OdometryNoise(translation_sigma_per_m=1.5),
+    4.5 m wrong (it says the walk went 4.5 m sideways; it came back): an odometry said to
+    drift 1.5 m per metre walked, so the drift's 3σ (6.4 m) reaches the old place."""
+    config = SlamConfig(odometry=OdometryNoise(translation_sigma_per_m=drift_per_m),
                         place_recognition=place_config)
     graph = LandmarkGraph(config)
     chain = KeyframeChain(config, graph)
@@ -128,3 +130,13 @@ def test_an_old_place_the_drift_has_moved_metres_off_is_still_searched() -> None
     assert not places.recognise() and stats.place_matches == 0
     places, stats = _drifted_revisit(near_only.model_copy(update={"max_search_radius_m": 10.0}))
     assert places.recognise() and stats.place_matches == 1
+
+    # An odometry said to drift 2 cm per metre cannot be 4.5 m wrong: the view is not tried.
+    places, stats = _drifted_revisit(near_only.model_copy(update={"max_search_radius_m": 10.0}),
+                                     drift_per_m=0.02)
+    assert not places.recognise() and stats.place_matches == 0
+
+
+def test_a_far_search_shorter_than_the_near_one_is_refused() -> None:
+    with pytest.raises(ValueError, match="max_search_radius_m"):
+        PlaceRecognitionConfig(cloud_search_radius_m=3.0, max_search_radius_m=2.0)
