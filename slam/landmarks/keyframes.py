@@ -9,6 +9,7 @@ closure bounds a relocalisation by the drift the chain may have had since the ol
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import gtsam
 import numpy as np
@@ -129,22 +130,31 @@ class KeyframeChain:
         """Variance of the position shift (m²) and heading (rad²) the odometry chain may
         have drifted between two keyframes; the heading acts through the path's reach, and a
         heading-rate bias adds an error that grows linearly with time."""
-        elapsed = self.times[keyframe] - self.times[since]
-        drift_yaw = self._yaw[keyframe] - self._yaw[since] \
-            + (self.config.odometry.yaw_bias_sigma_rad_per_s * elapsed) ** 2
         path = np.asarray(self._positions[since:keyframe + 1:LEVER_SAMPLE_KEYFRAMES])
         lever = float(np.max(np.hypot(*(path - np.asarray(self._positions[keyframe])).T)))
-        return self._xy[keyframe] - self._xy[since] + lever**2 * drift_yaw, drift_yaw
+        shift, drift_yaw = self._drift_from(keyframe, self.times[since], self._xy[since],
+                                            self._yaw[since], lever)
+        return float(shift), float(drift_yaw)
 
     def drift_to(self, keyframe: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """:meth:`drift` from every keyframe up to ``keyframe`` at once (index ``i``: from
         keyframe ``i``), the lever from every keyframe's odometry position between."""
         end = keyframe + 1
-        elapsed = self.times[keyframe] - np.asarray(self.times[:end])
-        drift_yaw = self._yaw[keyframe] - np.asarray(self._yaw[:end]) \
-            + (self.config.odometry.yaw_bias_sigma_rad_per_s * elapsed) ** 2
         positions = np.asarray(self._positions[:end], dtype=np.float64)
         reach = np.hypot(*(positions - positions[-1]).T)
         lever = np.maximum.accumulate(reach[::-1])[::-1]   # the farthest from i on
-        shift = self._xy[keyframe] - np.asarray(self._xy[:end]) + lever**2 * drift_yaw
+        shift, drift_yaw = self._drift_from(keyframe, np.asarray(self.times[:end]),
+                                            np.asarray(self._xy[:end]),
+                                            np.asarray(self._yaw[:end]), lever)
         return np.asarray(shift, dtype=np.float64), np.asarray(drift_yaw, dtype=np.float64)
+
+    def _drift_from(self, keyframe: int, since_t: Any, since_xy: Any, since_yaw: Any,
+                    lever: Any) -> tuple[Any, Any]:
+        """The drift bound to ``keyframe`` from the chain's state at the start (time,
+        cumulative variances; scalars, or arrays for many starts at once) and the path's
+        lever: the chain's own variance, a heading-rate bias's linear growth, and the
+        heading's error acting through the lever."""
+        elapsed = self.times[keyframe] - since_t
+        drift_yaw = self._yaw[keyframe] - since_yaw \
+            + (self.config.odometry.yaw_bias_sigma_rad_per_s * elapsed) ** 2
+        return self._xy[keyframe] - since_xy + lever**2 * drift_yaw, drift_yaw
