@@ -83,6 +83,8 @@ def run_venue_trial(trial: Trial) -> dict[str, Any]:
             "landmark_rmse_m": ours["landmark_rmse_m"], "seat_rmse_m": ours["seat_rmse_m"],
             "loop_closures": int(ours["loop_closures"]),
             "place_matches": int(ours["place_matches"]),
+            "place_registrations": int(ours["place_registrations"]),
+            "place_wait_s": float(ours["place_wait_s"]),
             "association_precision": ours["association_precision"],
             "association_recall": ours["association_recall"],
             "duplicate_landmarks": int(ours["duplicate_landmarks"]),
@@ -125,7 +127,8 @@ def summarise(rows: list[Row]) -> dict[str, Any]:
                 **{m: output.finite_mean([r[m] for r in ok]) for m in (
                     "ate_rmse_m", "odometry_ate_rmse_m", "landmark_rmse_m", "seat_rmse_m",
                     "loop_closures", "keyframes", "duplicate_landmarks",
-                    "association_precision", "route_m")},
+                    "association_precision", "route_m", "place_registrations",
+                    "place_wait_s")},
                 "step_p50_ms": output.finite_mean([r["timing"]["step_ms"]["p50"] for r in ok]),
                 "step_p99_ms": output.finite_mean([r["timing"]["step_ms"]["p99"] for r in ok])}
         with_, without = entry["with"]["ate_rmse_m"], entry["without"]["ate_rmse_m"]
@@ -159,7 +162,8 @@ def write_csv(data: dict[str, Any], path: Path) -> Path:
 def table(data: dict[str, Any]) -> str:
     n = output.number
     rows = [("venue", "route", "keyframes", "ATE with LC", "ATE without", "ratio",
-             "odometry ATE", "landmark RMSE with / without", "closures", "step p50 / p99")]
+             "odometry ATE", "landmark RMSE with / without", "closures", "step p50 / p99",
+             "registrations (loop waited)")]
     for family, e in data["summary"].items():
         w, wo = e["with"], e["without"]
         rows.append((family, n(w["route_m"], 0, " m"), n(w["keyframes"], 0),
@@ -167,7 +171,8 @@ def table(data: dict[str, Any]) -> str:
                      n(e["ate_ratio"], 2), n(w["odometry_ate_rmse_m"], 3, " m"),
                      f"{n(w['landmark_rmse_m'], 3)} / {n(wo['landmark_rmse_m'], 3)} m",
                      n(w["loop_closures"], 1),
-                     f"{n(w['step_p50_ms'], 2)} / {n(w['step_p99_ms'], 1)} ms"))
+                     f"{n(w['step_p50_ms'], 2)} / {n(w['step_p99_ms'], 1)} ms",
+                     f"{n(w['place_registrations'], 1)} ({n(w['place_wait_s'], 2, ' s')})"))
     return "\n".join([*output.text_table(rows), *output.failure_lines(data["failed"])])
 
 

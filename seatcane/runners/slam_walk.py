@@ -35,7 +35,6 @@ from slam.landmarks.baseline_ekf import EkfObjectMap
 from slam.landmarks.config import SlamConfig
 from slam.landmarks.map_output import write_landmarks_json, write_tum
 from slam.landmarks.object_slam import ObjectSlam
-from slam.landmarks.place_recognition import keyframe_cloud
 from slam.landmarks.planar import (
     PlanarFrame,
     Pose2,
@@ -43,6 +42,7 @@ from slam.landmarks.planar import (
     planar_observations,
     planar_pose,
 )
+from slam.landmarks.registration import keyframe_cloud
 
 VariantKey = TypeVar("VariantKey", bound=Hashable)
 
@@ -179,6 +179,8 @@ class _Variant:
                         in zip(truth_poses, odometry_poses, strict=True)])
         run.ours.update({"loop_closures": slam.stats.loop_closures,
                          "place_matches": slam.stats.place_matches,
+                         "place_registrations": slam.stats.place_registrations,
+                         "place_wait_s": round(slam.stats.place_wait_s, 3),
                          "rejected_measurements": slam.stats.rejected,
                          "merged_landmarks": slam.stats.merged,
                          "expired_tentatives": slam.stats.expired,

@@ -31,7 +31,6 @@ from slam.grid.depth_cloud import depth_to_world
 from slam.grid.mapping import GridMapper
 from slam.landmarks.departures import DepartureWatch, evidence
 from slam.landmarks.object_slam import ObjectSlam
-from slam.landmarks.place_recognition import keyframe_cloud
 from slam.landmarks.planar import (
     PlanarFrame,
     PlanarObservation,
@@ -41,6 +40,7 @@ from slam.landmarks.planar import (
     rotation,
     transform_point,
 )
+from slam.landmarks.registration import keyframe_cloud
 
 # The grid's "stood here" marks use every this many logged poses (ten a second: two a
 # second is ample for a walking person).

@@ -9,6 +9,7 @@ different odometry source gives its own ``OdometryNoise``. The root configuratio
 from __future__ import annotations
 
 import math
+from enum import StrEnum
 
 from pydantic import Field, model_validator
 
@@ -121,6 +122,13 @@ class LoopClosureConfig(FrozenModel):
     pose_gate_chi2: float = Field(16.27, gt=0)
 
 
+class RegistrationWorkerMode(StrEnum):
+    """Where keyframe registrations run (``registration_worker``)."""
+
+    PROCESS = "process"   # a child process: the frame loop never waits on Open3D
+    INLINE = "inline"     # the caller's thread, at the request (profiling; same answers)
+
+
 class PlaceRecognitionConfig(FrozenModel):
     """Keyframe place recognition by registering point clouds (``place_recognition``).
 
@@ -180,6 +188,20 @@ class PlaceRecognitionConfig(FrozenModel):
     sigma_xy_m: float = Field(0.05, gt=0)
     sigma_yaw_rad: float = Field(math.radians(1.0), gt=0)
     cauchy_k: float = Field(10.0, gt=0)   # in σ: the match is verified against the drift first
+    # Registrations run off the frame loop; a request's answer is taken at the first
+    # keyframe this long after it in the walk's own time (the frames' stamps: live, the
+    # clock's; in a simulation or a replay, the recording's — so a run gives the same map
+    # on any machine, the loop waiting only when the worker is later still). 2 s: at a
+    # revisit each keyframe asks for two registrations, and the answers came back 1.1 s
+    # (median; 1.3 s at most) after the request on the 2-rooms floor, the worker's queue
+    # included, while the keyframes came 0.5–2 s apart. No keyframe asks while this many
+    # are open: 8 binds only a configuration that asks for more (at 4 the 4-rooms floor's
+    # second layout lost its loop: the far search that found it was refused while near
+    # requests were open).
+    worker: RegistrationWorkerMode = RegistrationWorkerMode.PROCESS
+    result_latency_s: float = Field(2.0, ge=0)
+    max_open_registrations: int = Field(8, ge=1)
+    worker_nice: int = Field(5, ge=0, le=19)   # the child's priority below the loop's
 
     @model_validator(mode="after")
     def _far_reaches_past_near(self) -> PlaceRecognitionConfig:

@@ -66,6 +66,8 @@ class SlamStats:
     dropped: int = 0         # landmarks whose every measurement was proven wrong
     loop_closures: int = 0
     place_matches: int = 0   # loop closures from point-cloud registration
+    place_registrations: int = 0   # registrations asked of the worker
+    place_wait_s: float = 0.0      # how long the frame loop waited on the worker's answers
 
 
 class LandmarkMap:

@@ -214,7 +214,12 @@ class ObjectSlam:
     # --- results ----------------------------------------------------------------------------
     def finish(self) -> None:
         """Settle the map: flush, let iSAM2 relinearise to convergence, re-check every
-        measurement, merge, refresh covariances."""
+        measurement, merge, refresh covariances. Place recognition's open registrations are
+        answered first, and its worker ends."""
+        if self.places is not None:
+            if self.places.drain():
+                self.stats.loop_closures += 1
+            self.places.close()
         self.graph.update()
         self.graph.settle()
         self.map.refresh_means(set(self.landmarks))

@@ -17,7 +17,7 @@ from sim.venues import load_venue
 from slam.eval.metrics import MappedObject, pairwise_agreement, score_association
 from slam.eval.truth import landmark_owner, landmark_sources
 from slam.landmarks.association import assign, compatible, mahalanobis2
-from slam.landmarks.config import SlamConfig
+from slam.landmarks.config import PlaceRecognitionConfig, RegistrationWorkerMode, SlamConfig
 from slam.landmarks.map_output import write_landmarks_json, write_tum
 from slam.landmarks.object_slam import ObjectSlam
 from slam.landmarks.planar import PlanarFrame, PlanarObservation
@@ -323,10 +323,15 @@ def test_a_generated_floor_loop_with_a_drifting_odometry() -> None:
     from slam.landmarks.config import LoopClosureConfig
 
     profile = RgbdOdometryProfile()
-    # One walk, both backends on its frames (rendered once).
-    walk = landmark_walk(load_venue("floor:size=3,seed=1"), 0, {enabled: SlamConfig(
-        odometry=profile.backend(), loop_closure=LoopClosureConfig(enabled=enabled))
-        for enabled in (True, False)}, sim=SimConfig(odometry=profile.simulated()))
+    # One walk, the backends on its frames (rendered once): loop closure on, off, and on
+    # with the registrations on the caller's thread instead of the worker process.
+    configs = {enabled: SlamConfig(odometry=profile.backend(),
+                                   loop_closure=LoopClosureConfig(enabled=enabled))
+               for enabled in (True, False)}
+    inline = configs[True].model_copy(update={"place_recognition": PlaceRecognitionConfig(
+        worker=RegistrationWorkerMode.INLINE)})
+    walk = landmark_walk(load_venue("floor:size=3,seed=1"), 0, {**configs, "inline": inline},
+                         sim=SimConfig(odometry=profile.simulated()))
     with_lc, without_lc = walk.ate(True), walk.ate(False)
     odometry_ate = walk.odometry_ate(True)
     stats = walk.slams[True].stats
@@ -337,6 +342,15 @@ def test_a_generated_floor_loop_with_a_drifting_odometry() -> None:
     assert with_lc <= 0.3 * without_lc
     assert with_lc <= 0.3 * odometry_ate
     assert score.duplicates == 0 and score.precision >= 0.99
+    # The worker answers as the inline registrations do, at the same keyframes (a fixed
+    # latency): the same matches, the same trajectory (to 1 µm: ICP sums in parallel, so
+    # the last bits of a match vary, and iSAM2 carries them).
+    inline_stats = walk.slams["inline"].stats
+    assert stats.place_matches > 0
+    assert (inline_stats.place_matches, inline_stats.place_registrations) == \
+        (stats.place_matches, stats.place_registrations)
+    ours, theirs = walk.slams[True].trajectory(), walk.slams["inline"].trajectory()
+    assert np.allclose([p for _, p in ours], [p for _, p in theirs], rtol=0, atol=1e-6)
 
 
 def test_a_gyro_in_the_graph_holds_the_heading_that_rgbd_odometry_loses() -> None:

@@ -22,8 +22,9 @@ from slam.landmarks.config import OdometryNoise, PlaceRecognitionConfig, SlamCon
 from slam.landmarks.graph import LandmarkGraph
 from slam.landmarks.keyframes import KeyframeChain
 from slam.landmarks.landmark_map import SlamStats
-from slam.landmarks.place_recognition import PlaceRecognizer, level_cloud, register
+from slam.landmarks.place_recognition import PlaceRecognizer
 from slam.landmarks.planar import PlanarFrame, planar_pose
+from slam.landmarks.registration import level_cloud, register
 
 
 def _cloud(venue_name: str, user: tuple[float, float, float], seed: int
@@ -87,7 +88,7 @@ def test_a_registration_is_the_same_in_every_run_and_on_any_thread_count(tmp_pat
     script = (
         "import numpy as np\n"
         "from slam.landmarks.config import PlaceRecognitionConfig\n"
-        "from slam.landmarks.place_recognition import register\n"
+        "from slam.landmarks.registration import register\n"
         "import sys; folder = sys.argv[1]\n"
         "old, new = np.load(folder + '/old.npy'), np.load(folder + '/new.npy')\n"
         f"m = register(old, new, {guess!r}, PlaceRecognitionConfig(), seed=7)\n"
@@ -120,6 +121,16 @@ def _drifted_revisit(place_config: PlaceRecognitionConfig, drift_per_m: float = 
     return places, stats
 
 
+def _recognised(places: PlaceRecognizer) -> bool:
+    """Ask at the newest keyframe, then take the answers (they are due some keyframes
+    later)."""
+    try:
+        asked = places.recognise()
+        return places.drain() or asked
+    finally:
+        places.close()
+
+
 def test_an_old_place_the_drift_has_moved_metres_off_is_still_searched() -> None:
     """The estimate has the revisit 4.5 m from the old view, past the 3 m search radius;
     the drift since says it may be that far wrong: the views are registered and the match
@@ -127,14 +138,14 @@ def test_an_old_place_the_drift_has_moved_metres_off_is_still_searched() -> None
     near_only = PlaceRecognitionConfig(min_age_keyframes=10, min_consistent_matches=1,
                                        max_search_radius_m=3.0)
     places, stats = _drifted_revisit(near_only)
-    assert not places.recognise() and stats.place_matches == 0
+    assert not _recognised(places) and stats.place_matches == 0
     places, stats = _drifted_revisit(near_only.model_copy(update={"max_search_radius_m": 10.0}))
-    assert places.recognise() and stats.place_matches == 1
+    assert _recognised(places) and stats.place_matches == 1
 
     # An odometry said to drift 2 cm per metre cannot be 4.5 m wrong: the view is not tried.
     places, stats = _drifted_revisit(near_only.model_copy(update={"max_search_radius_m": 10.0}),
                                      drift_per_m=0.02)
-    assert not places.recognise() and stats.place_matches == 0
+    assert not _recognised(places) and stats.place_matches == 0
 
 
 def test_a_far_search_shorter_than_the_near_one_is_refused() -> None:

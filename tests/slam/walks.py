@@ -27,7 +27,6 @@ from slam.grid.mapping import GridMapper
 from slam.landmarks.baseline_ekf import EkfObjectMap
 from slam.landmarks.config import SlamConfig
 from slam.landmarks.object_slam import ObjectSlam
-from slam.landmarks.place_recognition import keyframe_cloud
 from slam.landmarks.planar import (
     PlanarFrame,
     Pose2,
@@ -35,6 +34,7 @@ from slam.landmarks.planar import (
     planar_observations,
     planar_pose,
 )
+from slam.landmarks.registration import keyframe_cloud
 
 Key = TypeVar("Key", bound=Hashable)
 

@@ -1,0 +1,189 @@
+"""Registering two keyframe point clouds with Open3D (pure functions of the clouds).
+
+Each keyframe keeps a levelled, voxel-filtered cloud of what its camera saw (in its own floor
+frame: x forward, y left, z up; the floor itself cut away, so walls and furniture register).
+Two clouds are registered by global registration (Open3D's FPFH features, mutual matches, a
+planar RANSAC of our own), refined by Open3D's point-to-plane ICP, then verified (overlap and
+RMS); place recognition (``place_recognition``) decides which clouds to register and what a
+match is worth, and ``registration_worker`` runs the registrations off the frame loop.
+
+Why our own RANSAC: Open3D's ``registration_ransac_based_on_feature_matching`` is not
+reproducible even when seeded (isl-org/Open3D#7475, open), so a walk's loop closures — and its
+ATE — changed from run to run (0.03 to 0.10 m on one floor). The clouds are level, so the motion
+has three degrees of freedom: two matches make a hypothesis (Open3D samples three for six), and
+a seeded NumPy generator makes the result the same in every run and on any thread count.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from seatcane_common.open3d_loader import o3d
+from seatcane_common.pinhole import PinholeLike
+from slam.grid.depth_cloud import camera_frame_points
+from slam.landmarks.config import PlaceRecognitionConfig
+from slam.landmarks.planar import Pose2, levelling_rotation
+
+
+@dataclass(frozen=True)
+class Registration:
+    delta: Pose2          # the old keyframe → the new one
+    fitness: float
+    rmse_m: float
+
+
+def level_cloud(points_camera: NDArray[np.floating], T_world_camera: NDArray[np.float64],  # noqa: N803
+                camera_yaw: float, config: PlaceRecognitionConfig) -> NDArray[np.float32]:
+    """Camera-frame points → the keyframe's level floor frame, cut and voxel-filtered."""
+    rotation = levelling_rotation(T_world_camera, camera_yaw)
+    level = np.asarray(points_camera, dtype=float) @ rotation.T
+    height = level[:, 2] + float(T_world_camera[2, 3])
+    keep = (height > config.floor_cut_m) & (height < config.ceiling_cut_m)
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(level[keep]))
+    filtered = np.asarray(cloud.voxel_down_sample(config.voxel_m).points, dtype=np.float32)
+    # Open3D's voxel filter returns its points in no fixed order (a parallel hash map), and
+    # the order steers the normals' neighbours and RANSAC's samples: sorted, the same frame
+    # gives the same registration in every run.
+    return filtered[np.lexsort(filtered.T[::-1])]
+
+
+def keyframe_cloud(depth: NDArray[np.floating], intrinsics: PinholeLike,
+                   T_world_camera: NDArray[np.float64], camera_yaw: float,  # noqa: N803
+                   config: PlaceRecognitionConfig) -> NDArray[np.float32]:
+    """A depth frame's keyframe cloud: its points (one pixel in ``cloud_stride``²), levelled,
+    cut and voxel-filtered (:func:`level_cloud`)."""
+    points = camera_frame_points(depth, intrinsics, stride=config.cloud_stride)
+    return level_cloud(points, T_world_camera, camera_yaw, config)
+
+
+@dataclass(frozen=True)
+class PreparedCloud:
+    """A keyframe cloud with its normals and FPFH features: computed once, however many
+    registrations the keyframe takes part in (the features cost as much as RANSAC)."""
+
+    points: int
+    cloud: Any
+    features: Any
+
+
+def prepare(points: NDArray[np.float32], voxel_m: float, min_points: int) -> PreparedCloud:
+    if len(points) < min_points:
+        return PreparedCloud(len(points), None, None)   # too little to register
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points.astype(np.float64)))
+    cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=4 * voxel_m, max_nn=30))
+    features = o3d.pipelines.registration.compute_fpfh_feature(
+        cloud, o3d.geometry.KDTreeSearchParamHybrid(radius=10 * voxel_m, max_nn=100))
+    return PreparedCloud(len(points), cloud, features)
+
+
+def register(old: NDArray[np.float32] | PreparedCloud, new: NDArray[np.float32] | PreparedCloud,
+             guess: Pose2, config: PlaceRecognitionConfig, seed: int = 0
+             ) -> Registration | None:
+    """The new keyframe's pose in the old one's frame, or None when no verified match."""
+    voxel = config.voxel_m
+    old = old if isinstance(old, PreparedCloud) else prepare(old, voxel, config.min_points)
+    new = new if isinstance(new, PreparedCloud) else prepare(new, voxel, config.min_points)
+    if old.points < config.min_points or new.points < config.min_points:
+        return None
+    rng = np.random.default_rng(seed)
+    coarse = planar_ransac(np.asarray(new.cloud.points), np.asarray(old.cloud.points),
+                           _mutual_matches(np.asarray(new.features.data).T,
+                                           np.asarray(old.features.data).T),
+                           3 * voxel, config.min_pair_span_voxels * voxel, rng,
+                           config.ransac_hypotheses, config.edge_length_similarity)
+    reg = o3d.pipelines.registration
+    start = _matrix(coarse if coarse is not None else guess)
+    fine = reg.registration_icp(new.cloud, old.cloud, 2 * voxel, start,
+                                reg.TransformationEstimationPointToPlane())
+    if fine.fitness < config.min_fitness or fine.inlier_rmse > config.max_rmse_m:
+        return None
+    transform = np.asarray(fine.transformation)
+    # Planar: the clouds are level, so a real match has no roll or pitch to speak of.
+    if abs(transform[2, 0]) > config.max_tilt or abs(transform[2, 1]) > config.max_tilt or \
+            abs(transform[2, 3]) > config.max_height_offset_m:
+        return None
+    delta = (float(transform[0, 3]), float(transform[1, 3]),
+             math.atan2(float(transform[1, 0]), float(transform[0, 0])))
+    return Registration(delta, float(fine.fitness), float(fine.inlier_rmse))
+
+
+def _matrix(pose: Pose2) -> NDArray[np.float64]:
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return np.array([[c, -s, 0.0, pose[0]], [s, c, 0.0, pose[1]], [0.0, 0.0, 1.0, 0.0],
+                     [0.0, 0.0, 0.0, 1.0]])
+
+
+def _mutual_matches(source: NDArray[np.float64], target: NDArray[np.float64]
+                    ) -> NDArray[np.intp]:
+    """(source, target) index pairs whose features are each other's nearest neighbours."""
+    if len(source) == 0 or len(target) == 0:
+        return np.empty((0, 2), dtype=np.intp)
+    to_target = cKDTree(target).query(source)[1]
+    to_source = cKDTree(source).query(target)[1]
+    mutual = np.flatnonzero(to_source[to_target] == np.arange(len(source)))
+    return np.column_stack([mutual, to_target[mutual]]).astype(np.intp)
+
+
+def planar_ransac(source: NDArray[np.float64], target: NDArray[np.float64],
+                  matches: NDArray[np.intp], inlier_m: float, min_span_m: float,
+                  rng: np.random.Generator, hypotheses: int, edge_similarity: float
+                  ) -> Pose2 | None:
+    """The planar motion (x, y, yaw) taking source points onto their matched target points
+    that most matches agree with (within ``inlier_m``, height included), refitted to those
+    matches; None when no hypothesis gathers three."""
+    if len(matches) < 3:
+        return None
+    a, b = source[matches[:, 0]], target[matches[:, 1]]
+    first = rng.integers(len(matches), size=hypotheses)
+    second = rng.integers(len(matches), size=hypotheses)
+    span_a = a[second, :2] - a[first, :2]
+    span_b = b[second, :2] - b[first, :2]
+    length_a, length_b = np.hypot(*span_a.T), np.hypot(*span_b.T)
+    usable = (length_a >= min_span_m) & (np.minimum(length_a, length_b)
+                                         >= edge_similarity * np.maximum(length_a, length_b))
+    if not usable.any():
+        return None
+    first, second = first[usable], second[usable]
+    yaw = (np.arctan2(span_b[usable, 1], span_b[usable, 0])
+           - np.arctan2(span_a[usable, 1], span_a[usable, 0]))
+    c, s = np.cos(yaw), np.sin(yaw)
+    # Each hypothesis's translation maps its pair's midpoint onto the target's.
+    mid_a = (a[first, :2] + a[second, :2]) / 2
+    mid_b = (b[first, :2] + b[second, :2]) / 2
+    tx = mid_b[:, 0] - (c * mid_a[:, 0] - s * mid_a[:, 1])
+    ty = mid_b[:, 1] - (s * mid_a[:, 0] + c * mid_a[:, 1])
+    dz2 = (b[:, 2] - a[:, 2]) ** 2
+
+    def inliers(h: slice) -> NDArray[np.bool_]:
+        """Per hypothesis in ``h`` (a row each), the matches it maps within ``inlier_m``."""
+        ch, sh = c[h, None], s[h, None]
+        x = ch * a[:, 0] - sh * a[:, 1] + tx[h, None]
+        y = sh * a[:, 0] + ch * a[:, 1] + ty[h, None]
+        return np.asarray((x - b[:, 0]) ** 2 + (y - b[:, 1]) ** 2 + dz2 < inlier_m ** 2)
+
+    best_count, best = 0, -1
+    for chunk in range(0, len(yaw), 500):   # (hypotheses × matches) in bounded memory
+        counts = inliers(slice(chunk, chunk + 500)).sum(axis=1)
+        top = int(np.argmax(counts))
+        if counts[top] > best_count:
+            best_count, best = int(counts[top]), chunk + top
+    if best_count < 3:
+        return None
+    kept = inliers(slice(best, best + 1))[0]
+    return _fit_planar(a[kept, :2], b[kept, :2])
+
+
+def _fit_planar(a: NDArray[np.float64], b: NDArray[np.float64]) -> Pose2:
+    """The least-squares planar rigid motion taking points ``a`` onto ``b`` (2-D Kabsch)."""
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    da, db = a - ca, b - cb
+    yaw = math.atan2(float(np.sum(da[:, 0] * db[:, 1] - da[:, 1] * db[:, 0])),
+                     float(np.sum(da[:, 0] * db[:, 0] + da[:, 1] * db[:, 1])))
+    c, s = math.cos(yaw), math.sin(yaw)
+    return (float(cb[0] - (c * ca[0] - s * ca[1])), float(cb[1] - (s * ca[0] + c * ca[1])), yaw)
