@@ -2,9 +2,10 @@
 
 A person is not furniture: they stand up and go. A landmark of the human role whose place
 the camera has in view, unoccluded and within range, on ``frames`` detector runs in a row
-that joined no observation to it, is marked departed (``Landmark.departed_t``): out of the
-live map, so no seat is scored near a stranger who is gone and no goal stays "taken" by
-them. Someone who comes back or arrives is detected afresh and becomes a new landmark.
+that joined no observation to it and found no person over the place, is marked departed
+(``Landmark.departed_t``): out of the live map, so no seat is scored near a stranger who is
+gone and no goal stays "taken" by them. Someone who comes back or arrives is detected afresh
+and becomes a new landmark.
 
 Depth alone cannot say the place is empty: a seated person who leaves uncovers the chair's
 back and the wall behind it, 0.2–0.4 m further, no more than a landmark's own error (room 3:
@@ -98,7 +99,11 @@ class DepartureWatch:
         """One frame's news of ``person``: whether their place was in view (``seen``), the
         detector ran on the frame, and an observation joined them (``detected``); True when
         they are now departed."""
-        if detected:
+        # A detection over the place ends a row of misses as an observation does: the
+        # detector found someone there (an intermittent hit on someone mostly hidden or cut
+        # by the frame — its misses of them are not a row; a lounge's standing stranger 3.5 m
+        # off, found on every other run, was forgotten when the misses counted across them).
+        if detected or seen is Evidence.DETECTED_THERE:
             self._misses.pop(person.id, None)
             return False
         if seen is not Evidence.VISIBLE or not detector_ran:

@@ -83,6 +83,21 @@ def test_a_detection_resets_the_count() -> None:
     assert watch.update(0.5, person, Evidence.VISIBLE, True, False)
 
 
+def test_a_person_found_over_the_place_breaks_the_row_of_misses() -> None:
+    """Someone mostly hidden, found on every other detector run without an observation
+    (lounge r7 of the choice study: 3.5 m off, behind an armchair, legs in the frame):
+    their misses never come ten in a row."""
+    watch = DepartureWatch(DepartureConfig(frames=10))
+    person = Landmark(id=5, role="human")
+    for k in range(40):
+        seen = Evidence.DETECTED_THERE if k % 3 == 0 else Evidence.VISIBLE
+        assert not watch.update(0.1 * k, person, seen, True, False)
+    assert person.departed_t is None
+    # Then ten misses in a row, and they are gone.
+    assert [watch.update(4.0 + 0.1 * k, person, Evidence.VISIBLE, True, False)
+            for k in range(10)] == [False] * 9 + [True]
+
+
 def test_the_settings_refuse_nonsense() -> None:
     with pytest.raises(ValueError):
         DepartureConfig(frames=0)
