@@ -141,7 +141,7 @@ class PlaceRecognizer:
         while self._open and due(self._open[0]):
             request = self._open.popleft().request
             started = time.perf_counter()
-            _, registration = self._worker.result(request.id, wait=True)
+            registration = self._worker.result(request.id)
             self.stats.place_wait_s += time.perf_counter() - started
             answered = True
             if registration is None:

@@ -82,9 +82,8 @@ class RegistrationWorker(Protocol):
                clouds: dict[int, NDArray[np.float32]]) -> None:
         """Start a registration (``clouds`` holds the request's two keyframes' clouds)."""
 
-    def result(self, request_id: int, wait: bool = True) -> tuple[bool, Registration | None]:
-        """(done, the registration or None when the clouds do not match); waits for it when
-        ``wait``."""
+    def result(self, request_id: int) -> Registration | None:
+        """The registration (None when the clouds do not match), waiting for it."""
 
     def start(self) -> None:
         """Get ready (a child process takes a second to import its libraries)."""
@@ -107,10 +106,10 @@ class InlineRegistrationWorker:
         self._clouds.clouds.update(clouds)
         self._results[request.id] = self._clouds.register(request)
 
-    def result(self, request_id: int, wait: bool = True) -> tuple[bool, Registration | None]:
+    def result(self, request_id: int) -> Registration | None:
         if request_id not in self._results:
             raise RegistrationWorkerError(f"no registration request {request_id}")
-        return True, self._results.pop(request_id)
+        return self._results.pop(request_id)
 
     def close(self) -> None:
         self._results.clear()
@@ -160,20 +159,18 @@ class ProcessRegistrationWorker:
         except (BrokenPipeError, OSError) as error:
             raise self._exit_error() from error
 
-    def result(self, request_id: int, wait: bool = True) -> tuple[bool, Registration | None]:
+    def result(self, request_id: int) -> Registration | None:
         with self._condition:
-            while wait and request_id not in self._results and \
-                    request_id not in self._failures and not self._exited:
+            while request_id not in self._results and request_id not in self._failures \
+                    and not self._exited:
                 self._condition.wait()
             if request_id in self._failures:
                 raise RegistrationWorkerError(
                     f"registration {request_id} failed in the worker:\n"
                     f"{self._failures.pop(request_id)}")
             if request_id in self._results:
-                return True, self._results.pop(request_id)
-            if self._exited:
-                raise self._exit_error()
-            return False, None
+                return self._results.pop(request_id)
+            raise self._exit_error()
 
     def close(self) -> None:
         """End the child (a later request starts a new one)."""
@@ -183,6 +180,8 @@ class ProcessRegistrationWorker:
             self._reader.join(timeout=5.0)
         self._process, self._reader, self._finalizer = None, None, None
         self._sent.clear()
+        self._results.clear()
+        self._failures.clear()
         self._exited = False
 
     def _exit_error(self) -> RegistrationWorkerError:

@@ -32,13 +32,13 @@ def test_the_worker_process_answers_as_the_inline_registration_does() -> None:
     worker = ProcessRegistrationWorker(config)
     try:
         worker.submit(request, {0: old, 10: new})
-        done, answer = worker.result(0, wait=True)
+        answer = worker.result(0)
     finally:
         worker.close()
     inline = registration_worker.InlineRegistrationWorker(config)
     inline.submit(request, {0: old, 10: new})
-    _, expected = inline.result(0)
-    assert done and answer is not None and expected is not None
+    expected = inline.result(0)
+    assert answer is not None and expected is not None
     # Open3D's ICP sums in parallel, so the last bits may vary (1e-9, as in one process).
     assert np.allclose([*answer.delta, answer.fitness], [*expected.delta, expected.fitness],
                        rtol=0, atol=1e-9)
@@ -96,7 +96,7 @@ def test_a_worker_that_dies_is_a_clear_error() -> None:
         worker._process.wait()
         with pytest.raises(RegistrationWorkerError, match="exited with status -9"):
             worker.submit(RegistrationRequest(0, 0, 10, (0.0, 0.0, 0.0), 10), {0: old, 10: new})
-            worker.result(0, wait=True)
+            worker.result(0)
     finally:
         worker.close()
 
@@ -111,6 +111,6 @@ def test_a_registration_that_fails_in_the_worker_names_its_error() -> None:
                       {0: old, 10: np.zeros((100, 2), dtype=np.float32)})
         with pytest.raises(RegistrationWorkerError,
                            match=r"(?s)registration 0 failed.*Traceback.*RuntimeError"):
-            worker.result(0, wait=True)
+            worker.result(0)
     finally:
         worker.close()
