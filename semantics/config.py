@@ -96,6 +96,13 @@ class BoxSurface(StrEnum):
     MODE = "mode"         # the largest, as for an instance mask (what the box was before)
 
 
+class CentreAcross(StrEnum):
+    """Where across the line of sight an object's centre is put."""
+
+    EXTENT = "extent"  # the middle of what is seen, end to end (trimmed percentiles)
+    MEAN = "mean"      # the mean of the surface's points (leans to a chair's back rest)
+
+
 class FloorFitConfig(FrozenModel):
     """The floor fitted to one frame when no pose gives it (``semantics.floor``)."""
 
@@ -162,6 +169,11 @@ class ProjectionConfig(FrozenModel):
     # chair's edge), less.
     centre_offset: float = Field(1.0, ge=0)
     box_centre_offset: float = Field(0.6, ge=0)
+    # Across the line of sight, the middle of the surface's extent: a centrally symmetric
+    # footprint (a chair's, a person's) projects to an extent centred on its centre from any
+    # side, while the mean of its pixels leans to what has most of them — a chair seen from
+    # 50° off its axis has the back rest at one end and was put 0.09 m towards it.
+    centre_across: CentreAcross = CentreAcross.EXTENT
     # The centre is a model guess: its error grows with the object's depth (σ = share × half
     # depth). 0.6 gives a mean NEES near 3 on the simulated rooms
     # (tests/semantics/test_projection_accuracy.py measures it).
@@ -182,6 +194,19 @@ class ProjectionConfig(FrozenModel):
     # from the nearest surface and the horizontal spread, which the lower part still shows.
     keep_cut_at_top: bool = True
     occluded_quality: float = Field(0.25, gt=0, le=1)  # an occluded object: σ doubled
+    # The half width of a whole object of these classes, as seen from any side (a 0.45 m
+    # chair: 0.23 face-on, 0.32 corner-on). Seen narrower, with something nearer beside
+    # one end of its mask (on ``side_occluded_share`` of the mask's rows or more), the end
+    # there is the occluder's edge, not the object's: its centre is put the half width in
+    # from the other, true end, and its position across the line of sight is uncertain by
+    # half the width not seen. (Only the half of a chair behind a table's corner, or behind
+    # the person beside it, is in view from a café's start: its mean was 0.2 m off.)
+    whole_half_width_m: dict[str, float] = Field(default_factory=lambda: {"chair": 0.25})
+    side_occluded_share: float = Field(0.3, gt=0, le=1)
+    # A backed seat's centre lies this far in front of its back rest's middle (a 0.45 m deep
+    # chair with a 0.05 m back: 0.2); where the floor is known and the back rest shows, the
+    # centre is put from it (``projection._back_rest_centre``).
+    back_to_centre_m: dict[str, float] = Field(default_factory=lambda: {"chair": 0.2})
     pixel_sigma_px: float = Field(1.0, ge=0)   # mask edges are uncertain by about a pixel
 
 

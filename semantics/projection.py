@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from seatcane_common.pinhole import PinholeLike
 from seatcane_common.planes import FloorPlane
-from semantics.config import BoxSurface, ProjectionConfig, RoleConfig
+from semantics.config import BoxSurface, CentreAcross, ProjectionConfig, RoleConfig
 from semantics.detector import Detection
 from semantics.errors import SemanticsError
 from semantics.roles import ClassRole, role_of
@@ -274,20 +274,36 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         table_top = _table_top(points[:, beyond], heights[beyond], floor, config)
     if kept < z.size:
         points, z = points[:, members], z[members]
+        if heights is not None:
+            heights = heights[members]
     surface = np.add.reduce(points, axis=1) / z.size
     sx, sy, sz = (float(value) for value in surface)
     norm = math.sqrt(sx * sx + sy * sy + sz * sz)
     ray = (sx / norm, sy / norm, sz / norm)
+    # Level and across the line of sight: square to the floor's normal where it is known,
+    # else to the image's vertical.
+    across_axis = np.cross(np.asarray(floor.normal) if floor is not None
+                           else np.array([0.0, 1.0, 0.0]), ray)
+    across_axis /= np.linalg.norm(across_axis)
     top_across = None
     if table_top is not None and floor is not None:
-        across_axis = np.cross(np.asarray(floor.normal), ray)
-        across_axis /= np.linalg.norm(across_axis)
         ordered_top = np.sort(across_axis @ table_top)
         trim = min(_TOP_EXTENT_TRIM, (ordered_top.size - 1) // 2)
-        top_across = (across_axis, float(ordered_top[trim]), float(ordered_top[-1 - trim]))
-    points[2] = ray[0] * points[0] + ray[1] * points[1] + ray[2] * points[2]
-    # The footprint from the spread across the line of sight (x, in the image's horizontal),
-    # the height from the spread in y, the depth from the spread along the ray.
+        top_across = (float(ordered_top[trim]), float(ordered_top[-1 - trim]))
+    across_of_points = across_axis.astype(np.float32) @ points
+    back: tuple[float, float] | None = None
+    to_centre = config.back_to_centre_m.get(detection.cls)
+    if to_centre is not None and floor is not None and heights is not None:
+        back = _back_rest_centre(points, across_of_points, heights, floor, ray, to_centre,
+                                 config.depth_noise_k * mode * mode)
+    # Depth is measured level where the floor is known: along a ray pitched down to a near
+    # chair, its back rest's top lies 0.1 m nearer than its foot, and the floor position
+    # is what is wanted.
+    depth_axis = _level(np.asarray(ray), floor) if floor is not None else np.asarray(ray)
+    points[2] = depth_axis.astype(np.float32) @ points
+    points[0] = across_of_points
+    # The footprint from the spread across the line of sight, the height from the spread in
+    # y (the image's vertical), the depth from the spread along the ray.
     k_low, k_high = _order_statistics(z.size)
     ordered = np.sort(points, axis=1)   # SIMD sort: faster than a two-rank partition
     radius = 0.5 * float(ordered[0, k_high] - ordered[0, k_low])
@@ -298,19 +314,64 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     # How deep it reaches: the visible depth extent (a box's top, a chair's seat and back) or,
     # seen flat-on, as deep as it is wide.
     near, far = float(ordered[2, k_low]), float(ordered[2, k_high])
+    # The depth's own noise widens the spread along the ray: a flat back rest's 5th
+    # percentile lies 1.6 σ in front of it (7 cm at 3 m), its 95th as far behind. Taken
+    # out as for normal spreads (the seen spread is the surface's and the noise's in
+    # quadrature), so a surface deep in itself, whose ends are not noise, keeps them.
+    sigma_noise = config.depth_noise_k * mode * mode
+    seen_spread = (far - near) / (2.0 * _LOW_SHARE_Z)
+    own_spread = math.sqrt(max(seen_spread**2 - sigma_noise**2, 0.0))
+    noise_spread = _LOW_SHARE_Z * (seen_spread - own_spread)
+    near, far = near + noise_spread, far - noise_spread
     half_depth = max(radius, 0.5 * (far - near))
     if top_across is not None:
         # A table is as wide as its top across the line of sight, and at least as deep.
-        radius = max(radius, 0.5 * (top_across[2] - top_across[1]))
+        radius = max(radius, 0.5 * (top_across[1] - top_across[0]))
         half_depth = max(half_depth, radius)
-    shift = near + centre_offset * half_depth - norm
-    centre = np.array([sx + shift * ray[0], sy + shift * ray[1], sz + shift * ray[2]])
+    shift = near + centre_offset * half_depth - float(depth_axis @ surface)
+    centre = surface.astype(float) + shift * depth_axis
+    middle: float | None = None
     if top_across is not None:
-        # … and centred on it across the line of sight: the legs and the top's edge that
-        # face the camera, most of its pixels, show the part the chairs round it leave in
-        # view, not where its middle is.
-        across_axis, low, high = top_across
-        centre = centre + (0.5 * (low + high) - float(across_axis @ centre)) * across_axis
+        # A table is centred on its top across the line of sight: the legs and the top's
+        # edge that face the camera, most of its pixels, show the part the chairs round it
+        # leave in view, not where its middle is.
+        middle = 0.5 * (top_across[0] + top_across[1])
+    elif config.centre_across == CentreAcross.EXTENT:
+        middle = 0.5 * float(ordered[0, k_low] + ordered[0, k_high])
+    unseen_width = unseen_depth = 0.0
+    whole = config.whole_half_width_m.get(detection.cls)
+    if whole is not None and top_across is None:
+        is_floor = None
+        if floor is not None:
+            def is_floor(r: NDArray[np.intp], c: NDArray[np.intp], d: NDArray[np.floating]
+                         ) -> NDArray[np.bool_]:
+                return floor.heights(across_of_col[c] * d, down_of_row[r] * d, d) \
+                    <= config.floor_clearance_m
+        ends = _end_occlusion(lattice, depth_lattice, mode, bin_width, is_floor)
+        share = config.side_occluded_share
+        if radius < whole:
+            # Part of it is hidden across the line of sight: by what, on which side?
+            unseen_width = 2.0 * (whole - radius)
+            left = ends.left[0] >= share and ends.right[1] >= 0.5
+            right = ends.right[0] >= share and ends.left[1] >= 0.5
+            if left != right:
+                # The image's right is +across where the axis points right.
+                right_sign = 1.0 if across_axis[0] >= 0 else -1.0
+                low, high = float(ordered[0, k_low]), float(ordered[0, k_high])
+                seen_end_is_high = (right_sign > 0) == left   # the end not hidden
+                middle = high - whole if seen_end_is_high else low + whole
+        if ends.bottom_near >= share and far - near < 2.0 * half_depth:
+            # Its front is hidden (a chair behind its table, seen over the top): what is
+            # seen is its back, the far end of its footprint.
+            unseen_depth = 2.0 * half_depth - (far - near)
+            centre = centre + (far - half_depth - (near + centre_offset * half_depth)) \
+                * depth_axis
+    if middle is not None:
+        centre = centre + (middle - float(across_axis @ centre)) * across_axis
+    if back is not None and floor is not None:
+        # The back rest found: it stands at the rear edge, whatever else is hidden.
+        centre = centre + (back[0] - float(across_axis @ centre)) * across_axis \
+            + (back[1] - float(depth_axis @ centre)) * depth_axis
     if floor is not None and role is ClassRole.SEAT \
             and floor.height(centre) > config.max_seat_height_m:
         return DropReason.TOO_HIGH
@@ -322,8 +383,8 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     quality = max(kept / count, 0.2)
     if _occluded(lattice, depth_lattice, mode, bin_width, step):
         quality *= config.occluded_quality
-    along = (sigma_depth**2 + sigma_model**2) / quality
-    across = (sigma_pixel**2 + (sigma_model / 2) ** 2) / quality
+    along = (sigma_depth**2 + sigma_model**2 + (unseen_depth / 2) ** 2) / quality
+    across = (sigma_pixel**2 + (sigma_model / 2) ** 2 + (unseen_width / 2) ** 2) / quality
     # The visible part (a chair's back, a person's torso) says little of where the object's
     # middle height is: the vertical is uncertain by a share of the object's height.
     vertical = across + (config.height_sigma_share * height) ** 2 / quality
@@ -364,6 +425,7 @@ _RING_KERNEL = np.ones((5, 5), dtype=np.uint8)
 _LATTICE_RING_KERNEL = np.ones((3, 3), dtype=np.uint8)
 # The spread of the points is taken between these percentiles (robust to stray pixels).
 _LOW_SHARE, _HIGH_SHARE = 0.05, 0.95
+_LOW_SHARE_Z = 1.645   # the standard normal's 95th percentile: how far noise moves the 5th
 # A table top's extent: between its points this many from either end (a stray pixel or
 # two does not stretch it; its far rows are few, and a share of the points would drop them).
 _TOP_EXTENT_TRIM = 2
@@ -445,6 +507,115 @@ def _occluded(region: NDArray[np.bool_], depth: NDArray[np.floating], mode: floa
         return False
     nearer = int(np.count_nonzero(valid & (ring < mode - 3 * bin_width)))
     return nearer >= 0.2 * total
+
+
+def _level(direction: NDArray[np.float64], floor: FloorPlane) -> NDArray[np.float64]:
+    """``direction`` made level (its part along the floor's normal removed), unit length."""
+    up = np.asarray(floor.normal, dtype=float)
+    flat = direction - float(direction @ up) * up
+    return flat / np.linalg.norm(flat)
+
+
+def _back_rest_centre(points: NDArray[np.float32], across: NDArray[np.float32],
+                      heights: NDArray[np.floating], floor: FloorPlane,
+                      ray: tuple[float, float, float], to_centre: float, sigma_depth: float
+                      ) -> tuple[float, float] | None:
+    """A backed seat's centre from its back rest, as (across, level along) coordinates, or
+    None where no back rest shows.
+
+    The back rest is what stands above the seat: the points in the top third of the
+    object's height. Seen from any side it is a thin upright slab along the footprint's
+    rear edge, so on the floor its points lie along a line (their spread across the line,
+    the depth noise taken out, under a third of that along it); the seat and legs lie to
+    one side of it, and the centre ``to_centre`` from the line's middle on that side. The
+    trimmed extents the other estimates use lean to what has most pixels (the back rest
+    seen from the front put a chair 0.1–0.2 m too far); the back rest's own middle does not.
+    """
+    level_ray = _level(np.asarray(ray, dtype=float), floor)
+    along = level_ray.astype(np.float32) @ points
+    top = float(np.percentile(heights, 98))
+    high = heights > top * (2.0 / 3.0)
+    low = ~high
+    if np.count_nonzero(high) < 12 or np.count_nonzero(low) < 12 or top < 0.6:
+        return None
+    ha, hl = across[high].astype(float), along[high].astype(float)
+    # Each pixel weighs the area it covers (∝ depth²): the image holds more pixels per
+    # square metre of the near end of a slab running away from the camera.
+    weights = np.square(points[2][high].astype(float))
+    mean = np.array([np.average(ha, weights=weights), np.average(hl, weights=weights)])
+    cov = np.cov(np.vstack([ha, hl]), aweights=weights)
+    cov[1, 1] = max(cov[1, 1] - sigma_depth**2, 1e-6)   # the noise is along the ray
+    values, vectors = np.linalg.eigh(cov)
+    if values[0] > values[1] / 9.0:   # spreads' ratio 1:3 or rounder: no slab
+        return None
+    normal, direction = vectors[:, 0], vectors[:, 1]
+    # Its middle: halfway between its ends along it (the near end of a slab seen at a slant
+    # holds far more pixels per metre than the far end: a mean leans to it, 0.1 m at 1.5 m).
+    ends = np.percentile(np.vstack([ha, hl]).T @ direction, (2.0, 98.0))
+    mean = 0.5 * float(ends[0] + ends[1]) * direction + float(mean @ normal) * normal
+    low_weights = np.square(points[2][low].astype(float))
+    low_mean = np.array([np.average(across[low], weights=low_weights),
+                         np.average(along[low], weights=low_weights)])
+    offset = float((low_mean - mean) @ normal)
+    if abs(offset) < 0.5 * to_centre:   # the seat is not to one side of it
+        return None
+    centre = mean + math.copysign(to_centre, offset) * normal
+    return float(centre[0]), float(centre[1])
+
+
+@dataclass(frozen=True)
+class _EndOcclusion:
+    """What borders the mask just past its ends: shares of the rows (for the left and right
+    ends) and of the columns (for the bottom end) where it is nearer than the surface, or
+    farther."""
+
+    left: tuple[float, float]
+    right: tuple[float, float]
+    bottom_near: float
+
+
+def _end_occlusion(region: NDArray[np.bool_], depth: NDArray[np.floating], mode: float,
+                   bin_width: float, is_floor: Callable[[NDArray[np.intp], NDArray[np.intp],
+                                                          NDArray[np.floating]],
+                                                         NDArray[np.bool_]] | None
+                   ) -> _EndOcclusion:
+    """``region`` and ``depth`` on the same lattice; ``is_floor`` tells the floor's cells
+    (by lattice row, column and depth), which lie nearer just below anything on it and hide
+    nothing. A few cells past each end are looked at: the camera drops the flying pixels at
+    a depth jump, and the edge's own pixels are mixed."""
+    nearer, farther = mode - 3 * bin_width, mode + 3 * bin_width
+    height, width = region.shape
+
+    def shares(lines: NDArray[np.intp], ends: NDArray[np.intp], step: int, along_rows: bool
+               ) -> tuple[float, float]:
+        near = np.zeros(lines.size, dtype=bool)
+        far = np.zeros(lines.size, dtype=bool)
+        limit = width if along_rows else height
+        for offset in (1, 2, 3):
+            cells = ends + step * offset
+            inside = (cells >= 0) & (cells < limit)
+            values = np.zeros(lines.size)
+            rows, cols = (lines, cells) if along_rows else (cells, lines)
+            values[inside] = depth[rows[inside], cols[inside]]
+            closer = inside & (values > 0) & (values < nearer)
+            if is_floor is not None and closer.any():
+                closer[closer] = ~is_floor(rows[closer], cols[closer], values[closer])
+            near |= closer
+            far |= inside & (values > farther)
+        far &= ~near
+        return (float(np.count_nonzero(near)) / max(lines.size, 1),
+                float(np.count_nonzero(far)) / max(lines.size, 1))
+
+    rows = np.flatnonzero(region.any(axis=1))
+    cols = np.flatnonzero(region.any(axis=0))
+    if rows.size == 0:
+        return _EndOcclusion((0.0, 0.0), (0.0, 0.0), 0.0)
+    by_row = region[rows]
+    first = np.argmax(by_row, axis=1)
+    last = width - 1 - np.argmax(by_row[:, ::-1], axis=1)
+    lowest = height - 1 - np.argmax(region[::-1, cols], axis=0)
+    return _EndOcclusion(shares(rows, first, -1, True), shares(rows, last, 1, True),
+                         shares(cols, lowest, 1, False)[0])
 
 
 def _basis(ray: tuple[float, float, float]) -> NDArray[np.float64]:

@@ -3,13 +3,14 @@ covariance consistency (NEES)."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 
 import numpy as np
 
 from seatcane_common.planes import FloorPlane
 from semantics.backends import SimulatedBackend
-from semantics.config import ProjectionConfig
+from semantics.config import CentreAcross, ProjectionConfig
 from semantics.projection import Observation, ProjectionStats, project_all
 from sim.camera import SimCamera
 from sim.detector import SimulatedDetector
@@ -95,3 +96,45 @@ def test_a_table_is_placed_by_its_top_not_by_the_legs_in_view() -> None:
         assert len(with_top) >= 20
         assert float(np.median(with_top)) <= limit
         assert float(np.median(with_top)) <= share * float(np.median(without))
+
+
+def _chair_ring() -> dict[str, object]:
+    """Eight chairs round the start, 2.5–3.5 m out, each turned a different way: the
+    camera sees backs, fronts, sides and corners, none hidden."""
+    objects = []
+    for index in range(8):
+        bearing = index * math.pi / 4
+        reach = 2.5 + 0.5 * (index % 3)
+        objects.append({"id": f"c{index}", "class": "chair",
+                        "pose": [5.0 + reach * math.cos(bearing),
+                                 5.0 + reach * math.sin(bearing),
+                                 round(bearing + index * 3 * math.pi / 8, 3)]})
+    return {"name": "chair_ring", "walls": [[0, 0], [10, 0], [10, 10], [0, 10]],
+            "objects": objects, "start": {"pose": [5.0, 5.0, 0.0], "yaw_jitter": 0.3}}
+
+
+def _chair_errors(config: ProjectionConfig, seeds: range) -> list[float]:
+    venue = venue_from_dict(_chair_ring())
+    errors = []
+    for seed in seeds:
+        for obs, pose in _scan_observations(venue, seed, config, with_floor=True):
+            obj = venue.object(str(obs.true_object_id))
+            world = pose[:3, :3] @ obs.position + pose[:3, 3]
+            errors.append(float(np.hypot(world[0] - obj.x, world[1] - obj.y)))
+    return errors
+
+
+def test_a_chair_is_placed_by_its_back_rest_from_any_side() -> None:
+    """Seen from the front, a chair's back rest is the far end of it and holds most of its
+    pixels; seen from behind, the near end. The trimmed extents and the pixels' mean lean to
+    it; the back rest's own middle and the side the seat lies on do not."""
+    old = ProjectionConfig(centre_across=CentreAcross.MEAN, back_to_centre_m={},
+                           whole_half_width_m={})
+    new = _chair_errors(ProjectionConfig(), range(2))
+    before = _chair_errors(old, range(2))
+    assert len(new) >= 40
+    # Measured (71 views): median 0.033 m (0.089 m the old way), 90th percentile 0.079 m
+    # (0.116 m); the limits leave a centimetre or two for the detector's noise.
+    assert float(np.median(new)) <= 0.045
+    assert float(np.percentile(new, 90)) <= 0.10
+    assert float(np.median(new)) <= 0.6 * float(np.median(before))
