@@ -201,7 +201,8 @@ class ProjectionConfig(FrozenModel):
     # from the other, true end, and its position across the line of sight is uncertain by
     # half the width not seen. (Only the half of a chair behind a table's corner, or behind
     # the person beside it, is in view from a café's start: its mean was 0.2 m off.)
-    whole_half_width_m: dict[str, float] = Field(default_factory=lambda: {"chair": 0.25})
+    whole_half_width_m: dict[str, float] = Field(
+        default_factory=lambda: {"chair": 0.25, "dining table": 0.3})
     side_occluded_share: float = Field(0.3, gt=0, le=1)
     # A backed seat's centre lies this far in front of its back rest's middle (a 0.45 m deep
     # chair with a 0.05 m back: 0.2); where the floor is known and the back rest shows, the

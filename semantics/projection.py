@@ -340,7 +340,7 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         middle = 0.5 * float(ordered[0, k_low] + ordered[0, k_high])
     unseen_width = unseen_depth = 0.0
     whole = config.whole_half_width_m.get(detection.cls)
-    if whole is not None and top_across is None:
+    if whole is not None:
         is_floor = None
         if floor is not None:
             def is_floor(r: NDArray[np.intp], c: NDArray[np.intp], d: NDArray[np.floating]
@@ -360,11 +360,12 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
                 low, high = float(ordered[0, k_low]), float(ordered[0, k_high])
                 seen_end_is_high = (right_sign > 0) == left   # the end not hidden
                 middle = high - whole if seen_end_is_high else low + whole
-        if ends.bottom_near >= share and far - near < 2.0 * half_depth:
-            # Its front is hidden (a chair behind its table, seen over the top): what is
-            # seen is its back, the far end of its footprint.
-            unseen_depth = 2.0 * half_depth - (far - near)
-            centre = centre + (far - half_depth - (near + centre_offset * half_depth)) \
+        whole_depth = max(half_depth, whole)
+        if ends.bottom_near >= share and far - near < 2.0 * whole_depth:
+            # Its front is hidden (a chair behind its table, a table behind the chair in
+            # front of it): what is seen is its back, the far end of its footprint.
+            unseen_depth = 2.0 * whole_depth - (far - near)
+            centre = centre + (far - whole_depth - (near + centre_offset * half_depth)) \
                 * depth_axis
     if middle is not None:
         centre = centre + (middle - float(across_axis @ centre)) * across_axis

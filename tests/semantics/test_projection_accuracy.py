@@ -138,3 +138,32 @@ def test_a_chair_is_placed_by_its_back_rest_from_any_side() -> None:
     assert float(np.median(new)) <= 0.045
     assert float(np.percentile(new, 90)) <= 0.10
     assert float(np.median(new)) <= 0.6 * float(np.median(before))
+
+
+def test_a_chair_half_hidden_behind_a_screen_is_centred_from_its_seen_end() -> None:
+    """A screen 1.5 m out hides one half of a chair 3 m out (its left, then its right):
+    what is seen of the chair ends at the screen's edge on that side and at the wall far
+    behind on the other, so the centre is put a chair's half width in from the far end's
+    side, not in the middle of the half that shows."""
+    for side in (1.0, -1.0):
+        venue = venue_from_dict({
+            "name": "half_hidden", "walls": [[0, 0], [10, 0], [10, 10], [0, 10]],
+            "objects": [{"id": "c", "class": "chair", "pose": [8.0, 5.0, math.pi]},
+                        {"id": "screen", "class": "wall", "pose": [6.5, 5.0 + 0.2 * side,
+                                                                   math.pi / 2],
+                         "size": [0.4, 0.05, 1.5]}],
+            "start": {"pose": [5.0, 5.0, 0.0], "yaw_jitter": 0.3}})
+        misses = {}
+        for name, config in (("centred", ProjectionConfig()),
+                             ("as seen", ProjectionConfig(whole_half_width_m={}))):
+            across = [float((pose[:3, :3] @ obs.position + pose[:3, 3])[1] - 5.0)
+                      for seed in range(2)
+                      for obs, pose in _scan_observations(venue, seed, config,
+                                                          with_floor=True)
+                      if obs.true_object_id == "c"]
+            assert len(across) >= 5
+            misses[name] = abs(float(np.median(across)))
+        # Measured: 0.003 m against 0.056 m (the left hidden), 0.056 against 0.109 m (the
+        # right; a few of its views see the screen's edge touch the chair's).
+        assert misses["centred"] <= 0.07
+        assert misses["centred"] <= 0.6 * misses["as seen"]
