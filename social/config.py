@@ -72,6 +72,12 @@ class SocialConfig(FrozenModel):
     max_position_sigma_by_class_m: dict[str, float] = Field(
         default_factory=lambda: {"couch": 0.5, "bench": 0.4})
     min_observations: int = Field(3, ge=1)
+    # A seat is chosen only once seen this often, more than a landmark needs to exist: a
+    # detector's repeated mistake confirms one at 3 (room 3, choice trial r0: three false
+    # "chair" boxes on the wall by the start within 2 s became a chair in the wall, 1.5 m
+    # from the user, and it was chosen), while a real chair in view through a scan is seen
+    # 20 times or more.
+    min_seat_observations: int = Field(6, ge=1)
     policy: PolicyKind = PolicyKind.COVERAGE
     scan_timeout_s: float = Field(20.0, gt=0)   # user-selectable, as the paper suggests
     accept_score: float = 1.0                   # the paper's "satisfactory goal" threshold

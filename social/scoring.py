@@ -169,7 +169,7 @@ def availability(seat: MapObject, objects: Sequence[MapObject],
         if np.linalg.norm(np.array(obj.position) - here) <= config.taken_radius_m:
             return Verdict.TAKEN_BY_PERSON if obj.kind is ClassRole.HUMAN else \
                 Verdict.TAKEN_BY_BELONGING
-    if seat.observations < config.min_observations:
+    if seat.observations < max(config.min_observations, config.min_seat_observations):
         return Verdict.TOO_FEW_SIGHTINGS
     if seat.covariance is not None:
         sigma = float(np.sqrt(np.max(np.linalg.eigvalsh(np.asarray(seat.covariance)))))

@@ -88,6 +88,12 @@ def test_taken_uncertain_and_unseen_seats_are_never_chosen() -> None:
                         []) is Verdict.UNCERTAIN
     assert availability(MapObject("c", "chair", (2, 2), observations=1), []) is \
         Verdict.TOO_FEW_SIGHTINGS
+    # Three sightings make a landmark, not a seat to walk to: a detector's mistake repeated
+    # three times on the same wall did (room 3); six are asked of a seat.
+    assert availability(MapObject("c", "chair", (2, 2), observations=5), []) is \
+        Verdict.TOO_FEW_SIGHTINGS
+    assert availability(MapObject("c", "chair", (2, 2), observations=6), []) is \
+        Verdict.AVAILABLE
     grid = rasterize_venue(parse_venue(ROOM + "objects: []\n"))
     # A taken seat loses even when its score would win: a lone chair with a bag on it.
     selection = score_seats(grid, [seat, bag], (3.0, 0.8, 1.57))
