@@ -528,9 +528,10 @@ def _back_rest_centre(points: NDArray[np.float32], across: NDArray[np.float32],
     object's height. Seen from any side it is a thin upright slab along the footprint's
     rear edge, so on the floor its points lie along a line (their spread across the line,
     the depth noise taken out, under a third of that along it); the seat and legs lie to
-    one side of it, and the centre ``to_centre`` from the line's middle on that side. The
-    trimmed extents the other estimates use lean to what has most pixels (the back rest
-    seen from the front put a chair 0.1–0.2 m too far); the back rest's own middle does not.
+    one side of it (or, none seen beside it, hidden behind it), and the centre ``to_centre``
+    from the line's middle on that side. The trimmed extents the other estimates use lean
+    to what has most pixels (the back rest seen from the front put a chair 0.1–0.2 m too
+    far; seen from behind, a classroom's chairs 0.13 m too near); its own middle does not.
     """
     level_ray = _level(np.asarray(ray, dtype=float), floor)
     along = level_ray.astype(np.float32) @ points
@@ -558,8 +559,12 @@ def _back_rest_centre(points: NDArray[np.float32], across: NDArray[np.float32],
     low_mean = np.array([np.average(across[low], weights=low_weights),
                          np.average(along[low], weights=low_weights)])
     offset = float((low_mean - mean) @ normal)
-    if abs(offset) < 0.5 * to_centre:   # the seat is not to one side of it
-        return None
+    if abs(offset) < 0.5 * to_centre:
+        # No seat to either side: it is behind the back rest, hidden by it (a camera above
+        # a seat in front of the back rest sees it) — where it is seen from behind.
+        if abs(float(normal[1])) < 0.8 or low_mean[1] < mean[1]:
+            return None   # seen from the side, or something low in front of it
+        offset = float(normal[1])   # the side away from the camera (+ along)
     centre = mean + math.copysign(to_centre, offset) * normal
     return float(centre[0]), float(centre[1])
 
