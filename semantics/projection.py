@@ -354,14 +354,15 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
             unseen_width = 2.0 * (whole - radius)
             left = ends.left[0] >= share and ends.right[1] >= 0.5
             right = ends.right[0] >= share and ends.left[1] >= 0.5
-            if left != right:
+            if left != right and top_across is None:
                 # The image's right is +across where the axis points right.
                 right_sign = 1.0 if across_axis[0] >= 0 else -1.0
                 low, high = float(ordered[0, k_low]), float(ordered[0, k_high])
                 seen_end_is_high = (right_sign > 0) == left   # the end not hidden
                 middle = high - whole if seen_end_is_high else low + whole
         whole_depth = max(half_depth, whole)
-        if ends.bottom_near >= share and far - near < 2.0 * whole_depth:
+        if ends.bottom_near >= share and far - near < 2.0 * whole_depth \
+                and top_across is None:
             # Its front is hidden (a chair behind its table, a table behind the chair in
             # front of it): what is seen is its back, the far end of its footprint.
             unseen_depth = 2.0 * whole_depth - (far - near)

@@ -81,6 +81,12 @@ class AssociationConfig(FrozenModel):
     # in one frame together (a split mask) or when the χ² refuses (two estimates of one
     # chair, each too sure of itself, 18 cm apart in the hall test).
     overlap_merge_m: float = Field(0.3, ge=0)
+    # … and for larger kinds: two tables, pushed together, stand 0.6 m apart centre to
+    # centre at the least (a café's small square ones); a classroom's 1.2 m desks, seen
+    # end-on and side-on from the back row, were mapped two and three times each 0.2–0.5 m
+    # apart, and every chair behind them had its table term counted as often.
+    overlap_merge_by_class_m: dict[str, float] = Field(
+        default_factory=lambda: {"dining table": 0.5})
     # Two landmarks seen more than ``recent_keyframes`` apart: the odometry's drift between
     # their sightings enters their χ², they merge by the overlap rule only while that drift
     # is under this (1σ), and by the χ² only when no third landmark passes it too (else it

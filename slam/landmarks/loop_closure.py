@@ -202,7 +202,9 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
             # the χ² (two estimates of one chair 18 cm apart, each sure of itself, fail
             # the χ² until the map settles) — unless the drift between their sightings
             # could have laid one object onto another.
-            overlapping = float(np.hypot(*(first.mean - second.mean))) <= cfg.overlap_merge_m \
+            overlap = max(cfg.overlap_merge_by_class_m.get(first.cls, cfg.overlap_merge_m),
+                          cfg.overlap_merge_by_class_m.get(second.cls, cfg.overlap_merge_m))
+            overlapping = float(np.hypot(*(first.mean - second.mean))) <= overlap \
                 and (not across or float(np.max(np.linalg.eigvalsh(separation)))
                      <= cfg.merge_drift_sigma_m ** 2)
             if not overlapping:
