@@ -291,16 +291,17 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         trim = min(_TOP_EXTENT_TRIM, (ordered_top.size - 1) // 2)
         top_across = (float(ordered_top[trim]), float(ordered_top[-1 - trim]))
     across_of_points = across_axis.astype(np.float32) @ points
-    back: tuple[float, float] | None = None
-    to_centre = config.back_to_centre_m.get(detection.cls)
-    if to_centre is not None and floor is not None and heights is not None:
-        back = _back_rest_centre(points, across_of_points, heights, floor, ray, to_centre,
-                                 config.depth_noise_k * mode * mode)
     # Depth is measured level where the floor is known: along a ray pitched down to a near
     # chair, its back rest's top lies 0.1 m nearer than its foot, and the floor position
     # is what is wanted.
     depth_axis = _level(np.asarray(ray), floor) if floor is not None else np.asarray(ray)
-    points[2] = depth_axis.astype(np.float32) @ points
+    along_of_points = depth_axis.astype(np.float32) @ points
+    back: tuple[float, float] | None = None
+    to_centre = config.back_to_centre_m.get(detection.cls)
+    if to_centre is not None and floor is not None and heights is not None:
+        back = _back_rest_centre(points[2], across_of_points, along_of_points, heights,
+                                 to_centre, config.depth_noise_k * mode * mode)
+    points[2] = along_of_points
     points[0] = across_of_points
     # The footprint from the spread across the line of sight, the height from the spread in
     # y (the image's vertical), the depth from the spread along the ray.
@@ -518,12 +519,12 @@ def _level(direction: NDArray[np.float64], floor: FloorPlane) -> NDArray[np.floa
     return flat / np.linalg.norm(flat)
 
 
-def _back_rest_centre(points: NDArray[np.float32], across: NDArray[np.float32],
-                      heights: NDArray[np.floating], floor: FloorPlane,
-                      ray: tuple[float, float, float], to_centre: float, sigma_depth: float
-                      ) -> tuple[float, float] | None:
+def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
+                      along: NDArray[np.float32], heights: NDArray[np.floating],
+                      to_centre: float, sigma_depth: float) -> tuple[float, float] | None:
     """A backed seat's centre from its back rest, as (across, level along) coordinates, or
-    None where no back rest shows.
+    None where no back rest shows. ``depths`` are the points' camera depths, ``across`` and
+    ``along`` their level coordinates across and along the line of sight.
 
     The back rest is what stands above the seat: the points in the top third of the
     object's height. Seen from any side it is a thin upright slab along the footprint's
@@ -534,8 +535,6 @@ def _back_rest_centre(points: NDArray[np.float32], across: NDArray[np.float32],
     to what has most pixels (the back rest seen from the front put a chair 0.1–0.2 m too
     far; seen from behind, a classroom's chairs 0.13 m too near); its own middle does not.
     """
-    level_ray = _level(np.asarray(ray, dtype=float), floor)
-    along = level_ray.astype(np.float32) @ points
     top = float(np.percentile(heights, 98))
     high = heights > top * (2.0 / 3.0)
     low = ~high
@@ -544,7 +543,7 @@ def _back_rest_centre(points: NDArray[np.float32], across: NDArray[np.float32],
     ha, hl = across[high].astype(float), along[high].astype(float)
     # Each pixel weighs the area it covers (∝ depth²): the image holds more pixels per
     # square metre of the near end of a slab running away from the camera.
-    weights = np.square(points[2][high].astype(float))
+    weights = np.square(depths[high].astype(float))
     mean = np.array([np.average(ha, weights=weights), np.average(hl, weights=weights)])
     cov = np.cov(np.vstack([ha, hl]), aweights=weights)
     cov[1, 1] = max(cov[1, 1] - sigma_depth**2, 1e-6)   # the noise is along the ray
@@ -556,7 +555,7 @@ def _back_rest_centre(points: NDArray[np.float32], across: NDArray[np.float32],
     # holds far more pixels per metre than the far end: a mean leans to it, 0.1 m at 1.5 m).
     ends = np.percentile(np.vstack([ha, hl]).T @ direction, (2.0, 98.0))
     mean = 0.5 * float(ends[0] + ends[1]) * direction + float(mean @ normal) * normal
-    low_weights = np.square(points[2][low].astype(float))
+    low_weights = np.square(depths[low].astype(float))
     low_mean = np.array([np.average(across[low], weights=low_weights),
                          np.average(along[low], weights=low_weights)])
     offset = float((low_mean - mean) @ normal)
