@@ -130,8 +130,8 @@ def _rivalled(first: Landmark, second: Landmark, live: list[Landmark],
 
 
 def _separation_across(landmarks: LandmarkMap, chain: KeyframeChain, first: Landmark,
-                       second: Landmark, gap: tuple[int, int], cfg: AssociationConfig
-                       ) -> NDArray[np.float64] | None:
+                       second: Landmark, gap: tuple[int, int], cfg: AssociationConfig,
+                       overlap_m: float) -> NDArray[np.float64] | None:
     """For two landmarks seen far apart in time, the covariance of their separation from
     their joint marginal (the drift between the sightings, less what a loop closure
     settled; the cached marginals hold the drift they share as well), or None when a cheap
@@ -145,8 +145,7 @@ def _separation_across(landmarks: LandmarkMap, chain: KeyframeChain, first: Land
     bound = first.covariance + second.covariance
     if not (first.covariance_from_graph and second.covariance_from_graph):
         bound = bound + chain.drift(*gap)[0] * np.eye(2)
-    if float(np.hypot(*offset)) > cfg.overlap_merge_m and \
-            mahalanobis2(offset, bound) > cfg.merge_chi2:
+    if float(np.hypot(*offset)) > overlap_m and mahalanobis2(offset, bound) > cfg.merge_chi2:
         return None
     return landmarks.graph.separation_covariance(first.id, second.id)
 
@@ -187,11 +186,14 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
             gap = sighting_gap(first, second)
             across = gap is not None and gap[1] - gap[0] > cfg.recent_keyframes
             pair = (min(first.id, second.id), max(first.id, second.id))
+            overlap = max(cfg.overlap_merge_by_class_m.get(first.cls, cfg.overlap_merge_m),
+                          cfg.overlap_merge_by_class_m.get(second.cls, cfg.overlap_merge_m))
             if gap is not None and across:
                 if not everything and keyframe - landmarks.refused_merges.get(pair, -inf) \
                         < cfg.marginal_refresh_keyframes:
                     continue
-                joint = _separation_across(landmarks, chain, first, second, gap, cfg)
+                joint = _separation_across(landmarks, chain, first, second, gap, cfg,
+                                           overlap)
                 if joint is None:
                     continue
                 separation = joint
@@ -202,8 +204,6 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
             # the χ² (two estimates of one chair 18 cm apart, each sure of itself, fail
             # the χ² until the map settles) — unless the drift between their sightings
             # could have laid one object onto another.
-            overlap = max(cfg.overlap_merge_by_class_m.get(first.cls, cfg.overlap_merge_m),
-                          cfg.overlap_merge_by_class_m.get(second.cls, cfg.overlap_merge_m))
             overlapping = float(np.hypot(*(first.mean - second.mean))) <= overlap \
                 and (not across or float(np.max(np.linalg.eigvalsh(separation)))
                      <= cfg.merge_drift_sigma_m ** 2)

@@ -412,3 +412,38 @@ def test_a_person_beside_a_chair_stays_a_person() -> None:
     sources = landmark_sources(slam, seen.truth)
     for lm in live:
         assert set(sources[lm.id]) == {lm.cls}   # no observation of the other one in it
+
+
+
+def test_a_table_seen_twice_far_apart_in_time_is_one_table() -> None:
+    """A classroom's desk, its front hidden, is seen with its centre 0.22 m too far and,
+    after a long turn, 0.22 m too near: two landmarks 0.43 m apart, each too sure of
+    itself for the χ². Two tables cannot stand that close (``overlap_merge_by_class_m``,
+    0.5 m): they are merged, the turn's drift being small. (The bound that screens pairs
+    seen far apart in time took the chairs' overlap distance, 0.3 m, and refused them.)"""
+    rng = np.random.default_rng(7)
+    seen = Sightings()
+    slam = ObjectSlam()
+    desk = np.array([3.0, 0.0])
+    sigma_claimed = 0.1   # m: a half-hidden table's stated uncertainty, its bias unknown
+
+    def table_seen(pose: tuple[float, float, float], bias: float) -> list[PlanarObservation]:
+        local = between_pose2(pose, (desk[0] + bias, desk[1], 0.0))
+        xy = np.array(local[:2]) + rng.normal(0.0, 0.02, 2)
+        return [PlanarObservation("dining table", xy, np.eye(2) * sigma_claimed**2,
+                                  "success", observation_id=seen.tag("desk"))]
+
+    t, heading = 0.0, 0.0
+    for _ in range(12):                        # seen from the start
+        slam.step(PlanarFrame(t, (0.0, 0.0, heading), table_seen((0.0, 0.0, heading), 0.22)))
+        t, heading = t + 0.5, heading + 0.02
+    for _ in range(70):                        # turned away: past recent_keyframes
+        slam.step(PlanarFrame(t, (0.0, 0.0, heading), []))
+        t, heading = t + 0.5, heading + 0.15
+    heading = heading - 2.0 * math.pi * round(heading / (2.0 * math.pi))
+    for _ in range(12):                        # and back
+        slam.step(PlanarFrame(t, (0.0, 0.0, heading), table_seen((0.0, 0.0, heading), -0.22)))
+        t, heading = t + 0.5, heading - 0.02
+    slam.finish()
+    tables = [lm for lm in slam.live_landmarks() if lm.cls == "dining table"]
+    assert len(tables) == 1, [lm.mean for lm in tables]
