@@ -296,11 +296,12 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     # is what is wanted.
     depth_axis = _level(np.asarray(ray), floor) if floor is not None else np.asarray(ray)
     along_of_points = depth_axis.astype(np.float32) @ points
+    sigma_depth = config.depth_noise_k * mode * mode
     back: tuple[float, float] | None = None
     to_centre = config.back_to_centre_m.get(detection.cls)
     if to_centre is not None and floor is not None and heights is not None:
         back = _back_rest_centre(points[2], across_of_points, along_of_points, heights,
-                                 to_centre, config.depth_noise_k * mode * mode)
+                                 to_centre, sigma_depth)
     points[2] = along_of_points
     points[0] = across_of_points
     # The footprint from the spread across the line of sight, the height from the spread in
@@ -319,9 +320,8 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     # percentile lies 1.6 σ in front of it (7 cm at 3 m), its 95th as far behind. Taken
     # out as for normal spreads (the seen spread is the surface's and the noise's in
     # quadrature), so a surface deep in itself, whose ends are not noise, keeps them.
-    sigma_noise = config.depth_noise_k * mode * mode
     seen_spread = (far - near) / (2.0 * _LOW_SHARE_Z)
-    own_spread = math.sqrt(max(seen_spread**2 - sigma_noise**2, 0.0))
+    own_spread = math.sqrt(max(seen_spread**2 - sigma_depth**2, 0.0))
     noise_spread = _LOW_SHARE_Z * (seen_spread - own_spread)
     near, far = near + noise_spread, far - noise_spread
     half_depth = max(radius, 0.5 * (far - near))
@@ -331,6 +331,7 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         half_depth = max(half_depth, radius)
     shift = near + centre_offset * half_depth - float(depth_axis @ surface)
     centre = surface.astype(float) + shift * depth_axis
+    seen_low, seen_high = float(ordered[0, k_low]), float(ordered[0, k_high])
     middle: float | None = None
     if top_across is not None:
         # A table is centred on its top across the line of sight: the legs and the top's
@@ -338,10 +339,14 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         # leave in view, not where its middle is.
         middle = 0.5 * (top_across[0] + top_across[1])
     elif config.centre_across == CentreAcross.EXTENT:
-        middle = 0.5 * float(ordered[0, k_low] + ordered[0, k_high])
+        middle = 0.5 * (seen_low + seen_high)
     unseen_width = unseen_depth = 0.0
     whole = config.whole_half_width_m.get(detection.cls)
-    if whole is not None:
+    if whole is not None and radius < whole:
+        unseen_width = 2.0 * (whole - radius)   # part of it is hidden across the ray
+    # What hides it, and on which side, matters only where its top (a table's) does not
+    # already place it.
+    if whole is not None and top_across is None:
         is_floor = None
         if floor is not None:
             def is_floor(r: NDArray[np.intp], c: NDArray[np.intp], d: NDArray[np.floating]
@@ -351,19 +356,16 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         ends = _end_occlusion(lattice, depth_lattice, mode, bin_width, is_floor)
         share = config.side_occluded_share
         if radius < whole:
-            # Part of it is hidden across the line of sight: by what, on which side?
-            unseen_width = 2.0 * (whole - radius)
+            # Hidden by what is nearer beside one end, the background past the other?
             left = ends.left[0] >= share and ends.right[1] >= 0.5
             right = ends.right[0] >= share and ends.left[1] >= 0.5
-            if left != right and top_across is None:
+            if left != right:
                 # The image's right is +across where the axis points right.
                 right_sign = 1.0 if across_axis[0] >= 0 else -1.0
-                low, high = float(ordered[0, k_low]), float(ordered[0, k_high])
                 seen_end_is_high = (right_sign > 0) == left   # the end not hidden
-                middle = high - whole if seen_end_is_high else low + whole
+                middle = seen_high - whole if seen_end_is_high else seen_low + whole
         whole_depth = max(half_depth, whole)
-        if ends.bottom_near >= share and far - near < 2.0 * whole_depth \
-                and top_across is None:
+        if ends.bottom_near >= share and far - near < 2.0 * whole_depth:
             # Its front is hidden (a chair behind its table, a table behind the chair in
             # front of it): what is seen is its back, the far end of its footprint.
             unseen_depth = 2.0 * whole_depth - (far - near)
@@ -371,14 +373,13 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
                 * depth_axis
     if middle is not None:
         centre = centre + (middle - float(across_axis @ centre)) * across_axis
-    if back is not None and floor is not None:
+    if back is not None:
         # The back rest found: it stands at the rear edge, whatever else is hidden.
         centre = centre + (back[0] - float(across_axis @ centre)) * across_axis \
             + (back[1] - float(depth_axis @ centre)) * depth_axis
     if floor is not None and role is ClassRole.SEAT \
             and floor.height(centre) > config.max_seat_height_m:
         return DropReason.TOO_HIGH
-    sigma_depth = config.depth_noise_k * mode * mode
     sigma_pixel = config.pixel_sigma_px * mode / intrinsics.fx
     sigma_model = config.centre_sigma_share * half_depth
     # Fewer of the mask's pixels on the surface: more bleed or occlusion, less trust; and an
@@ -540,12 +541,12 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
     low = ~high
     if np.count_nonzero(high) < 12 or np.count_nonzero(low) < 12 or top < 0.6:
         return None
-    ha, hl = across[high].astype(float), along[high].astype(float)
+    plan = np.vstack([across[high], along[high]]).astype(float)   # on the floor plan
     # Each pixel weighs the area it covers (∝ depth²): the image holds more pixels per
     # square metre of the near end of a slab running away from the camera.
     weights = np.square(depths[high].astype(float))
-    mean = np.array([np.average(ha, weights=weights), np.average(hl, weights=weights)])
-    cov = np.cov(np.vstack([ha, hl]), aweights=weights)
+    mean = np.average(plan, axis=1, weights=weights)
+    cov = np.cov(plan, aweights=weights)
     cov[1, 1] = max(cov[1, 1] - sigma_depth**2, 1e-6)   # the noise is along the ray
     values, vectors = np.linalg.eigh(cov)
     if values[0] > values[1] / 9.0:   # spreads' ratio 1:3 or rounder: no slab
@@ -553,7 +554,7 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
     normal, direction = vectors[:, 0], vectors[:, 1]
     # Its middle: halfway between its ends along it (the near end of a slab seen at a slant
     # holds far more pixels per metre than the far end: a mean leans to it, 0.1 m at 1.5 m).
-    ends = np.percentile(np.vstack([ha, hl]).T @ direction, (2.0, 98.0))
+    ends = np.percentile(direction @ plan, (2.0, 98.0))
     mean = 0.5 * float(ends[0] + ends[1]) * direction + float(mean @ normal) * normal
     low_weights = np.square(depths[low].astype(float))
     low_mean = np.array([np.average(across[low], weights=low_weights),
