@@ -204,6 +204,16 @@ class ProjectionConfig(FrozenModel):
     whole_half_width_m: dict[str, float] = Field(
         default_factory=lambda: {"chair": 0.25, "dining table": 0.3})
     side_occluded_share: float = Field(0.3, gt=0, le=1)
+    # A table whose top is seen (``table_top``) but hidden at one end by something nearer (on
+    # ``side_occluded_share`` of its rows): the end there is the occluder's edge, and the
+    # table is taken to be this half width at least, its middle that far in from the end
+    # seen. From the back of a classroom, the chairs at a desk hide one end of its top and
+    # the desk was mapped 0.15-0.25 m toward the other (a 1.2 m desk; a café's 0.8 m table
+    # 0.1 m): typical of the tables of the venues, between the two, 0.5 placed both best
+    # (per-object bias with true poses over 6 classrooms 0.29 -> 0.20 m; over 6 cafés, 2
+    # lounges and the rooms 0.17 -> 0.11 m).
+    hidden_end_half_width_m: dict[str, float] = Field(
+        default_factory=lambda: {"dining table": 0.5})
     # A backed seat's centre lies this far in front of its back rest's middle (a 0.45 m deep
     # chair with a 0.05 m back: 0.2); where the floor is known and the back rest shows, the
     # centre is put from it (``projection._back_rest_centre``).

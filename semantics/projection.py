@@ -265,13 +265,17 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     if kept < config.min_depth_pixels:
         return DropReason.TOO_FEW_DEPTH
     table_top: NDArray[np.float32] | None = None
+    top_cells: tuple[NDArray[np.intp], NDArray[np.intp]] | None = None
     if floor is not None and heights is not None and role is ClassRole.SUCCESS \
             and config.table_top:
         # A table's top, from every point of the mask not in front of its surface: seen at
         # a grazing angle, its far rows lie a pixel row apart by more than a depth bin, and
         # the surface's run of depths ends before them.
         beyond = z >= float(z[members].min()) - bin_width
-        table_top = _table_top(points[:, beyond], heights[beyond], floor, config)
+        band = _table_top(heights[beyond], floor, config)
+        if band is not None:
+            table_top = points[:, beyond][:, band]
+            top_cells = (rows[beyond][band], cols[beyond][band])
     if kept < z.size:
         points, z = points[:, members], z[members]
         if heights is not None:
@@ -286,10 +290,23 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
                            else np.array([0.0, 1.0, 0.0]), ray)
     across_axis /= np.linalg.norm(across_axis)
     top_across = None
+    # Which end of a table's top (-1: the low end across the line of sight, +1: the high
+    # end) is hidden by something nearer, where one is and the other is not.
+    top_hidden_end = 0
+    prior_half_width = config.hidden_end_half_width_m.get(detection.cls)
     if table_top is not None and floor is not None:
         ordered_top = np.sort(across_axis @ table_top)
         trim = min(_TOP_EXTENT_TRIM, (ordered_top.size - 1) // 2)
         top_across = (float(ordered_top[trim]), float(ordered_top[-1 - trim]))
+        if prior_half_width is not None and top_cells is not None:
+            region = np.zeros(lattice.shape, dtype=bool)
+            region[top_cells] = True
+            image_left, image_right = _top_ends_hidden(region, depth_lattice, bin_width)
+            share = config.side_occluded_share
+            if (image_left >= share) != (image_right >= share):
+                # The image's right is +across where the axis points right.
+                right_is_high = across_axis[0] >= 0
+                top_hidden_end = 1 if (image_right >= share) == right_is_high else -1
     across_of_points = across_axis.astype(np.float32) @ points
     # Depth is measured level where the floor is known: along a ray pitched down to a near
     # chair, its back rest's top lies 0.1 m nearer than its foot, and the floor position
@@ -328,6 +345,10 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     if top_across is not None:
         # A table is as wide as its top across the line of sight, and at least as deep.
         radius = max(radius, 0.5 * (top_across[1] - top_across[0]))
+        if top_hidden_end and prior_half_width is not None:
+            # One end of it is hidden (a desk behind the chairs at it, seen across a corner
+            # of them): it is as wide as a typical table at least.
+            radius = max(radius, prior_half_width)
         half_depth = max(half_depth, radius)
     shift = near + centre_offset * half_depth - float(depth_axis @ surface)
     centre = surface.astype(float) + shift * depth_axis
@@ -338,6 +359,9 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         # edge that face the camera, most of its pixels, show the part the chairs round it
         # leave in view, not where its middle is.
         middle = 0.5 * (top_across[0] + top_across[1])
+        if top_hidden_end:
+            # Its middle lies that half width in from the end that is seen.
+            middle = top_across[0] + radius if top_hidden_end > 0 else top_across[1] - radius
     elif config.centre_across == CentreAcross.EXTENT:
         middle = 0.5 * (seen_low + seen_high)
     unseen_width = unseen_depth = 0.0
@@ -435,10 +459,10 @@ _LOW_SHARE_Z = 1.645   # the standard normal's 95th percentile: how far noise mo
 _TOP_EXTENT_TRIM = 2
 
 
-def _table_top(points: NDArray[np.float32], heights: NDArray[np.floating],
-               floor: FloorPlane, config: ProjectionConfig) -> NDArray[np.float32] | None:
-    """A table's top: the points within ``top_band_m`` of its highest (the 95th height
-    percentile), or None when the camera is not at least ``min_top_view_m`` above it or
+def _table_top(heights: NDArray[np.floating], floor: FloorPlane, config: ProjectionConfig
+               ) -> NDArray[np.bool_] | None:
+    """Which points are a table's top: those within ``top_band_m`` of its highest (the 95th
+    height percentile); None when the camera is not at least ``min_top_view_m`` above it or
     fewer than ``min_top_points`` lie on it."""
     top = float(np.percentile(heights, 95))
     if floor.height_m - top < config.min_top_view_m:
@@ -446,7 +470,36 @@ def _table_top(points: NDArray[np.float32], heights: NDArray[np.floating],
     band = heights >= top - config.top_band_m
     if int(np.count_nonzero(band)) < config.min_top_points:
         return None
-    return points[:, band]
+    return band
+
+
+def _top_ends_hidden(region: NDArray[np.bool_], depth: NDArray[np.floating], bin_width: float
+                     ) -> tuple[float, float]:
+    """The shares of a table top's rows (``region``, on the lattice of ``depth``) whose left
+    and whose right end have something nearer just past them — nearer than the top's own
+    depth at that end by more than a depth bin, within three cells: a chair's back in front of
+    the desk, not the background or the floor beyond it. (The top is a thin band seen at a
+    grazing angle, its depth running along it: a single surface depth, as the mask's end test
+    uses, would call a near end hidden and miss a far one's occluder.)"""
+    rows = np.flatnonzero(region.any(axis=1))
+    if rows.size == 0:
+        return 0.0, 0.0
+    width = region.shape[1]
+    by_row = region[rows]
+    first = np.argmax(by_row, axis=1)
+    last = width - 1 - np.argmax(by_row[:, ::-1], axis=1)
+    shares = []
+    for ends, direction in ((first, -1), (last, 1)):
+        limit = depth[rows, ends] - bin_width
+        hidden = np.zeros(rows.size, dtype=bool)
+        for offset in (1, 2, 3):
+            cells = ends + direction * offset
+            inside = (cells >= 0) & (cells < width)
+            values = np.zeros(rows.size)
+            values[inside] = depth[rows[inside], cells[inside]]
+            hidden |= inside & (values > 0) & (values < limit)
+        shares.append(float(np.count_nonzero(hidden)) / rows.size)
+    return shares[0], shares[1]
 
 
 def _window(detection: Detection, top: int, left: int, bottom: int, right: int

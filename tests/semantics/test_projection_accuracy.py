@@ -167,3 +167,23 @@ def test_a_chair_half_hidden_behind_a_screen_is_centred_from_its_seen_end() -> N
         # right; a few of its views see the screen's edge touch the chair's).
         assert misses["centred"] <= 0.07
         assert misses["centred"] <= 0.6 * misses["as seen"]
+
+
+def test_a_table_hidden_at_one_end_is_placed_from_the_end_seen() -> None:
+    """From the back of a classroom the backs of the chairs at a desk hide one end of its
+    top, and the top's extent ends at their edge, not the desk's: the desk is placed from
+    the end that is seen, a typical table's half width in. A café's tables, round which the
+    chairs stand, are placed better by it too: one of their chairs often hides a side."""
+    from sim.venues.families import classroom
+    from sim.venues.generate import cafe
+
+    on, off = ProjectionConfig(), ProjectionConfig(hidden_end_half_width_m={})
+    # Measured (two scans each, ~45 views): the classrooms' desks 0.200 m mean error (0.266 m
+    # without), the cafés' tables 0.070 m (0.125 m); the bounds leave a tenth for the
+    # detector's noise.
+    for venues, better in (([classroom(size=2, seed=0), classroom(size=2, seed=1)], 0.85),
+                           ([cafe(size=4, seed=0), cafe(size=4, seed=1)], 0.65)):
+        placed = [e for v in venues for e in _table_errors(v, range(2), on)]
+        before = [e for v in venues for e in _table_errors(v, range(2), off)]
+        assert len(placed) >= 20
+        assert float(np.mean(placed)) <= better * float(np.mean(before))
