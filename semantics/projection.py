@@ -274,8 +274,9 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         beyond = z >= float(z[members].min()) - bin_width
         band = _table_top(heights[beyond], floor, config)
         if band is not None:
-            table_top = points[:, beyond][:, band]
-            top_cells = (rows[beyond][band], cols[beyond][band])
+            on_top = np.flatnonzero(beyond)[band]
+            table_top = points[:, on_top]
+            top_cells = (rows[on_top], cols[on_top])
     if kept < z.size:
         points, z = points[:, members], z[members]
         if heights is not None:
@@ -481,13 +482,10 @@ def _top_ends_hidden(region: NDArray[np.bool_], depth: NDArray[np.floating], bin
     the desk, not the background or the floor beyond it. (The top is a thin band seen at a
     grazing angle, its depth running along it: a single surface depth, as the mask's end test
     uses, would call a near end hidden and miss a far one's occluder.)"""
-    rows = np.flatnonzero(region.any(axis=1))
+    rows, first, last = _row_ends(region)
     if rows.size == 0:
         return 0.0, 0.0
     width = region.shape[1]
-    by_row = region[rows]
-    first = np.argmax(by_row, axis=1)
-    last = width - 1 - np.argmax(by_row[:, ::-1], axis=1)
     shares = []
     for ends, direction in ((first, -1), (last, 1)):
         limit = depth[rows, ends] - bin_width
@@ -500,6 +498,16 @@ def _top_ends_hidden(region: NDArray[np.bool_], depth: NDArray[np.floating], bin
             hidden |= inside & (values > 0) & (values < limit)
         shares.append(float(np.count_nonzero(hidden)) / rows.size)
     return shares[0], shares[1]
+
+
+def _row_ends(region: NDArray[np.bool_]) -> tuple[NDArray[np.intp], NDArray[np.intp],
+                                                  NDArray[np.intp]]:
+    """The rows that hold any of ``region``, and each one's first and last column in it."""
+    rows = np.flatnonzero(region.any(axis=1))
+    by_row = region[rows]
+    first = np.argmax(by_row, axis=1)
+    last = region.shape[1] - 1 - np.argmax(by_row[:, ::-1], axis=1)
+    return rows, first, last
 
 
 def _window(detection: Detection, top: int, left: int, bottom: int, right: int
@@ -666,13 +674,10 @@ def _end_occlusion(region: NDArray[np.bool_], depth: NDArray[np.floating], mode:
         return (float(np.count_nonzero(near)) / max(lines.size, 1),
                 float(np.count_nonzero(far)) / max(lines.size, 1))
 
-    rows = np.flatnonzero(region.any(axis=1))
+    rows, first, last = _row_ends(region)
     cols = np.flatnonzero(region.any(axis=0))
     if rows.size == 0:
         return _EndOcclusion((0.0, 0.0), (0.0, 0.0), 0.0)
-    by_row = region[rows]
-    first = np.argmax(by_row, axis=1)
-    last = width - 1 - np.argmax(by_row[:, ::-1], axis=1)
     lowest = height - 1 - np.argmax(region[::-1, cols], axis=0)
     return _EndOcclusion(shares(rows, first, -1, True), shares(rows, last, 1, True),
                          shares(cols, lowest, 1, False)[0])
