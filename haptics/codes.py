@@ -44,14 +44,17 @@ _BY_SIDE_LEVEL = {(code.side, code.level): code for code in TurnCode}
 
 
 def select_code(bearing_error: float, previous: TurnCode = TurnCode.STRAIGHT,
-                thresholds: CodeThresholds | None = None) -> TurnCode:
+                thresholds: CodeThresholds | None = None, side: int | None = None
+                ) -> TurnCode:
     """The code for a bearing error (rad), given the code in force before.
 
     Without hysteresis the code rises to soft at ``soft_deg`` and to hard at ``hard_deg``.
     Once in force, a code on the same side holds until the error falls ``hysteresis_deg``
     below the threshold that raised it; a change of side never inherits the other side's
-    level. A non-finite error is refused: "no vibration" means "walk", so an unknown bearing
-    must never be turned into it.
+    level. With ``side`` (+1 left, −1 right), the turn goes that way round whatever the
+    error's sign: an error of 150° to the right, turned left, is 210° to go. A non-finite
+    error is refused: "no vibration" means "walk", so an unknown bearing must never be
+    turned into it.
     """
     if not math.isfinite(bearing_error):
         raise HapticsError(f"bearing error must be finite, got {bearing_error}")
@@ -59,7 +62,12 @@ def select_code(bearing_error: float, previous: TurnCode = TurnCode.STRAIGHT,
     wrapped = math.remainder(bearing_error, 2.0 * math.pi)
     # A hair over, so an error of exactly 15° (given in radians) counts as 15°.
     magnitude = math.degrees(abs(wrapped)) + _ROUNDING_DEG
-    side = 1 if wrapped > 0 else -1
+    if side is not None and side not in (-1, 1):
+        raise HapticsError(f"a turn's side is +1 (left) or -1 (right), got {side}")
+    if side is not None and wrapped != 0.0 and (wrapped > 0) != (side > 0):
+        magnitude = 360.0 - magnitude   # the long way round
+    else:
+        side = 1 if wrapped > 0 else -1
     level = 2 if magnitude >= limits.hard_deg else 1 if magnitude >= limits.soft_deg else 0
     if previous.side == side:
         if previous.level == 2 and magnitude >= limits.hard_deg - limits.hysteresis_deg:
@@ -89,8 +97,9 @@ class CodeSelector:
         self.thresholds = thresholds or CodeThresholds()
         self.code = TurnCode.STRAIGHT
 
-    def update(self, bearing_error: float) -> TurnCode:
-        self.code = select_code(bearing_error, self.code, self.thresholds)
+    def update(self, bearing_error: float, side: int | None = None) -> TurnCode:
+        """``side``: turn that way round (``select_code``)."""
+        self.code = select_code(bearing_error, self.code, self.thresholds, side)
         return self.code
 
     def reset(self) -> None:

@@ -198,10 +198,53 @@ def turn_sweep_hits(cspace: ConfigurationSpace, at: Point, heading_in: float,
     ahead, from ``heading_in`` to ``heading_out`` the short way round, from the hand out to
     its tip (``reach_m`` on from the hand) — lie on occupied cells: what the cane will touch
     turning there."""
-    turn = math.remainder(heading_out - heading_in, 2 * math.pi)
+    return sweep_hits(cspace, at, heading_in,
+                      math.remainder(heading_out - heading_in, 2 * math.pi), reach_m)
+
+
+def sweep_hits(cspace: ConfigurationSpace, at: Point, heading: float, turn: float,
+               reach_m: float) -> int:
+    """How many samples of the area the held cane sweeps turning in place at ``at`` from
+    ``heading`` through ``turn`` (rad, left positive; past half a turn it is the long way
+    round) lie on occupied cells."""
+    return int(np.count_nonzero(_sweep_rays(cspace, at, heading, turn, reach_m)))
+
+
+def sweep_touches(cspace: ConfigurationSpace, at: Point, heading: float, turn: float,
+                  reach_m: float) -> int:
+    """How many times the held cane, turning in place at ``at`` from ``heading`` through
+    ``turn`` (rad, left positive), comes onto something mapped: each run of the sweep's
+    rays that meet occupied cells is one touch, and a cane already resting on something at
+    the start touches nothing new until it has come free of it."""
+    hit = np.asarray(_sweep_rays(cspace, at, heading, turn, reach_m).any(axis=1), dtype=bool)
+    return int(np.count_nonzero(hit[1:] & ~hit[:-1]))
+
+
+def roomier_turn_side(cspace: ConfigurationSpace, at: Point, heading: float, error: float,
+                      reach_m: float, max_extra_deg: float) -> int | None:
+    """The side (+1 left, −1 right) to turn in place at ``at`` through a bearing ``error``
+    (rad, left positive) the long way round, when the held cane would come onto fewer
+    things that way than the short way (``sweep_touches``: a user set down facing a wall,
+    a box beside the short way) and the long way turns at most ``max_extra_deg`` more;
+    None when the short way is as clear, or the long way too far."""
+    error = math.remainder(error, 2 * math.pi)
+    if error == 0.0 or math.degrees(2 * math.pi - 2 * abs(error)) > max_extra_deg:
+        return None
+    short = sweep_touches(cspace, at, heading, error, reach_m)
+    if short == 0:
+        return None
+    side = -1 if error > 0 else 1
+    longer = sweep_touches(cspace, at, heading, error + side * 2 * math.pi, reach_m)
+    return side if longer < short else None
+
+
+def _sweep_rays(cspace: ConfigurationSpace, at: Point, heading: float, turn: float,
+                reach_m: float) -> NDArray[np.bool_]:
+    """Per ray of a turn's sweep (every 5° from ``heading`` through ``turn``) and per cell
+    out along it (from the hand to the cane's tip): whether it lies on an occupied cell."""
     steps = max(2, int(abs(math.degrees(turn)) / _SWEEP_STEP_DEG) + 1)
-    return _occupied_in_fan(cspace, np.asarray(at, dtype=np.float64),
-                            heading_in + np.linspace(0.0, turn, steps), reach_m)
+    angles = heading + np.linspace(0.0, turn, steps)
+    return _occupied_on_rays(cspace, np.asarray(at, dtype=np.float64), angles, reach_m)
 
 
 def walk_end_hits(cspace: ConfigurationSpace, at: Point, heading: float, reach_m: float,
@@ -220,11 +263,18 @@ def _occupied_in_fan(cspace: ConfigurationSpace, at: Point, angles: NDArray[np.f
                      reach_m: float) -> int:
     """Occupied samples on the rays at ``angles`` from ``at``, from the hand out to the
     cane's tip (``reach_m`` on from the hand), a cell apart."""
+    return int(np.count_nonzero(_occupied_on_rays(cspace, at, angles, reach_m)))
+
+
+def _occupied_on_rays(cspace: ConfigurationSpace, at: Point, angles: NDArray[np.float64],
+                      reach_m: float) -> NDArray[np.bool_]:
+    """Per ray at ``angles`` from ``at`` and per sample out along it (from the hand to the
+    cane's tip, ``reach_m`` on from the hand, a cell apart): whether it is occupied."""
     radii = np.arange(_SWEEP_FROM_M, _SWEEP_FROM_M + reach_m + 1e-9, cspace.grid.resolution)
     points = at[None, None, :] + radii[None, :, None] * \
         np.stack([np.cos(angles), np.sin(angles)], axis=-1)[:, None, :]
-    return int(np.count_nonzero(cspace.grid.state_at(points.reshape(-1, 2))
-                                == CellState.OCCUPIED))
+    return (cspace.grid.state_at(points.reshape(-1, 2)) == CellState.OCCUPIED).reshape(
+        len(angles), len(radii))
 
 
 def _turn_touches(cspace: ConfigurationSpace, before: Point, at: Point, after: Point,

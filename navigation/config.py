@@ -99,6 +99,11 @@ class TurningConfig(FrozenModel):
     # hysteresis would leave it at 10°: with the turn still to come known, it can aim at
     # the waypoint itself).
     stop_within_deg: float = Field(3.0, gt=0.0)
+    # A turn in place sweeps the held cane round (``NavConfig.turn_sweep_reach_m``): where
+    # the short way's sweep touches more than the long way's, the user is turned the long
+    # way, when that turns at most this much more (180°: turns of 90° or more; 0: always
+    # the short way, the paper's).
+    long_way_max_extra_deg: float = Field(180.0, ge=0.0, le=360.0)
 
 class ReactiveConfig(FrozenModel):
     """The reactive stop (``navigation.reactive``): something the map did not have, right
@@ -129,6 +134,10 @@ class NavConfig(FrozenModel):
     # The user's body plus the cane's sweep: obstacles are inflated by this (m).
     body_radius_m: float = Field(0.35, gt=0.0, le=2.0)
     unknown_is_obstacle: bool = True   # never plan through space the camera has not seen
+    # ... but for pockets of it up to this size seen round on every side (the floor in a low
+    # box's shadow: room 2's box hid 0.8 m² from the start, and five of six walks went round
+    # the far side of the room past three obstacles instead); 0: none.
+    walkable_pocket_m2: float = Field(1.5, ge=0.0)
     # The clearance-weighted grid path is the default: OMPL's planners here minimise length
     # only (its Python bindings lack the clearance objectives), and length alone pulls every
     # segment against the corners passed, where the swept cane touches them. Of OMPL's,

@@ -16,8 +16,14 @@ from seatcane_common.grid import CellState, GridMap
 class ConfigurationSpace:
     """Where the centre of the user's body may be."""
 
-    def __init__(self, grid: GridMap, body_radius: float, unknown_is_obstacle: bool = True
-                 ) -> None:
+    def __init__(self, grid: GridMap, body_radius: float, unknown_is_obstacle: bool = True,
+                 walkable_pocket_m2: float = 0.0) -> None:
+        """``walkable_pocket_m2``: unseen pockets up to this size, seen round on every side
+        (``GridMap.pockets_filled``), count as free even when unseen space does not: the
+        shadow of a box is walked through, not round the room (the camera sees it on the
+        way, and guidance replans if something was there)."""
+        if unknown_is_obstacle and walkable_pocket_m2 > 0:
+            grid = grid.pockets_filled(walkable_pocket_m2)
         self.grid = grid
         self.body_radius = body_radius
         self.optimistic = not unknown_is_obstacle   # unseen space counts as free

@@ -43,7 +43,8 @@ def plan_to_seat(grid: GridMap, start: tuple[float, float, float], seat: tuple[f
                  seat_yaw: float | None = None) -> SeatPlan:
     """From ``start`` to the best reachable approach point of a seat of footprint radius
     ``seat_radius`` (in front of it when ``seat_yaw`` is known)."""
-    cspace = ConfigurationSpace(grid, config.body_radius_m, config.unknown_is_obstacle)
+    cspace = ConfigurationSpace(grid, config.body_radius_m, config.unknown_is_obstacle,
+                                config.walkable_pocket_m2)
     start_xy = np.array(start[:2])
     reach = config.seat_reach_m
     if seat_yaw is None:
@@ -107,7 +108,8 @@ def _lead_in(cspace: ConfigurationSpace, plan: SeatPlan, seat: NDArray[np.float6
 def plan_to_point(grid: GridMap, start: tuple[float, float, float], goal: tuple[float, float],
                   config: NavConfig) -> SeatPlan:
     """From ``start`` to the point ``goal`` itself."""
-    cspace = ConfigurationSpace(grid, config.body_radius_m, config.unknown_is_obstacle)
+    cspace = ConfigurationSpace(grid, config.body_radius_m, config.unknown_is_obstacle,
+                                config.walkable_pocket_m2)
     return _plan(cspace, start, np.array(goal, dtype=np.float64), goal, "goal", config)
 
 

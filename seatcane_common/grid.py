@@ -111,6 +111,27 @@ class GridMap:
             states[self.unknown] = CellState.OCCUPIED
         return GridMap(states, self.resolution, self.origin)
 
+    def pockets_filled(self, max_area_m2: float) -> GridMap:
+        """A copy where each pocket of unknown cells seen round on every side — a connected
+        patch of at most ``max_area_m2``, touching neither the grid's edge nor any larger
+        unseen space — is free: the floor in a low box's shadow, seen past on both sides,
+        not the unseen space beyond a wall or a doorway."""
+        states = self.states.copy()
+        if max_area_m2 <= 0 or not self.unknown.any():
+            return GridMap(states, self.resolution, self.origin)
+        from scipy import ndimage
+
+        labels, count = ndimage.label(self.unknown)   # four-connected: no leak past corners
+        if count == 0:
+            return GridMap(states, self.resolution, self.origin)
+        sizes = np.bincount(labels.ravel(), minlength=count + 1) * self.resolution**2
+        edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+        small = sizes <= max_area_m2
+        small[0] = False
+        small[edge] = False
+        states[small[labels]] = CellState.FREE
+        return GridMap(states, self.resolution, self.origin)
+
     def stood_on(self, positions: NDArray[np.floating], radius: float) -> GridMap:
         """A copy where the unknown cells within ``radius`` of where someone stood are free.
 

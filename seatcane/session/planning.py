@@ -59,7 +59,8 @@ class SeatPlanner:
         space only — the point was chosen in it — or None."""
         nav = self.config.navigation
         begin = time.perf_counter()
-        cspace = ConfigurationSpace(grid, nav.body_radius_m, nav.unknown_is_obstacle)
+        cspace = ConfigurationSpace(grid, nav.body_radius_m, nav.unknown_is_obstacle,
+                                    nav.walkable_pocket_m2)
         start = cspace.nearest_free(user[:2], self.config.session.start_snap_m)
         if start is None:
             return None
@@ -85,7 +86,8 @@ class SeatPlanner:
             nav = nav.model_copy(update={"unknown_is_obstacle": False})
         seat = (float(landmark.mean[0]), float(landmark.mean[1]))
         begin = time.perf_counter()
-        cspace = ConfigurationSpace(grid, nav.body_radius_m, nav.unknown_is_obstacle)
+        cspace = ConfigurationSpace(grid, nav.body_radius_m, nav.unknown_is_obstacle,
+                                    nav.walkable_pocket_m2)
         start = cspace.nearest_free(user[:2], session.start_snap_m)
         if start is None:
             log.info("the user stands in no free space within %.1f m", session.start_snap_m)

@@ -20,6 +20,7 @@ import numpy as np
 
 from haptics.codes import CodeSelector, TurnCode, anticipating_thresholds, intensities
 from haptics.patterns import START_SEQUENCE, STOP_SEQUENCE, Pattern
+from navigation.clearance import roomier_turn_side
 from navigation.cspace import ConfigurationSpace
 from navigation.frontiers import Frontier, frontiers, unseen_interior_m2
 from navigation.guidance import Guidance
@@ -128,6 +129,9 @@ class Session:
         self._turned = 0.0                  # rad turned in place since this scan began
         self._look_yaw: float | None = None
         self._last_body: Pose2 | None = None   # where the body was, while exploring
+        # A turn in place taken the long way round (the short way's sweep touches more):
+        # its side, held until the error left is on that side.
+        self._long_way: int | None = None
         # The scorer's ids of the last map scored, to the landmarks they stand for.
         self._scored: dict[str, int] = {}
         self.last_selection: Selection | None = None   # the latest scoring, for reports
@@ -199,7 +203,8 @@ class Session:
         if self._cspace is None or self._cspace_grid is not grid:
             nav = self.config.navigation
             self._cspace = ConfigurationSpace(grid, nav.body_radius_m,
-                                              nav.unknown_is_obstacle and not self._optimistic)
+                                              nav.unknown_is_obstacle and not self._optimistic,
+                                              nav.walkable_pocket_m2)
             self._cspace_grid = grid
         return self._cspace
 
@@ -355,6 +360,7 @@ class Session:
         landmark, path = reachable
         self._follow(landmark, path)
         self.selector.reset()
+        self._long_way = None
         self._enter(SessionState.ANNOUNCING, t)
         if self.config.session.verbal_overview:
             say.append(path.plan.overview)
@@ -405,7 +411,8 @@ class Session:
             return self._replan(t, say)
         # The code from the error left once the codes already sent are acted on: it ends
         # early enough for the turn to stop on the waypoint.
-        code = self.selector.update(self.turns.anticipated_error(t, step.bearing_error))
+        error = self.turns.anticipated_error(t, step.bearing_error)
+        code = self.selector.update(error, self._turn_side(error))
         self.turns.sent(t, code.side, code.level)
         if self._stuck(t, code):
             # Told to walk, the body has not moved: something the map lacks is in the way
@@ -421,6 +428,26 @@ class Session:
             return self._replan_trip(t, say) if self._frontier is not None \
                 else self._replan(t, say)
         return self._output(t, intensities(code, self.config.haptics), code=code, say=say)
+
+    def _turn_side(self, error: float) -> int | None:
+        """The side to turn the long way round, for a turn from standing or walking (not
+        one under way) whose short way sweeps the held cane over more of what is mapped;
+        held until the error left is on that side (then the short way is that way)."""
+        if self._long_way is not None:
+            if error == 0.0 or (error > 0) == (self._long_way > 0):
+                self._long_way = None
+            return self._long_way
+        limit = self.config.navigation.turning.long_way_max_extra_deg
+        if self.selector.code.level or limit <= 0:
+            return None
+        body = self.user_pose()
+        self._long_way = roomier_turn_side(self.cspace(), np.array(body[:2]), body[2], error,
+                                           self.config.navigation.turn_sweep_reach_m, limit)
+        if self._long_way is not None:
+            log.info("turning %.0f° the long way round (%s): the short way's sweep touches "
+                     "more", 360 - abs(math.degrees(error)),
+                     "left" if self._long_way > 0 else "right")
+        return self._long_way
 
     def _closer_approach(self, t: float) -> SessionOutput | None:
         """At the end of a walk planned to stop within the cane's reach only (the seat's
@@ -568,6 +595,7 @@ class Session:
         self._frontier = frontier
         self._lead(path, frontier.goal)
         self.selector.reset()
+        self._long_way = None
         self._enter(SessionState.START, t)
         self._sequence = (START_SEQUENCE, t)
         return self._output(t, START_SEQUENCE.at(0), pattern=START_SEQUENCE, say=say)

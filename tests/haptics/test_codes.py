@@ -90,3 +90,14 @@ def test_threshold_config_is_checked() -> None:
         CodeThresholds(soft_deg=10, hysteresis_deg=12)
     custom = CodeThresholds(soft_deg=10, hard_deg=30, hysteresis_deg=2)
     assert select_code(deg(11), thresholds=custom) is TurnCode.SOFT_LEFT
+
+
+def test_a_turn_told_its_side_goes_that_way_round() -> None:
+    """150° to the right, turned left, is 210° to go: hard left until the error left is on
+    the left (then the side given and the error's agree); a bad side is refused."""
+    assert select_code(deg(-150), side=1) is TurnCode.HARD_LEFT
+    assert select_code(deg(-150), side=-1) is TurnCode.HARD_RIGHT
+    assert select_code(deg(20), side=1) is TurnCode.SOFT_LEFT
+    assert select_code(deg(-178), TurnCode.HARD_LEFT, side=1) is TurnCode.HARD_LEFT
+    with pytest.raises(HapticsError, match="side"):
+        select_code(deg(30), side=2)

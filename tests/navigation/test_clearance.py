@@ -13,7 +13,10 @@ from navigation.clearance import (
     clearance_factor,
     grid_path,
     prune_keeping_clearance,
+    roomier_turn_side,
     segment_samples,
+    sweep_hits,
+    sweep_touches,
     turn_sweep_hits,
     walk_end_hits,
 )
@@ -161,3 +164,31 @@ def test_the_walking_cane_reaches_past_a_turn_short_of_what_is_ahead() -> None:
     assert walk_end_hits(cspace, turn, 0.0, REACH_M, 20.0) > 0
     assert walk_end_hits(cspace, turn, np.radians(90), REACH_M, 20.0) == 0
     assert walk_end_hits(cspace, turn, 0.0, REACH_M, 0.0) > 0       # the cane held straight
+
+
+def test_a_turn_whose_short_way_sweeps_the_post_goes_the_long_way_round() -> None:
+    """Standing 1.3 m short of the post, facing 60° right of it, a turn to 60° left of it
+    sweeps the held cane over it the short way (left, through 0°) and not the long way
+    (right, through 180°: the room there is empty for 2 m): right, the long way. A turn
+    whose short way is clear, or whose long way would add more than allowed, stays the
+    short way."""
+    cspace = _cspace(POST)
+    user = np.array([2.0, 2.0])
+    assert roomier_turn_side(cspace, user, np.radians(-60), np.radians(120), REACH_M,
+                             360.0) == -1
+    assert roomier_turn_side(cspace, user, np.radians(30), np.radians(100), REACH_M,
+                             360.0) is None                  # past nothing the short way
+    # The long way here is 120° more than the short: more than 90° is too far.
+    assert roomier_turn_side(cspace, user, np.radians(-60), np.radians(120), REACH_M,
+                             90.0) is None
+
+
+def test_a_cane_resting_on_the_wall_at_the_start_of_a_turn_touches_nothing_new() -> None:
+    """Facing the wall 1 m off (the cane's tip on it), a quarter turn away from it sweeps
+    occupied cells (the wall, as the cane comes off it) yet comes onto nothing; turned on
+    past the post, it comes onto the post once."""
+    cspace = _cspace(POST)
+    user = np.array([2.5, 1.0])   # the post 1.28 m off, 51° left of the wall's x axis
+    assert sweep_hits(cspace, user, np.radians(-90), np.radians(90), REACH_M) > 0
+    assert sweep_touches(cspace, user, np.radians(-90), np.radians(90), REACH_M) == 0
+    assert sweep_touches(cspace, user, np.radians(-90), np.radians(150), REACH_M) == 1
