@@ -263,3 +263,29 @@ def test_a_stranger_who_stays_is_never_forgotten() -> None:
     assert [landmark_owner(run.session.slam, run.source.truth, lm.id) for lm in people] == ["p1"]
     goal = run.session.log.goals[0].landmark_id
     assert landmark_owner(run.session.slam, run.source.truth, goal) == "c3"
+
+
+# Set down facing the wall (the cane's tip resting on it) with the seat behind, a little to
+# the right: the short way round (left, through east) sweeps the held cane over the box,
+# 1.2 m off; the long way (right, through the empty west half) over nothing.
+FACING_THE_WALL = """
+name: facing-the-wall
+walls: [[0, 0], [4, 0], [4, 5], [0, 5]]
+objects:
+  - {id: c1, class: chair, pose: [2.3, 4.2, -1.5708]}
+  - {id: b1, class: box, pose: [3.0, 1.3, 0.0], size: [0.3, 0.3, 0.5]}
+start: {pose: [2.0, 0.55, -1.5708]}
+expected: {preferred: c1}
+"""
+
+
+@pytest.mark.parametrize(("long_way_deg", "touched"), [(180.0, []), (0.0, ["b1"])])
+def test_a_turn_whose_short_way_sweeps_a_box_goes_the_long_way_round(
+        long_way_deg: float, touched: list[str]) -> None:
+    config = _config("room1")
+    config = config.model_copy(update={"navigation": config.navigation.model_copy(update={
+        "turning": config.navigation.turning.model_copy(
+            update={"long_way_max_extra_deg": long_way_deg})})})
+    report = run_simulated_session(config, venue=parse_venue(FACING_THE_WALL)).report
+    assert report["reached"]
+    assert [contact["object_id"] for contact in report["contacts"]] == touched
