@@ -100,10 +100,11 @@ class TurningConfig(FrozenModel):
     # the waypoint itself).
     stop_within_deg: float = Field(3.0, gt=0.0)
     # A turn in place sweeps the held cane round (``NavConfig.turn_sweep_reach_m``): where
-    # the short way's sweep touches more than the long way's, the user is turned the long
-    # way, when that turns at most this much more (180°: turns of 90° or more; 0: always
-    # the short way, the paper's).
-    long_way_max_extra_deg: float = Field(180.0, ge=0.0, le=360.0)
+    # the short way's comes onto more things than the long way's, the user is turned the
+    # long way, when that turns at most this much more (120°: turns of 120° or more, none
+    # past 240°, 3 s at 80°/s: a long turn a user told "left" still follows; 0: always the
+    # short way, the paper's).
+    long_way_max_extra_deg: float = Field(120.0, ge=0.0, le=360.0)
 
 class ReactiveConfig(FrozenModel):
     """The reactive stop (``navigation.reactive``): something the map did not have, right

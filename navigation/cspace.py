@@ -21,7 +21,8 @@ class ConfigurationSpace:
         """``walkable_pocket_m2``: unseen pockets up to this size, seen round on every side
         (``GridMap.pockets_filled``), count as free even when unseen space does not: the
         shadow of a box is walked through, not round the room (the camera sees it on the
-        way, and guidance replans if something was there)."""
+        way, and guidance replans if something was there). :attr:`grid` is then that
+        filled copy, not the grid given."""
         if unknown_is_obstacle and walkable_pocket_m2 > 0:
             grid = grid.pockets_filled(walkable_pocket_m2)
         self.grid = grid

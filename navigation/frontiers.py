@@ -142,6 +142,9 @@ def frontiers(grid: GridMap, user: tuple[float, float] | NDArray[np.floating],
     revealing per metre first."""
     config = config or ExploreConfig()
     stops = ray_stops(grid, config, see_through)
+    # Seen free floor only, not the box's-shadow pockets the walk itself may cross
+    # (``NavConfig.walkable_pocket_m2``): a place to look from is chosen where the floor
+    # was seen, and its distance is the longer way round at worst.
     cspace = ConfigurationSpace(grid, body_radius_m, unknown_is_obstacle=True)
     start = cspace.nearest_free(np.asarray(user, dtype=np.float64)[:2], config.start_snap_m)
     if start is None:

@@ -239,3 +239,30 @@ class TurnAnticipator:
         if not self.config.enabled:
             return bearing_error
         return math.remainder(bearing_error - self.turn_to_come(t), 2 * math.pi)
+
+
+class LongWayRound:
+    """A turn in place taken the long way round (``clearance.roomier_turn_side``): its side,
+    held from the turn's start until the error left is on that side and within
+    ``release_deg`` — not at the half turn itself, where a tick of heading noise back
+    across ±180° would flip the code to the short way — and dropped when the long way has
+    grown past what is allowed (a new path, another error)."""
+
+    def __init__(self, release_deg: float = 90.0) -> None:
+        self.release_deg = release_deg
+        self.side: int | None = None
+
+    def reset(self) -> None:
+        self.side = None
+
+    def held(self, error: float, max_extra_deg: float) -> int | None:
+        """The side still held for a bearing ``error`` (rad, left positive), or None."""
+        if self.side is None:
+            return None
+        error = math.remainder(error, 2 * math.pi)
+        on_side = error != 0.0 and (error > 0) == (self.side > 0)
+        let_go = abs(math.degrees(error)) < self.release_deg if on_side else \
+            math.degrees(2 * math.pi - 2 * abs(error)) > max_extra_deg
+        if let_go:   # well inside the half turn, or the long way grown too long
+            self.side = None
+        return self.side

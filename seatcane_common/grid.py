@@ -111,25 +111,35 @@ class GridMap:
             states[self.unknown] = CellState.OCCUPIED
         return GridMap(states, self.resolution, self.origin)
 
-    def pockets_filled(self, max_area_m2: float) -> GridMap:
-        """A copy where each pocket of unknown cells seen round on every side — a connected
-        patch of at most ``max_area_m2``, touching neither the grid's edge nor any larger
-        unseen space — is free: the floor in a low box's shadow, seen past on both sides,
-        not the unseen space beyond a wall or a doorway."""
+    def pockets_filled(self, max_area_m2: float, min_free_border: float = 0.25) -> GridMap:
+        """A copy where each pocket of unknown cells seen round — a connected patch of at
+        most ``max_area_m2``, off the grid's edge, at least ``min_free_border`` of whose
+        bordering cells are seen free floor — is free: the floor in a low box's shadow,
+        seen past on both sides; not the unseen space beyond a wall or a doorway (larger,
+        or at the grid's edge), nor the unseen inside of something mapped all round
+        (bordered by occupied cells only).
+
+        Pockets are four-connected: unseen space is one patch only where it meets along a
+        side, so a diagonal wall's corner gaps do not join the room's pockets to the
+        outside (and a pocket meeting the outside at a corner only is its own)."""
         states = self.states.copy()
         if max_area_m2 <= 0 or not self.unknown.any():
             return GridMap(states, self.resolution, self.origin)
         from scipy import ndimage
 
-        labels, count = ndimage.label(self.unknown)   # four-connected: no leak past corners
-        if count == 0:
-            return GridMap(states, self.resolution, self.origin)
+        labels, count = ndimage.label(self.unknown)
         sizes = np.bincount(labels.ravel(), minlength=count + 1) * self.resolution**2
         edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
         small = sizes <= max_area_m2
         small[0] = False
         small[edge] = False
-        states[small[labels]] = CellState.FREE
+        cross = ndimage.generate_binary_structure(2, 1)
+        free = self.states == CellState.FREE
+        for index in np.flatnonzero(small):
+            pocket = labels == index
+            border = ndimage.binary_dilation(pocket, structure=cross) & ~pocket
+            if np.count_nonzero(border & free) >= min_free_border * np.count_nonzero(border):
+                states[pocket] = CellState.FREE
         return GridMap(states, self.resolution, self.origin)
 
     def stood_on(self, positions: NDArray[np.floating], radius: float) -> GridMap:

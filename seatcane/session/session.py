@@ -24,7 +24,7 @@ from navigation.clearance import roomier_turn_side
 from navigation.cspace import ConfigurationSpace
 from navigation.frontiers import Frontier, frontiers, unseen_interior_m2
 from navigation.guidance import Guidance
-from navigation.turning import TurnAnticipator
+from navigation.turning import LongWayRound, TurnAnticipator
 from seatcane.config import SeatcaneConfig
 from seatcane.session.heading import body_yaw, walking_since
 from seatcane.session.messages import Message
@@ -129,9 +129,9 @@ class Session:
         self._turned = 0.0                  # rad turned in place since this scan began
         self._look_yaw: float | None = None
         self._last_body: Pose2 | None = None   # where the body was, while exploring
-        # A turn in place taken the long way round (the short way's sweep touches more):
-        # its side, held until the error left is on that side.
-        self._long_way: int | None = None
+        # A turn in place taken the long way round (the short way's held cane comes onto
+        # more): its side, held until the turn is well under way on it.
+        self._long_way = LongWayRound()
         # The scorer's ids of the last map scored, to the landmarks they stand for.
         self._scored: dict[str, int] = {}
         self.last_selection: Selection | None = None   # the latest scoring, for reports
@@ -198,7 +198,8 @@ class Session:
 
     def cspace(self) -> ConfigurationSpace:
         """The configuration space the path being walked is checked in (unseen space free
-        when that path had to go through it)."""
+        when that path had to go through it; a box's-shadow pocket free as when it was
+        planned, ``NavConfig.walkable_pocket_m2``)."""
         grid = self.grid()
         if self._cspace is None or self._cspace_grid is not grid:
             nav = self.config.navigation
@@ -338,6 +339,7 @@ class Session:
                                  self.config.session.seat_radius(landmark.cls),
                                  self.config.navigation,
                                  cane_approach=path.plan.cane_approach)
+        self._long_way.reset()   # a new path: its turns are decided afresh
 
     def _first_reachable(self, selection: Selection) -> tuple[Landmark, SeatPath] | None:
         """The best available seat that has a path from the user, with that path."""
@@ -360,7 +362,6 @@ class Session:
         landmark, path = reachable
         self._follow(landmark, path)
         self.selector.reset()
-        self._long_way = None
         self._enter(SessionState.ANNOUNCING, t)
         if self.config.session.verbal_overview:
             say.append(path.plan.overview)
@@ -412,7 +413,7 @@ class Session:
         # The code from the error left once the codes already sent are acted on: it ends
         # early enough for the turn to stop on the waypoint.
         error = self.turns.anticipated_error(t, step.bearing_error)
-        code = self.selector.update(error, self._turn_side(error))
+        code = self.selector.update(error, self._turn_side(t, error))
         self.turns.sent(t, code.side, code.level)
         if self._stuck(t, code):
             # Told to walk, the body has not moved: something the map lacks is in the way
@@ -429,25 +430,27 @@ class Session:
                 else self._replan(t, say)
         return self._output(t, intensities(code, self.config.haptics), code=code, say=say)
 
-    def _turn_side(self, error: float) -> int | None:
-        """The side to turn the long way round, for a turn from standing or walking (not
-        one under way) whose short way sweeps the held cane over more of what is mapped;
-        held until the error left is on that side (then the short way is that way)."""
-        if self._long_way is not None:
-            if error == 0.0 or (error > 0) == (self._long_way > 0):
-                self._long_way = None
-            return self._long_way
+    def _turn_side(self, t: float, error: float) -> int | None:
+        """The side to turn the long way round (``error``: the anticipated bearing error),
+        for a turn from standing or walking (not one under way) whose short way's held cane
+        comes onto more of what is mapped than the long way's; held while it is under way
+        (``LongWayRound``)."""
         limit = self.config.navigation.turning.long_way_max_extra_deg
+        if self._long_way.side is not None:
+            return self._long_way.held(error, limit)
         if self.selector.code.level or limit <= 0:
             return None
         body = self.user_pose()
-        self._long_way = roomier_turn_side(self.cspace(), np.array(body[:2]), body[2], error,
-                                           self.config.navigation.turn_sweep_reach_m, limit)
-        if self._long_way is not None:
-            log.info("turning %.0f° the long way round (%s): the short way's sweep touches "
-                     "more", 360 - abs(math.degrees(error)),
-                     "left" if self._long_way > 0 else "right")
-        return self._long_way
+        # The anticipated error is from the heading the codes already sent will leave.
+        heading = body[2] + self.turns.turn_to_come(t)
+        side = roomier_turn_side(self.cspace(), np.array(body[:2]), heading, error,
+                                 self.config.navigation.turn_sweep_reach_m, limit)
+        if side is not None:
+            log.info("turning %.0f° the long way round (%s): the short way's held cane "
+                     "comes onto more", 360 - abs(math.degrees(error)),
+                     "left" if side > 0 else "right")
+        self._long_way.side = side
+        return side
 
     def _closer_approach(self, t: float) -> SessionOutput | None:
         """At the end of a walk planned to stop within the cane's reach only (the seat's
@@ -595,7 +598,6 @@ class Session:
         self._frontier = frontier
         self._lead(path, frontier.goal)
         self.selector.reset()
-        self._long_way = None
         self._enter(SessionState.START, t)
         self._sequence = (START_SEQUENCE, t)
         return self._output(t, START_SEQUENCE.at(0), pattern=START_SEQUENCE, say=say)
@@ -607,6 +609,7 @@ class Session:
             self._cspace = None
         self.guidance = Guidance(path.plan.plan.waypoints, np.array(goal), 0.0,
                                  self.config.navigation)
+        self._long_way.reset()
 
     def _replan_trip(self, t: float, say: list[str]) -> SessionOutput:
         """The way to the frontier is blocked or lost: a new one, else look from here."""

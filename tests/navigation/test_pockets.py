@@ -7,6 +7,7 @@ import numpy as np
 
 from navigation.config import NavConfig
 from navigation.cspace import ConfigurationSpace
+from navigation.plan import plan_to_point
 from navigation.planner import plan_path
 from seatcane_common.grid import CellState, GridMap
 
@@ -57,3 +58,32 @@ def test_the_way_through_the_benchs_gap_crosses_its_shadow() -> None:
                for a, b in zip(through.waypoints, through.waypoints[1:], strict=False))
     assert not plan_path(ConfigurationSpace(grid, BODY_M, True, 0.0), start, goal).found
     assert not plan_path(walkable, start, np.array([2.5, 5.1])).found
+
+
+def test_the_unseen_inside_of_something_mapped_all_round_is_not_a_pocket() -> None:
+    """A 1 m square outline seen all round, its inside unseen (1 m²): no free floor borders
+    it, so it stays unseen, though small and off the edge."""
+    grid = _room()
+    states = grid.states.copy()
+    states[round(0.7 / RESOLUTION):round(1.8 / RESOLUTION),
+           round(3.7 / RESOLUTION):round(4.8 / RESOLUTION)] = CellState.OCCUPIED
+    states[round(0.75 / RESOLUTION):round(1.75 / RESOLUTION),
+           round(3.75 / RESOLUTION):round(4.75 / RESOLUTION)] = CellState.UNKNOWN
+    shell = GridMap(states, RESOLUTION, grid.origin)
+    filled = shell.pockets_filled(1.5)
+    assert filled.state_at(np.array([[3.75, 0.75]]))[0] == CellState.UNKNOWN
+    assert filled.state_at(np.array([[2.5, 3.0]]))[0] == CellState.FREE   # the shadow still is
+
+
+def test_a_plan_through_a_pocket_is_free_in_the_space_guidance_checks_it_in() -> None:
+    """Planned as the session plans (from the navigation configuration), the path through
+    the shadow is free in the space the session checks the walk in, built from the same
+    configuration: guidance does not find its own path blocked."""
+    config = NavConfig()
+    grid = _room()
+    plan = plan_to_point(grid, (2.5, 1.0, 1.57), (2.5, 4.2), config)
+    assert plan.plan.found
+    checked = ConfigurationSpace(grid, config.body_radius_m, config.unknown_is_obstacle,
+                                 config.walkable_pocket_m2)
+    assert all(checked.segment_free(a, b) for a, b in
+               zip(plan.plan.waypoints, plan.plan.waypoints[1:], strict=False))

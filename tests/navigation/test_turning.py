@@ -11,7 +11,7 @@ import pytest
 from haptics.codes import CodeSelector, TurnCode, anticipating_thresholds, intensities
 from haptics.config import CodeThresholds
 from navigation.config import TurningConfig
-from navigation.turning import TurnAnticipator
+from navigation.turning import LongWayRound, TurnAnticipator
 from sim.config import UserConfig
 from sim.user import SimulatedUser
 from sim.venues import parse_venue
@@ -129,3 +129,19 @@ def test_a_turn_code_shorter_than_the_delay_teaches_no_delay() -> None:
         turns.sent(t, 1 if level else 0, level)
     assert len(turns.delays) == 1
     assert abs(turns.delays[0] - user_delay_s) < 0.15   # a frame and half a rate window
+
+
+def test_a_long_way_round_holds_past_the_half_turn_and_lets_go_well_inside_it() -> None:
+    """Told to turn left the long way (the error 150° to the right), the side holds while
+    the error is to the right, past ±180° and down to 90° on the left; there it lets go.
+    An error whose long way has grown past what is allowed (a new path 20° right) drops it."""
+    way = LongWayRound(release_deg=90.0)
+    way.side = 1
+    for error_deg in (-150, -175, 179, 120, 95):
+        assert way.held(math.radians(error_deg), 120.0) == 1
+    assert way.held(math.radians(60), 120.0) is None
+    way.side = 1
+    assert way.held(math.radians(-20), 120.0) is None   # 340° the long way: not held
+    way.side = -1
+    way.reset()
+    assert way.side is None and way.held(math.radians(-150), 120.0) is None
