@@ -113,8 +113,8 @@ class GridMap:
 
     def pockets_filled(self, max_area_m2: float, min_free_border: float = 0.25) -> GridMap:
         """A copy where each pocket of unknown cells seen round — a connected patch of at
-        most ``max_area_m2``, off the grid's edge, at least ``min_free_border`` of whose
-        bordering cells are seen free floor — is free: the floor in a low box's shadow,
+        most ``max_area_m2``, off the grid's edge, at least ``min_free_border`` of the cell
+        sides round it facing seen free floor — is free: the floor in a low box's shadow,
         seen past on both sides; not the unseen space beyond a wall or a doorway (larger,
         or at the grid's edge), nor the unseen inside of something mapped all round
         (bordered by occupied cells only).
@@ -133,13 +133,22 @@ class GridMap:
         small = sizes <= max_area_m2
         small[0] = False
         small[edge] = False
-        cross = ndimage.generate_binary_structure(2, 1)
-        free = self.states == CellState.FREE
-        for index in np.flatnonzero(small):
-            pocket = labels == index
-            border = ndimage.binary_dilation(pocket, structure=cross) & ~pocket
-            if np.count_nonzero(border & free) >= min_free_border * np.count_nonzero(border):
-                states[pocket] = CellState.FREE
+        if not small.any():
+            return GridMap(states, self.resolution, self.origin)
+        # Every pocket's border at once: each side between a pocket's cell and a seen one
+        # (an unseen four-neighbour is in the same pocket), counted per label.
+        sides = np.zeros(count + 1)
+        free_sides = np.zeros(count + 1)
+        for inner, outer in (((slice(None), slice(1, None)), (slice(None), slice(None, -1))),
+                             ((slice(1, None), slice(None)), (slice(None, -1), slice(None)))):
+            for here, there in ((inner, outer), (outer, inner)):
+                label, beside = labels[here], self.states[there]
+                seen = (label > 0) & (beside != CellState.UNKNOWN)
+                sides += np.bincount(label[seen], minlength=count + 1)
+                free_sides += np.bincount(label[seen & (beside == CellState.FREE)],
+                                          minlength=count + 1)
+        small &= free_sides >= min_free_border * np.maximum(sides, 1)
+        states[small[labels]] = CellState.FREE
         return GridMap(states, self.resolution, self.origin)
 
     def stood_on(self, positions: NDArray[np.floating], radius: float) -> GridMap:
