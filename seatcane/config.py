@@ -45,6 +45,12 @@ class SessionConfig(FrozenModel):
     blas_threads: int | None = Field(1, ge=1)
     speech: bool = True                               # speak (espeak-ng) or print only
     select_every_s: float = Field(1.0, gt=0)          # seat scoring while scanning
+    # On the way to the seat, the seats are scored again this often, at most this many times
+    # a better one is gone to instead (``social.rechoose_margin``), and not once the seat is
+    # this near: the cane is about to find it.
+    rechoose_every_s: float = Field(1.0, gt=0)
+    max_rechoices: int = Field(2, ge=0)
+    rechoose_min_goal_m: float = Field(1.2, ge=0)
     # A seat landmark's footprint: a chair's half-diagonal (0.32 m) plus its position's error
     # (~7 cm): the approach point must clear the whole chair, wherever it turns.
     seat_radius_m: float = Field(0.4, gt=0)

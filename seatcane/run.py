@@ -220,6 +220,9 @@ def session_report(config: SeatcaneConfig, session: Session) -> dict[str, Any]:
         # the map said of each (the last try: through seen, then unseen space).
         # When the reactive stop held the user: something ahead that the map did not have.
         "reactive_stops": [round(t, 3) for t in log_.reactive_stops],
+        "rechoices": [{"t": round(r.t, 3), "from_landmark": r.from_landmark,
+                       "to_landmark": r.to_landmark, "from_score": round(r.from_score, 3),
+                       "to_score": round(r.to_score, 3)} for r in log_.rechoices],
         "no_path": {f"L{k}": v for k, v in sorted(session.planner.failures.items())},
         "path_narrowest_clearance_m": log_.narrowest_m,
         # Walks further to look (no good seat in view): where to, what was expected there,

@@ -89,4 +89,12 @@ class SocialConfig(FrozenModel):
     stranger_clearance_m: float = Field(1.0, ge=0)
     close_enough_m: float = Field(2.0, ge=0)
     min_coverage: float = Field(0.9, ge=0, le=1)  # share of the 360° around the user seen
+    # On the way to the seat, another one scored this much higher (on the map as it has
+    # grown, from where the choice was made) and good on its own terms is gone to instead:
+    # what the scan could not see from the door — a desk in front of a front-row chair,
+    # hidden by the row behind — shows on the way, as it does to a sighted person walking
+    # in. The margin is a third of what such a desk is worth (classroom trial r6: the
+    # front-row chair behind its desk 0.60, the one chosen without it 0.23), well above the
+    # 0.05–0.1 a chosen seat's score drifts as the map fills in. None: never (the paper).
+    rechoose_margin: float | None = Field(0.2, gt=0)
     coverage: CoverageConfig = Field(default_factory=CoverageConfig)

@@ -131,3 +131,26 @@ def decide(selection: Selection, elapsed_s: float, seen: float,
     if timed_out:
         return Decision(True, reason.TIMED_OUT_BEST_SO_FAR)
     return Decision(False, reason.SURROUNDINGS_UNSEEN)
+
+
+def better_seat(selection: Selection, current_id: str, config: SocialConfig | None = None
+                ) -> SeatScore | None:
+    """On the way to ``current_id``: the seat to go to instead, or None. The best-scored
+    other seat, when it scores ``config.rechoose_margin`` or more above the current one and
+    is good on its own terms (``good_on_its_own``). None as well when the current seat is
+    no longer scored (taken, or merged into another landmark): what happens then is the
+    taken seat's rule, not this one."""
+    config = config or SocialConfig()
+    if config.rechoose_margin is None:
+        return None
+    current = next((s for s in selection.ranking if s.id == current_id), None)
+    if current is None or current.score is None:
+        return None
+    for seat in selection.ranking:   # best first; unscored ones last
+        if seat.id == current_id:
+            continue
+        if seat.score is None or seat.score - current.score < config.rechoose_margin:
+            return None
+        if good_on_its_own(seat, config) is None:
+            return seat
+    return None

@@ -17,6 +17,7 @@ class Message(StrEnum):
     ARRIVED = "You have reached the seat."
     SEAT_TAKEN_NONE_LEFT = "Someone sat down on the seat, and no other free seat is known."
     SEAT_TAKEN_NEXT = "Someone sat down on the seat. Going to the next best seat."
+    BETTER_SEAT = "A better seat has come into view. Going there instead."
     LOOKING_FURTHER = "No good seat in view; walking further to look."
     LOOKING_FURTHER_UNSEEN = "Much of the room is not yet seen; walking further to look."
     LOOK_AROUND = "Turn slowly in place, as the handle leads, to look around."

@@ -35,6 +35,7 @@ from seatcane.session.state import (
     FINAL_STATES,
     Exploration,
     Goal,
+    Rechoice,
     SessionFrame,
     SessionLog,
     SessionOutput,
@@ -48,7 +49,7 @@ from semantics.roles import ClassRole
 from slam.landmarks.landmark_map import Landmark
 from slam.landmarks.object_slam import ObjectSlam
 from slam.landmarks.planar import Pose2
-from social.policy import coverage, decide, wants_to_look_further
+from social.policy import better_seat, coverage, decide, wants_to_look_further
 from social.scoring import MapObject, Selection, score_seats
 
 log = logging.getLogger(__name__)
@@ -125,6 +126,10 @@ class Session:
         # scan going on now began.
         self._frontier: Frontier | None = None
         self._entrance: Pose2 | None = None
+        # Where the seat was chosen from (the seats are scored again from there on the way),
+        # and when they were last.
+        self._chosen_from: Pose2 | None = None
+        self._last_rechoose_t = -math.inf
         self._scan_t0: float | None = None
         self._turned = 0.0                  # rad turned in place since this scan began
         self._look_yaw: float | None = None
@@ -313,6 +318,7 @@ class Session:
             return self._scan_on(t, say)
         self.log.selection = selection
         self.log.scan_end_t = self.log.scan_end_t or t
+        self._chosen_from = user
         self._enter(SessionState.SELECTING, t)
         return self._plan(selection, t, say, reachable=reachable)
 
@@ -396,6 +402,8 @@ class Session:
         held = self._reactive_stop(t, say)
         if held is not None:
             return held
+        if self.state is SessionState.GUIDING:
+            self._rechoose(t, say)
         step = self.guidance.update(self.user_pose(), self.cspace(), self.turns.lead_m())
         if step.arrived:
             if self._frontier is not None:
@@ -429,6 +437,43 @@ class Session:
             return self._replan_trip(t, say) if self._frontier is not None \
                 else self._replan(t, say)
         return self._output(t, intensities(code, self.config.haptics), code=code, say=say)
+
+    def _rechoose(self, t: float, say: list[str]) -> None:
+        """On the way, every ``session.rechoose_every_s``: the seats scored again on the map
+        as it has grown, from where the choice was made; a seat better by the margin
+        (``social.policy.better_seat``) with a path to it becomes the goal, and is said."""
+        session = self.config.session
+        if (self.goal is None or self._chosen_from is None
+                or self.config.social.rechoose_margin is None
+                or len(self.log.rechoices) >= session.max_rechoices
+                or t - self._last_rechoose_t < session.rechoose_every_s):
+            return
+        self._last_rechoose_t = t
+        body = self.user_pose()
+        if math.hypot(self.goal.position[0] - body[0],
+                      self.goal.position[1] - body[1]) < session.rechoose_min_goal_m:
+            return
+        current = self.goal.landmark_id
+        selection = self._score(self.grid(), self._chosen_from)
+        current_score = next((s.score for s in selection.ranking if s.id == f"L{current}"),
+                             None)
+        better = better_seat(selection, f"L{current}", self.config.social)
+        if better is None or current_score is None or better.score is None:
+            return
+        landmark = self.slam.landmarks[self._scored[better.id]]
+        path = self._path_to(landmark)
+        if path is None:
+            return
+        log.info("t=%.1f s: a better seat on the way, L%d (%.2f) for L%d (%.2f)", t,
+                 landmark.id, better.score, current, current_score)
+        self.log.rechoices.append(Rechoice(t, current, landmark.id, current_score,
+                                           better.score))
+        self.log.selection = selection
+        self._follow(landmark, path)
+        self.selector.reset()
+        say.append(Message.BETTER_SEAT)
+        if self.config.session.verbal_overview:
+            say.append(path.plan.overview)
 
     def _turn_side(self, t: float, error: float) -> int | None:
         """The side to turn the long way round (``error``: the anticipated bearing error),

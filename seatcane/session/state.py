@@ -112,6 +112,17 @@ class Exploration:
     walked_m: float = 0.0                      # metres the camera moved, there and looking
 
 
+@dataclass(frozen=True)
+class Rechoice:
+    """On the way, a better seat gone to instead (``social.policy.better_seat``)."""
+
+    t: float
+    from_landmark: int
+    to_landmark: int
+    from_score: float
+    to_score: float
+
+
 @dataclass
 class SessionLog:
     """What the report needs: states with times, the choice, the plan, timings."""
@@ -129,6 +140,7 @@ class SessionLog:
     # When the reactive stop held the user (something ahead the map did not have).
     reactive_stops: list[float] = field(default_factory=list)
     explorations: list[Exploration] = field(default_factory=list)
+    rechoices: list[Rechoice] = field(default_factory=list)
     # The least clearance along the planned walk (m; the seat's surroundings left out).
     narrowest_m: float | None = None
     poses: list[tuple[float, Pose2]] = field(default_factory=list)

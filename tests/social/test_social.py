@@ -320,3 +320,41 @@ def test_a_good_seat_among_many_goes_though_it_is_only_a_share_of_the_best() -> 
     assert going.go and going.reason is DecisionReason.GOOD_SEAT_SURROUNDINGS_SEEN
     assert not decide(selection, 5.0, 0.5, config).go    # the surroundings not yet seen
     assert not decide(selection, 5.0, 1.0, SocialConfig(policy=PolicyKind.PAPER)).go
+
+
+def test_a_better_seat_on_the_way_needs_the_margin_and_to_be_good_on_its_own() -> None:
+    """Walking to the free-standing chair m, the corner chair a (anchored by two walls)
+    comes into view: it scores far above m and is good on its own terms, so it is gone to.
+    Not when the margin is larger than the difference, nor when a stranger stands beside
+    it, nor when the seat walked to is no longer scored (the taken seat's rule then), nor
+    with re-choosing off."""
+    from social.policy import better_seat
+
+    venue = parse_venue(ROOM + "objects: [{id: a, class: chair, pose: [0.45, 5.55, -0.785]},"
+                        " {id: m, class: chair, pose: [3.0, 4.0, -1.57]}]\n")
+    selection = score_venue(venue)
+    a, m = (next(s for s in selection.ranking if s.id == i) for i in ("a", "m"))
+    assert a.score is not None and m.score is not None
+    difference = a.score - m.score
+    assert difference > 0.2   # the default margin, with room to spare
+    config = SocialConfig()
+    assert config.rechoose_margin is not None
+    found = better_seat(selection, "m", config)
+    assert found is not None and found.id == "a"
+    assert better_seat(selection, "a", config) is None          # already the best
+    assert better_seat(selection, "m", SocialConfig(rechoose_margin=difference + 0.01)) is None
+    assert better_seat(selection, "m", SocialConfig(rechoose_margin=None)) is None
+    assert better_seat(selection, "gone", config) is None
+    # A stranger 0.8 m from the corner chair a; the chair b, in the opposite corner, is
+    # free: a is not gone to, b is (the best good seat, well above m).
+    seats = ("objects: [{id: a, class: chair, pose: [0.45, 5.55, -0.785]},"
+             " {id: m, class: chair, pose: [3.0, 4.0, -1.57]},"
+             " {id: p, class: person, pose: [1.25, 5.55, 3.14]}")
+    crowded = score_venue(parse_venue(ROOM + seats + "]\n"))
+    assert crowded.ranking[0].nearest_stranger_m < config.stranger_clearance_m
+    assert better_seat(crowded, "m", SocialConfig(rechoose_margin=1e-4)) is None
+    with_b = score_venue(parse_venue(
+        ROOM + seats + ", {id: b, class: chair, pose: [5.55, 5.55, -2.36]}]\n"))
+    assert [s.id for s in with_b.ranking[:2]] == ["b", "a"]
+    found = better_seat(with_b, "m", config)
+    assert found is not None and found.id == "b"
