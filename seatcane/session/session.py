@@ -468,7 +468,8 @@ class Session:
                  landmark.id, better.score, current, current_score)
         self.log.rechoices.append(Rechoice(t, current, landmark.id, current_score,
                                            better.score))
-        self.log.selection = selection
+        self.log.selection = Selection(better.id, selection.ranking,
+                                       "a better seat came into view on the way")
         self._follow(landmark, path)
         self.selector.reset()
         say.append(Message.BETTER_SEAT)

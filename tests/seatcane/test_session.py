@@ -23,7 +23,7 @@ from slam.eval.truth import landmark_owner
 RUN_KEYS = {"venue", "seed", "goal", "expected_preferred", "socially_preferred", "seat_found",
             "reached", "navigation_time_s", "scan_time_s", "collisions", "verbal_overview",
             "states", "slam", "timing_ms", "obstacles_touched", "contacts", "explorations",
-            "explored_m", "ranking", "explanation"}
+            "explored_m", "ranking", "explanation", "rechoices"}
 
 
 # A quarter of the pixels (424×240), four times faster to render, where the test is of the
@@ -241,6 +241,29 @@ def test_a_stranger_who_leaves_is_forgotten_and_the_seat_beside_them_chosen() ->
     assert all(lm.role != "human" for lm in run.session.slam.live_landmarks())   # p1 only
     goal = run.session.log.goals[0].landmark_id
     assert landmark_owner(run.session.slam, run.source.truth, goal) == "c1"
+
+
+def test_a_stranger_who_leaves_during_the_walk_sends_the_user_to_the_seat_beside_them(
+        ) -> None:
+    """Room 3, seed 1: the scan ends at 12 s and chooses c3 (c1 is beside the seated
+    stranger p1). p1 gets up and goes half a second into the walk; once the camera sees
+    their place empty they are forgotten, and the seats scored again from where the choice
+    was made put c1 (0.81) far above c3 (0.42): the user is told, and led there instead."""
+    speaker = TextSpeaker()
+    run = run_simulated_session(_config("room3", seed=1), speaker=speaker,
+                                events=SimEvents(person_leaves=("p1", 12.5)))
+    report = run.report
+    assert report["scan_time_s"] < 12.5          # p1 left after the choice
+    owners = [landmark_owner(run.session.slam, run.source.truth, goal.landmark_id)
+              for goal in run.session.log.goals]
+    assert owners == ["c3", "c1"]
+    (rechoice,) = report["rechoices"]
+    assert rechoice["to_score"] - rechoice["from_score"] >= 0.2   # the margin
+    assert "A better seat has come into view. Going there instead." in speaker.said
+    assert report["reached"] and report["goal"]["matched_object_id"] == "c1"
+    ranking = report["ranking"]   # the choice explained is the one walked to
+    chosen = next(row for row in ranking if row["chosen"])
+    assert chosen["landmark_id"] == report["goal"]["landmark_id"]
 
 
 def test_a_stranger_who_arrives_is_mapped_and_their_seat_is_not_chosen() -> None:
