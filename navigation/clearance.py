@@ -193,21 +193,25 @@ def prune_keeping_clearance(path: list[Point], cspace: ConfigurationSpace,
 
 
 def turn_sweep_hits(cspace: ConfigurationSpace, at: Point, heading_in: float,
-                    heading_out: float, reach_m: float) -> int:
+                    heading_out: float, reach_m: float, *,
+                    ignore_within: tuple[Point, float] | None = None) -> int:
     """How many samples of the area the cane sweeps in a turn in place at ``at`` — held
     ahead, from ``heading_in`` to ``heading_out`` the short way round, from the hand out to
     its tip (``reach_m`` on from the hand) — lie on occupied cells: what the cane will touch
     turning there."""
     return sweep_hits(cspace, at, heading_in,
-                      math.remainder(heading_out - heading_in, 2 * math.pi), reach_m)
+                      math.remainder(heading_out - heading_in, 2 * math.pi), reach_m,
+                      ignore_within=ignore_within)
 
 
 def sweep_hits(cspace: ConfigurationSpace, at: Point, heading: float, turn: float,
-               reach_m: float) -> int:
+               reach_m: float, *, ignore_within: tuple[Point, float] | None = None) -> int:
     """How many samples of the area the held cane sweeps turning in place at ``at`` from
     ``heading`` through ``turn`` (rad, left positive; past half a turn it is the long way
-    round) lie on occupied cells."""
-    return int(np.count_nonzero(_sweep_rays(cspace, at, heading, turn, reach_m)))
+    round) lie on occupied cells (those within ``ignore_within``, a centre and a radius,
+    left out: the seat walked to)."""
+    return int(np.count_nonzero(_sweep_rays(cspace, at, heading, turn, reach_m,
+                                            ignore_within)))
 
 
 def sweep_touches(cspace: ConfigurationSpace, at: Point, heading: float, turn: float,
@@ -239,16 +243,19 @@ def roomier_turn_side(cspace: ConfigurationSpace, at: Point, heading: float, err
 
 
 def _sweep_rays(cspace: ConfigurationSpace, at: Point, heading: float, turn: float,
-                reach_m: float) -> NDArray[np.bool_]:
+                reach_m: float, ignore_within: tuple[Point, float] | None = None
+                ) -> NDArray[np.bool_]:
     """Per ray of a turn's sweep (every 5° from ``heading`` through ``turn``) and per cell
     out along it (from the hand to the cane's tip): whether it lies on an occupied cell."""
     steps = max(2, int(abs(math.degrees(turn)) / _SWEEP_STEP_DEG) + 1)
     angles = heading + np.linspace(0.0, turn, steps)
-    return _occupied_on_rays(cspace, np.asarray(at, dtype=np.float64), angles, reach_m)
+    return _occupied_on_rays(cspace, np.asarray(at, dtype=np.float64), angles, reach_m,
+                             ignore_within)
 
 
 def walk_end_hits(cspace: ConfigurationSpace, at: Point, heading: float, reach_m: float,
-                  half_angle_deg: float) -> int:
+                  half_angle_deg: float, *,
+                  ignore_within: tuple[Point, float] | None = None) -> int:
     """How many samples of the area the walking cane sweeps past a turn at ``at`` lie on
     occupied cells: walking in at ``heading``, the cane swept ``half_angle_deg`` to each side
     reaches ``reach_m`` on from the hand ahead of the body, so before the body stands on the
@@ -256,36 +263,47 @@ def walk_end_hits(cspace: ConfigurationSpace, at: Point, heading: float, reach_m
     steps = int(2 * half_angle_deg / _SWEEP_STEP_DEG) + 1 if half_angle_deg > 0 else 1
     spread = math.radians(half_angle_deg)
     return _occupied_in_fan(cspace, np.asarray(at, dtype=np.float64),
-                            heading + np.linspace(-spread, spread, steps), reach_m)
+                            heading + np.linspace(-spread, spread, steps), reach_m,
+                            ignore_within)
 
 
 def _occupied_in_fan(cspace: ConfigurationSpace, at: Point, angles: NDArray[np.float64],
-                     reach_m: float) -> int:
+                     reach_m: float, ignore_within: tuple[Point, float] | None = None) -> int:
     """Occupied samples on the rays at ``angles`` from ``at``, from the hand out to the
     cane's tip (``reach_m`` on from the hand), a cell apart."""
-    return int(np.count_nonzero(_occupied_on_rays(cspace, at, angles, reach_m)))
+    return int(np.count_nonzero(_occupied_on_rays(cspace, at, angles, reach_m,
+                                                  ignore_within)))
 
 
 def _occupied_on_rays(cspace: ConfigurationSpace, at: Point, angles: NDArray[np.float64],
-                      reach_m: float) -> NDArray[np.bool_]:
+                      reach_m: float, ignore_within: tuple[Point, float] | None = None
+                      ) -> NDArray[np.bool_]:
     """Per ray at ``angles`` from ``at`` and per sample out along it (from the hand to the
     cane's tip, ``reach_m`` on from the hand, a cell apart): whether it is occupied."""
     radii = np.arange(_SWEEP_FROM_M, _SWEEP_FROM_M + reach_m + 1e-9, cspace.grid.resolution)
     points = at[None, None, :] + radii[None, :, None] * \
         np.stack([np.cos(angles), np.sin(angles)], axis=-1)[:, None, :]
-    return (cspace.grid.state_at(points.reshape(-1, 2)) == CellState.OCCUPIED).reshape(
-        len(angles), len(radii))
+    flat = points.reshape(-1, 2)
+    occupied = cspace.grid.state_at(flat) == CellState.OCCUPIED
+    if ignore_within is not None:
+        centre, radius = ignore_within
+        occupied &= np.hypot(*(flat - np.asarray(centre, dtype=np.float64)[:2]).T) > radius
+    return occupied.reshape(len(angles), len(radii))
 
 
-def _turn_touches(cspace: ConfigurationSpace, before: Point, at: Point, after: Point,
-                  reach_m: float, walk_half_angle_deg: float) -> int:
+def turn_touches(cspace: ConfigurationSpace, before: Point, at: Point, after: Point,
+                 reach_m: float, walk_half_angle_deg: float, *,
+                 ignore_within: tuple[Point, float] | None = None) -> int:
     """What the cane touches at a turn from ``before`` → ``at`` onto ``at`` → ``after``:
-    the turn's sweep, and the walking cane's reach past it on the way in."""
+    the turn's sweep, and the walking cane's reach past it on the way in (occupied samples;
+    those within ``ignore_within``, a centre and a radius, left out)."""
     heading_in = math.atan2(float(at[1] - before[1]), float(at[0] - before[0]))
     heading_out = math.atan2(float(after[1] - at[1]), float(after[0] - at[0]))
-    touched = turn_sweep_hits(cspace, at, heading_in, heading_out, reach_m)
+    touched = turn_sweep_hits(cspace, at, heading_in, heading_out, reach_m,
+                              ignore_within=ignore_within)
     if walk_half_angle_deg > 0:
-        touched += walk_end_hits(cspace, at, heading_in, reach_m, walk_half_angle_deg)
+        touched += walk_end_hits(cspace, at, heading_in, reach_m, walk_half_angle_deg,
+                                 ignore_within=ignore_within)
     return touched
 
 
@@ -310,7 +328,7 @@ def place_turns(waypoints: list[Point], raw: list[Point], cspace: ConfigurationS
         floor_before, floor_after = (
             float(clearance_at(cspace, segment_samples(a, b, cspace.segment_step)).min())
             for a, b in ((before, here), (here, after)))
-        best = (_turn_touches(cspace, before, here, after, reach_m, walk_half_angle_deg),
+        best = (turn_touches(cspace, before, here, after, reach_m, walk_half_angle_deg),
                 0.0, here)
         if best[0] == 0:
             continue
@@ -321,7 +339,7 @@ def place_turns(waypoints: list[Point], raw: list[Point], cspace: ConfigurationS
             shift = float(np.linalg.norm(candidate - here))
             if np.allclose(candidate, before) or np.allclose(candidate, after):
                 continue
-            hits = _turn_touches(cspace, before, candidate, after, reach_m,
+            hits = turn_touches(cspace, before, candidate, after, reach_m,
                                  walk_half_angle_deg)
             if (hits, shift) >= best[:2]:
                 continue

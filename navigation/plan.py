@@ -15,12 +15,17 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from navigation.clearance import turn_touches, walk_end_hits
 from navigation.config import NavConfig
 from navigation.cspace import ConfigurationSpace
 from navigation.goal import approach_candidates, open_side
 from navigation.overview import overview_sentence
 from navigation.planner import NoPathReason, PlanResult, plan_path
 from seatcane_common.grid import CellState, GridMap
+
+# The map's blob of the seat walked to reaches this far past its footprint's radius (the
+# grid's 5 cm cells and the landmark's ~7 cm error): the cane meeting it is arriving.
+_SEAT_OWN_MARGIN_M = 0.1
 
 
 @dataclass
@@ -71,7 +76,9 @@ def plan_to_seat(grid: GridMap, start: tuple[float, float, float], seat: tuple[f
         # The last stretch straight at the seat, from a point out on its approach line: the
         # cane, swept ahead, finds the seat, not the table or the neighbour beside it.
         led = _plan(cspace, start, lead, seat, seat_class, config, ignore_within=ignore_within)
-        if led.plan.found:
+        if led.plan.found and _lead_in_touches_less(cspace, plan, led, lead, target,
+                                                     np.asarray(seat, dtype=np.float64),
+                                                     seat_radius, config):
             led.plan.waypoints.append(target)
             led.plan.raw.append(target)
             led.goal = (float(target[0]), float(target[1]))
@@ -103,6 +110,30 @@ def _lead_in(cspace: ConfigurationSpace, plan: SeatPlan, seat: NDArray[np.float6
     if not cspace.is_free(*lead) or not cspace.segment_free(lead, target):
         return None
     return lead
+
+
+def _lead_in_touches_less(cspace: ConfigurationSpace, plain: SeatPlan, led: SeatPlan,
+                          lead: NDArray[np.float64], target: NDArray[np.float64],
+                          seat: NDArray[np.float64], seat_radius: float,
+                          config: NavConfig) -> bool:
+    """Whether the walk by the lead-in point comes onto no more than the plain walk: the
+    cane walked in past the lead-in point and swept round there onto the approach line,
+    against the cane walked in past the approach point (each on what is mapped, the seat
+    itself left out: touching it is arriving). Walked in from the side, a lead-in point
+    out in front of a chair faces whatever stands beyond it: room 3's approach to c3 from
+    the west had the user walk north to it, the cane's tip 1.4 m on, into the seated
+    stranger (pilot trials u01/room3/silent/r2, u02/room3/silent/r1 at seed 0)."""
+    if config.walk_sweep_half_angle_deg <= 0 or len(plain.plan.waypoints) < 2:
+        return True
+    ignore = (seat, seat_radius + _SEAT_OWN_MARGIN_M)
+    before = np.asarray(led.plan.waypoints[-2], dtype=np.float64)
+    by_lead = turn_touches(cspace, before, lead, target, config.turn_sweep_reach_m,
+                           config.walk_sweep_half_angle_deg, ignore_within=ignore)
+    last = np.asarray(plain.plan.waypoints[-1]) - np.asarray(plain.plan.waypoints[-2])
+    plain_in = walk_end_hits(cspace, target, math.atan2(float(last[1]), float(last[0])),
+                             config.turn_sweep_reach_m, config.walk_sweep_half_angle_deg,
+                             ignore_within=ignore)
+    return by_lead <= plain_in
 
 
 def plan_to_point(grid: GridMap, start: tuple[float, float, float], goal: tuple[float, float],

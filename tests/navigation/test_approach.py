@@ -18,9 +18,10 @@ from sim.venues import parse_venue
 
 # A chair at a table, its back to the room's north half; another chair against the east
 # wall, facing west. The user starts south of the table: the straight way to the first chair
-# runs past the table's corner.
+# runs past the table's corner. The north wall is 2.1 m past the lead-in point, beyond the
+# walking cane's reach there (1.4 m from the body).
 CAFE_CORNER = """
-walls: [[0, 0], [6, 0], [6, 5], [0, 5]]
+walls: [[0, 0], [6, 0], [6, 6], [0, 6]]
 objects:
   - {id: table, class: dining table, pose: [2.5, 2.5, 0], size: [0.8, 0.8, 0.75]}
   - {id: chair, class: chair, pose: [2.5, 3.25, -1.5708]}
@@ -74,6 +75,27 @@ def test_without_a_lead_in_the_last_stretch_comes_in_from_the_side() -> None:
     last = np.asarray(waypoints[-1]) - np.asarray(waypoints[-2])
     assert _angle_deg(math.atan2(last[1], last[0]) + math.pi, axis) > \
         NavConfig().approach_straight_deg
+
+
+def test_no_lead_in_whose_cane_would_meet_the_wall_beyond_it() -> None:
+    """The same room a metre shallower: the north wall 0.5 m past the lead-in point. Walked
+    in to it, the cane's tip would meet the wall before the user turns for the seat, so
+    the walk comes in from the side, as the plain path does, its cane over free floor past
+    the approach point (``navigation.plan._lead_in_touches_less``)."""
+    shallow = CAFE_CORNER.replace("[6, 6], [0, 6]", "[6, 5], [0, 5]")
+    grid = rasterize_venue(parse_venue(shallow))
+    seat = np.array([2.5, 3.25])
+    led = plan_to_seat(grid, (2.5, 0.8, math.pi / 2), tuple(seat), CHAIR_RADIUS_M, "chair",
+                       NavConfig())
+    plain = plan_to_seat(grid, (2.5, 0.8, math.pi / 2), tuple(seat), CHAIR_RADIUS_M,
+                         "chair", NavConfig(approach_lead_in_m=0.0))
+    assert led.plan.found
+    assert np.allclose(np.asarray(led.plan.waypoints), np.asarray(plain.plan.waypoints))
+    # In the deep room the lead-in is taken (the test above): the same seat, the same start.
+    deep = plan_to_seat(rasterize_venue(parse_venue(CAFE_CORNER)), (2.5, 0.8, math.pi / 2),
+                        tuple(seat), CHAIR_RADIUS_M, "chair", NavConfig())
+    assert len(deep.plan.waypoints) != len(plain.plan.waypoints) or not np.allclose(
+        np.asarray(deep.plan.waypoints), np.asarray(plain.plan.waypoints))
 
 
 def test_a_veered_user_is_steered_back_onto_the_line() -> None:
