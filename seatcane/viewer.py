@@ -159,7 +159,9 @@ class Viewer:
             return
         config = session.config.social.anchor
         seat = np.array(session.goal.position)
-        hits = ray_hits(session.grid(), seat, np.zeros(1), config)[0]
+        # A mapped seat's rays begin past its own cells' blur (``mapped_seat_margin_m``).
+        hits = ray_hits(session.grid(), seat, np.zeros(1), config,
+                        np.array([config.ignore_radius_m + config.mapped_seat_margin_m]))[0]
         for k, hit in enumerate(hits):
             angle = 2 * math.pi * k / config.n_rays
             end = seat + config.ray_cast_radius_m * np.array([math.cos(angle), math.sin(angle)])

@@ -27,6 +27,16 @@ class AnchorConfig(FrozenModel):
     n_rays: int = Field(72, ge=4)              # 5° apart
     window_size: int = Field(9, ge=1)          # 45°: a wall beside a chair fills a window
     ignore_radius_m: float = Field(0.35, ge=0)  # past the chair's own footprint (0.32 m)
+    # A mapped seat's own cells reach further: the grid marks a cell occupied for any point
+    # in it (half a 5 cm cell past the surface on average, a whole one at worst), and the
+    # landmark's mean sits 5–15 cm from the blob the grid holds of it. Its rays begin this
+    # much further out. On the map at the choice of café trial r1 and lounge trial r6, its
+    # own cells 0.35–0.45 m from the mean made 20–35 of a free-standing chair's 72 rays
+    # hit (the ground truth's 5–13); with 0.1 more, the mapped wall counters' mean error
+    # against the truth's went from 10.6 to 6.2 and 9.7 to 5.7 windows, and the lounge's
+    # armchair no longer outscored the couch against the wall. A seat of the ground truth
+    # (no position covariance) keeps ``ignore_radius_m``.
+    mapped_seat_margin_m: float = Field(0.1, ge=0)
     ray_cast_radius_m: float = Field(1.2, gt=0)  # "anchored to" means within arm's length
     wall_threshold: float = Field(0.6, ge=0, lt=1)  # a window counts above this hit fraction
     window: WindowMode = WindowMode.PAPER

@@ -51,19 +51,33 @@ class MapObject:
 
 
 def ray_hits(grid: GridMap, seats: NDArray[np.floating], yaws: NDArray[np.floating],
-             config: AnchorConfig | None = None) -> NDArray[np.bool_]:
-    """Which of each seat's rays meet an occupied cell between ``ignore_radius`` and
-    ``ray_cast_radius`` (seats × rays). Ray 0 points where the seat faces (world x when its
-    orientation is unknown: pass 0), so the count turns with the scene."""
+             config: AnchorConfig | None = None,
+             ignore_radii: NDArray[np.floating] | None = None) -> NDArray[np.bool_]:
+    """Which of each seat's rays meet an occupied cell between ``ignore_radius`` (or the
+    seat's own of ``ignore_radii``) and ``ray_cast_radius`` (seats × rays). Ray 0 points
+    where the seat faces (world x when its orientation is unknown: pass 0), so the count
+    turns with the scene."""
     config = config or AnchorConfig()
     seats = np.asarray(seats, dtype=np.float64).reshape(-1, 2)
     angles = np.asarray(yaws, dtype=np.float64).reshape(-1, 1) + \
         2.0 * np.pi * np.arange(config.n_rays) / config.n_rays
     step = grid.resolution / 2.0
-    radii = np.arange(config.ignore_radius_m, config.ray_cast_radius_m + 1e-9, step)
+    starts = np.full(len(seats), config.ignore_radius_m) if ignore_radii is None else \
+        np.asarray(ignore_radii, dtype=np.float64).reshape(-1)
+    radii = np.arange(float(starts.min(initial=config.ignore_radius_m)),
+                      config.ray_cast_radius_m + 1e-9, step)
     directions = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # seats × rays × 2
     points = seats[:, None, None, :] + radii[None, None, :, None] * directions[:, :, None, :]
-    return np.asarray((grid.state_at(points) == CellState.OCCUPIED).any(axis=-1))
+    occupied = grid.state_at(points) == CellState.OCCUPIED
+    occupied &= (radii[None, :] >= starts[:, None] - 1e-9)[:, None, :]
+    return np.asarray(occupied.any(axis=-1))
+
+
+def ignore_radius(seat: MapObject, config: AnchorConfig) -> float:
+    """Where a seat's anchor rays begin: past its own cells, further for a mapped seat (one
+    with a position covariance) than for the ground truth's (``mapped_seat_margin_m``)."""
+    return config.ignore_radius_m + (config.mapped_seat_margin_m
+                                     if seat.covariance is not None else 0.0)
 
 
 def wall_counters(hits: NDArray[np.bool_], window_size: int, wall_threshold: float,
@@ -243,7 +257,8 @@ def score_seats(grid: GridMap, objects: Sequence[MapObject], user: tuple[float, 
         return Selection(None, [], "no seat in the map")
     positions = np.array([seat.position for seat in seats])
     yaws = np.array([seat.yaw if seat.yaw is not None else 0.0 for seat in seats])
-    hits = ray_hits(_without_people(grid, objects, config), positions, yaws, config.anchor)
+    hits = ray_hits(_without_people(grid, objects, config), positions, yaws, config.anchor,
+                    np.array([ignore_radius(seat, config.anchor) for seat in seats]))
     counters = wall_counters(hits, config.anchor.window_size, config.anchor.wall_threshold,
                              config.anchor.window)
     anchors = shares(counters)

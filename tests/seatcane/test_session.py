@@ -245,15 +245,17 @@ def test_a_stranger_who_leaves_is_forgotten_and_the_seat_beside_them_chosen() ->
 
 def test_a_stranger_who_leaves_during_the_walk_sends_the_user_to_the_seat_beside_them(
         ) -> None:
-    """Room 3, seed 1: the scan ends at 12 s and chooses c3 (c1 is beside the seated
-    stranger p1). p1 gets up and goes half a second into the walk; once the camera sees
-    their place empty they are forgotten, and the seats scored again from where the choice
-    was made put c1 (0.81) far above c3 (0.42): the user is told, and led there instead."""
+    """Room 3, seed 1: the scan runs to its 20 s time-out (c3, the free chair in mid-room,
+    is neither anchored nor within 2 m: not good on its own terms) and chooses c3 (c1 is
+    beside the seated stranger p1). p1 gets up and goes half a second into the walk; once
+    the camera sees their place empty they are forgotten, and the seats scored again from
+    where the choice was made put c1 (0.91) far above c3 (0.35): the user is told, and led
+    there instead."""
     speaker = TextSpeaker()
     run = run_simulated_session(_config("room3", seed=1), speaker=speaker,
-                                events=SimEvents(person_leaves=("p1", 12.5)))
+                                events=SimEvents(person_leaves=("p1", 20.5)))
     report = run.report
-    assert report["scan_time_s"] < 12.5          # p1 left after the choice
+    assert report["scan_time_s"] < 20.5          # p1 left after the choice
     owners = [landmark_owner(run.session.slam, run.source.truth, goal.landmark_id)
               for goal in run.session.log.goals]
     assert owners == ["c3", "c1"]

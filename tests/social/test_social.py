@@ -358,3 +358,30 @@ def test_a_better_seat_on_the_way_needs_the_margin_and_to_be_good_on_its_own() -
     assert [s.id for s in with_b.ranking[:2]] == ["b", "a"]
     found = better_seat(with_b, "m", config)
     assert found is not None and found.id == "b"
+
+
+def test_a_mapped_seats_own_blurred_cells_are_not_its_anchor() -> None:
+    """A free-standing chair as the grid maps it: its cells reach 0.40 m from its centre
+    all round (a disc: one cell past its 0.32 m half-diagonal, as fusion leaves it). As
+    the ground truth's seat (no covariance) those cells past 0.35 m are hits all round; as
+    a mapped seat (a
+    landmark's covariance) its rays begin 0.1 m further out and find nothing. A wall 0.6 m
+    behind it counts either way."""
+    resolution = 0.05
+    cells = np.full((80, 80), CellState.FREE, dtype=np.int8)
+    grid = GridMap(cells, resolution, (-2.0, -2.0))
+    xs = -2.0 + (np.arange(80) + 0.5) * resolution
+    blob = np.hypot(xs[None, :], xs[:, None]) <= 0.40
+    cells[blob] = CellState.OCCUPIED
+    truth = MapObject("c", "chair", (0.0, 0.0))
+    mapped = MapObject("c", "chair", (0.0, 0.0), covariance=np.eye(2) * 0.05**2,
+                       observations=50)
+    config = SocialConfig()
+    assert score_seats(grid, [truth], (0.0, -1.5, 1.57), config).ranking[0].wall_counter > 0
+    assert score_seats(grid, [mapped], (0.0, -1.5, 1.57), config).ranking[0].wall_counter == 0
+    cells[:, (xs >= 0.6) & (xs <= 0.7)] = CellState.OCCUPIED    # a wall east of it
+    walled = score_seats(grid, [mapped], (0.0, -1.5, 1.57), config).ranking[0]
+    assert walled.wall_counter > 0
+    off = SocialConfig(anchor=AnchorConfig(mapped_seat_margin_m=0.0))
+    assert score_seats(grid, [mapped], (0.0, -1.5, 1.57), off).ranking[0].wall_counter > \
+        walled.wall_counter
