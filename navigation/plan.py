@@ -123,7 +123,7 @@ def _lead_in_touches_less(cspace: ConfigurationSpace, plain: SeatPlan, led: Seat
     out in front of a chair faces whatever stands beyond it: room 3's approach to c3 from
     the west had the user walk north to it, the cane's tip 1.4 m on, into the seated
     stranger (pilot trials u01/room3/silent/r2, u02/room3/silent/r1 at seed 0)."""
-    if config.walk_sweep_half_angle_deg <= 0 or len(plain.plan.waypoints) < 2:
+    if config.walk_sweep_half_angle_deg <= 0:
         return True
     ignore = (seat, seat_radius + _SEAT_OWN_MARGIN_M)
     before = np.asarray(led.plan.waypoints[-2], dtype=np.float64)

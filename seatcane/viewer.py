@@ -152,16 +152,15 @@ class Viewer:
             [x + 0.5 + PANEL_M[0] / 2, y, -0.01]))
 
     def _rays(self, session: Session) -> None:
-        from social.scoring import ray_hits
+        from social.scoring import ignore_radius, ray_hits
 
         self.vis["rays"].delete()
         if session.goal is None:
             return
         config = session.config.social.anchor
         seat = np.array(session.goal.position)
-        # A mapped seat's rays begin past its own cells' blur (``mapped_seat_margin_m``).
         hits = ray_hits(session.grid(), seat, np.zeros(1), config,
-                        np.array([config.ignore_radius_m + config.mapped_seat_margin_m]))[0]
+                        np.array([ignore_radius(config, mapped=True)]))[0]
         for k, hit in enumerate(hits):
             angle = 2 * math.pi * k / config.n_rays
             end = seat + config.ray_cast_radius_m * np.array([math.cos(angle), math.sin(angle)])

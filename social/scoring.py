@@ -73,11 +73,10 @@ def ray_hits(grid: GridMap, seats: NDArray[np.floating], yaws: NDArray[np.floati
     return np.asarray(occupied.any(axis=-1))
 
 
-def ignore_radius(seat: MapObject, config: AnchorConfig) -> float:
+def ignore_radius(config: AnchorConfig, mapped: bool) -> float:
     """Where a seat's anchor rays begin: past its own cells, further for a mapped seat (one
     with a position covariance) than for the ground truth's (``mapped_seat_margin_m``)."""
-    return config.ignore_radius_m + (config.mapped_seat_margin_m
-                                     if seat.covariance is not None else 0.0)
+    return config.ignore_radius_m + (config.mapped_seat_margin_m if mapped else 0.0)
 
 
 def wall_counters(hits: NDArray[np.bool_], window_size: int, wall_threshold: float,
@@ -258,7 +257,8 @@ def score_seats(grid: GridMap, objects: Sequence[MapObject], user: tuple[float, 
     positions = np.array([seat.position for seat in seats])
     yaws = np.array([seat.yaw if seat.yaw is not None else 0.0 for seat in seats])
     hits = ray_hits(_without_people(grid, objects, config), positions, yaws, config.anchor,
-                    np.array([ignore_radius(seat, config.anchor) for seat in seats]))
+                    np.array([ignore_radius(config.anchor, seat.covariance is not None)
+                              for seat in seats]))
     counters = wall_counters(hits, config.anchor.window_size, config.anchor.wall_threshold,
                              config.anchor.window)
     anchors = shares(counters)

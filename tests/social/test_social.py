@@ -364,9 +364,8 @@ def test_a_mapped_seats_own_blurred_cells_are_not_its_anchor() -> None:
     """A free-standing chair as the grid maps it: its cells reach 0.40 m from its centre
     all round (a disc: one cell past its 0.32 m half-diagonal, as fusion leaves it). As
     the ground truth's seat (no covariance) those cells past 0.35 m are hits all round; as
-    a mapped seat (a
-    landmark's covariance) its rays begin 0.1 m further out and find nothing. A wall 0.6 m
-    behind it counts either way."""
+    a mapped seat (a landmark's covariance) its rays begin 0.1 m further out and find
+    nothing. A wall 0.6 m behind it counts either way."""
     resolution = 0.05
     cells = np.full((80, 80), CellState.FREE, dtype=np.int8)
     grid = GridMap(cells, resolution, (-2.0, -2.0))
