@@ -218,6 +218,11 @@ class ProjectionConfig(FrozenModel):
     # chair with a 0.05 m back: 0.2); where the floor is known and the back rest shows, the
     # centre is put from it (``projection._back_rest_centre``).
     back_to_centre_m: dict[str, float] = Field(default_factory=lambda: {"chair": 0.2})
+    # … where what stands above the seat runs at least this far on the floor plan: a back rest
+    # is a chair's width (0.4-0.45 m) from any side, while a chair seen in profile shows only
+    # its back post, a few centimetres edge-on, whose "slab" points nowhere in particular (a
+    # café's chair seen so from 1.5 m was put 0.2 m off, in 9 of its 12 frames).
+    min_back_rest_width_m: float = Field(0.2, ge=0)
     pixel_sigma_px: float = Field(1.0, ge=0)   # mask edges are uncertain by about a pixel
 
 

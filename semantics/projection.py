@@ -159,10 +159,13 @@ def rises(heights: NDArray[np.floating], min_rise_m: float, members: NDArray[np.
 
 def project(detection: Detection, depth: NDArray[np.floating], intrinsics: PinholeLike,
             t: float = 0.0, detection_id: int = 0, config: ProjectionConfig | None = None,
-            roles: RoleConfig | None = None, floor: FloorPlane | None = None
-            ) -> Observation | DropReason:
+            roles: RoleConfig | None = None, floor: FloorPlane | None = None,
+            instances: NDArray[np.uint8] | None = None) -> Observation | DropReason:
     """One detection's observation, or why it was dropped. ``floor``, when known, is removed
-    from the detection's pixels first."""
+    from the detection's pixels first. ``instances``: how many of the frame's instance masks
+    cover each pixel (this detection's among them), where the backend gives instance masks:
+    another object's mask beside an end of this one hides that end even at the same depth
+    (the stranger seated on a chair, in front of its back rest)."""
     config = config or _DEFAULT_CONFIG
     role = role_of(detection.cls, roles or _DEFAULT_ROLES)
     if role is None:
@@ -319,7 +322,7 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     to_centre = config.back_to_centre_m.get(detection.cls)
     if to_centre is not None and floor is not None and heights is not None:
         back = _back_rest_centre(points[2], across_of_points, along_of_points, heights,
-                                 to_centre, sigma_depth)
+                                 to_centre, sigma_depth, config.min_back_rest_width_m)
     points[2] = along_of_points
     points[0] = across_of_points
     # The footprint from the spread across the line of sight, the height from the spread in
@@ -378,7 +381,10 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
                          ) -> NDArray[np.bool_]:
                 return floor.heights(across_of_col[c] * d, down_of_row[r] * d, d) \
                     <= config.floor_clearance_m
-        ends = _end_occlusion(lattice, depth_lattice, mode, bin_width, is_floor)
+        beside = None
+        if instances is not None and detection.mask is not None and detection.instance_mask:
+            beside = instances[top:bottom:step, left:right:step] > lattice
+        ends = _end_occlusion(lattice, depth_lattice, mode, bin_width, is_floor, beside)
         share = config.side_occluded_share
         if radius < whole:
             # Hidden by what is nearer beside one end, the background past the other?
@@ -391,11 +397,12 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
                 middle = seen_high - whole if seen_end_is_high else seen_low + whole
         whole_depth = max(half_depth, whole)
         if ends.bottom_near >= share and far - near < 2.0 * whole_depth:
-            # Its front is hidden (a chair behind its table, a table behind the chair in
-            # front of it): what is seen is its back, the far end of its footprint.
+            # Its foot is hidden (a chair behind its table, behind the chair in front of
+            # it): how deep it reaches is not seen, and along the line of sight it is
+            # uncertain by what is not. Not moved: taking what is seen for its far end put
+            # it nearer than the near surface's offset does in 71 of the 84 frames where the
+            # two differ (cafés, classrooms, lounge, row: 0.157 -> 0.211 m RMS).
             unseen_depth = 2.0 * whole_depth - (far - near)
-            centre = centre + (far - whole_depth - (near + centre_offset * half_depth)) \
-                * depth_axis
     if middle is not None:
         centre = centre + (middle - float(across_axis @ centre)) * across_axis
     if back is not None:
@@ -430,13 +437,15 @@ def project_all(detections: list[Detection], depth: NDArray[np.floating],
     """Every detection projected (``detection_id``: its index in ``detections``); those
     dropped are counted in ``stats`` by reason."""
     observations = []
+    instances = _instance_counts(detections, depth.shape[:2])
     for index, detection in enumerate(detections):
         if detection.mask is not None and detection.mask.shape != depth.shape[:2]:
             raise SemanticsError(
                 f"the depth image is {depth.shape[1]}×{depth.shape[0]} but detection {index}'s "
                 f"mask is {detection.mask.shape[1]}×{detection.mask.shape[0]}: colour and "
                 "depth must be registered to the same size")
-        result = project(detection, depth, intrinsics, t, index, config, roles, floor)
+        result = project(detection, depth, intrinsics, t, index, config, roles, floor,
+                         instances)
         if isinstance(result, DropReason):
             if stats is not None:
                 stats.dropped[result] += 1
@@ -583,7 +592,8 @@ def _level(direction: NDArray[np.float64], floor: FloorPlane) -> NDArray[np.floa
 
 def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
                       along: NDArray[np.float32], heights: NDArray[np.floating],
-                      to_centre: float, sigma_depth: float) -> tuple[float, float] | None:
+                      to_centre: float, sigma_depth: float, min_width: float = 0.0
+                      ) -> tuple[float, float] | None:
     """A backed seat's centre from its back rest, as (across, level along) coordinates, or
     None where no back rest shows. ``depths`` are the points' camera depths, ``across`` and
     ``along`` their level coordinates across and along the line of sight.
@@ -593,7 +603,8 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
     rear edge, so on the floor its points lie along a line (their spread across the line,
     the depth noise taken out, under a third of that along it); the seat and legs lie to
     one side of it (or, none seen beside it, hidden behind it), and the centre ``to_centre``
-    from the line's middle on that side. The trimmed extents the other estimates use lean
+    from the line's middle on that side; a "slab" shorter than ``min_width`` is a back post
+    seen edge-on, not a back rest. The trimmed extents the other estimates use lean
     to what has most pixels (the back rest seen from the front put a chair 0.1–0.2 m too
     far; seen from behind, a classroom's chairs 0.13 m too near); its own middle does not.
     """
@@ -616,6 +627,8 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
     # Its middle: halfway between its ends along it (the near end of a slab seen at a slant
     # holds far more pixels per metre than the far end: a mean leans to it, 0.1 m at 1.5 m).
     ends = np.percentile(direction @ plan, (2.0, 98.0))
+    if float(ends[1] - ends[0]) < min_width:
+        return None
     mean = 0.5 * float(ends[0] + ends[1]) * direction + float(mean @ normal) * normal
     low_weights = np.square(depths[low].astype(float))
     low_mean = np.array([np.average(across[low], weights=low_weights),
@@ -645,12 +658,13 @@ class _EndOcclusion:
 def _end_occlusion(region: NDArray[np.bool_], depth: NDArray[np.floating], mode: float,
                    bin_width: float, is_floor: Callable[[NDArray[np.intp], NDArray[np.intp],
                                                           NDArray[np.floating]],
-                                                         NDArray[np.bool_]] | None
-                   ) -> _EndOcclusion:
+                                                         NDArray[np.bool_]] | None,
+                   beside: NDArray[np.bool_] | None = None) -> _EndOcclusion:
     """``region`` and ``depth`` on the same lattice; ``is_floor`` tells the floor's cells
     (by lattice row, column and depth), which lie nearer just below anything on it and hide
-    nothing. A few cells past each end are looked at: the camera drops the flying pixels at
-    a depth jump, and the edge's own pixels are mixed."""
+    nothing; ``beside``, the cells of other objects' instance masks, which hide what they
+    border unless they lie beyond the surface. A few cells past each end are looked at: the
+    camera drops the flying pixels at a depth jump, and the edge's own pixels are mixed."""
     nearer, farther = mode - 3 * bin_width, mode + 3 * bin_width
     height, width = region.shape
 
@@ -668,8 +682,15 @@ def _end_occlusion(region: NDArray[np.bool_], depth: NDArray[np.floating], mode:
             closer = inside & (values > 0) & (values < nearer)
             if is_floor is not None and closer.any():
                 closer[closer] = ~is_floor(rows[closer], cols[closer], values[closer])
+            if beside is not None:
+                other = np.zeros(lines.size, dtype=bool)
+                other[inside] = beside[rows[inside], cols[inside]]
+                closer |= other & (values > 0) & (values < mode + bin_width)
             near |= closer
-            far |= inside & (values > farther)
+            # No depth counts as the background: beyond the camera's range (6 m) there is
+            # none, and at 5 m a surface must lie 1 m further (3 bins) to count as farther
+            # — the wall behind a far chair rarely does.
+            far |= inside & ((values > farther) | (values <= 0))
         far &= ~near
         return (float(np.count_nonzero(near)) / max(lines.size, 1),
                 float(np.count_nonzero(far)) / max(lines.size, 1))
@@ -681,6 +702,21 @@ def _end_occlusion(region: NDArray[np.bool_], depth: NDArray[np.floating], mode:
     lowest = height - 1 - np.argmax(region[::-1, cols], axis=0)
     return _EndOcclusion(shares(rows, first, -1, True), shares(rows, last, 1, True),
                          shares(cols, lowest, 1, False)[0])
+
+
+def _instance_counts(detections: Sequence[Detection], shape: tuple[int, ...]
+                     ) -> NDArray[np.uint8] | None:
+    """How many of the detections' instance masks cover each pixel; None where none has
+    one (a box or a class mask says nothing of where one object ends)."""
+    counts = None
+    for detection in detections:
+        if detection.mask is None or not detection.instance_mask \
+                or detection.mask.shape != shape:
+            continue
+        if counts is None:
+            counts = np.zeros(shape, dtype=np.uint8)
+        counts += detection.mask
+    return counts
 
 
 def _basis(ray: tuple[float, float, float]) -> NDArray[np.float64]:

@@ -17,6 +17,7 @@ from semantics.projection import (
     ProjectionConfig,
     depth_mode,
     project,
+    project_all,
 )
 from semantics.roles import ClassRole, role_of
 from tests.conftest import shared_data
@@ -143,3 +144,61 @@ def test_roles_keep_unknown_classes_as_obstacles() -> None:
     assert role_of("bed", RoleConfig(seats=("chair", "couch", "bench", "bed"))) is \
         ClassRole.SEAT
     assert role_of("kite", RoleConfig(ignored=("kite",))) is None
+
+
+def _strip_beside_a_stranger() -> tuple[np.ndarray, Intrinsics, Detection, Detection]:
+    """A chair 3 m out of which only a 0.06 m strip shows, a seated stranger (at its depth:
+    in front of its back rest) hiding the rest of it on the strip's left, nothing within the
+    camera's range on its right (depth 0)."""
+    k = Intrinsics.from_fov(848, 480, 87.0)
+    depth = np.zeros((480, 848), dtype=np.float32)
+    depth[150:330, 330:400] = 2.9                  # the stranger
+    depth[180:320, 400:412] = 3.0                  # what shows of the chair
+    person_mask = np.zeros(depth.shape, dtype=bool)
+    person_mask[150:330, 330:400] = True
+    chair_mask = np.zeros(depth.shape, dtype=bool)
+    chair_mask[180:320, 400:412] = True
+    return (depth, k, Detection("chair", 0.9, (400.0, 180.0, 412.0, 320.0), chair_mask),
+            Detection("person", 0.9, (330.0, 150.0, 400.0, 330.0), person_mask))
+
+
+def test_a_chair_beside_the_stranger_on_it_is_centred_from_its_seen_end() -> None:
+    # The stranger is 0.1 m nearer than the chair: not 'nearer' by the depth test (three
+    # bins, 0.4 m at 3 m), but their instance mask borders the strip's left end, and no
+    # depth at all lies past its right (the wall is beyond the 6 m range): the chair's
+    # whole half width (0.25 m) lies left of its right end, not around the strip's middle.
+    depth, k, chair, person = _strip_beside_a_stranger()
+    config = ProjectionConfig()
+    alone = project_all([chair], depth, k, config=config)
+    together = project_all([chair, person], depth, k, config=config)
+    assert len(alone) == 1 and len(together) == 2
+    right_end = (412 - k.ppx) / k.fx * 3.0
+    whole = config.whole_half_width_m["chair"]
+    strip_middle = (406 - k.ppx) / k.fx * 3.0
+    # Within 2 cm: the lattice's quantisation of the strip's ends at 3 m.
+    assert alone[0].position[0] == pytest.approx(strip_middle, abs=0.02)
+    assert together[0].position[0] == pytest.approx(right_end - whole, abs=0.02)
+    # What is not seen of it widens its uncertainty across the line of sight either way.
+    assert together[0].covariance[0, 0] >= (whole - 0.05) ** 2
+
+
+def test_a_back_post_seen_edge_on_is_not_taken_for_a_back_rest() -> None:
+    # A chair in profile shows its back post above its seat: a few centimetres on the
+    # floor plan, a little longer one way than the other (a "slab" by the spreads' ratio)
+    # but not a back rest's width, so it says nothing of where the seat's middle lies (a
+    # café's chair was put 0.2 m off so). A back rest seen from behind, 0.4 m wide, places it.
+    from semantics.projection import _back_rest_centre
+
+    rng = np.random.default_rng(5)
+    seat = (rng.uniform(-0.2, 0.2, 300), rng.uniform(2.0, 2.4, 300), rng.uniform(0.1, 0.5, 300))
+    post = (rng.uniform(0.19, 0.21, 80), rng.uniform(2.0, 2.08, 80), rng.uniform(0.65, 0.9, 80))
+    rest = (rng.uniform(-0.2, 0.2, 80), rng.uniform(2.0, 2.03, 80), rng.uniform(0.65, 0.9, 80))
+    for top, placed in ((post, False), (rest, True)):
+        across, along, heights = (np.concatenate([s, t]).astype(np.float32)
+                                  for s, t in zip(seat, top, strict=True))
+        centre = _back_rest_centre(along, across, along, heights, 0.2, 0.01,
+                                   min_width=ProjectionConfig().min_back_rest_width_m)
+        assert (centre is not None) is placed
+        if centre is not None:   # the seat is beyond the back rest: 0.2 m past its middle
+            assert centre[0] == pytest.approx(0.0, abs=0.03)
+            assert centre[1] == pytest.approx(2.215, abs=0.03)
