@@ -322,7 +322,8 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     to_centre = config.back_to_centre_m.get(detection.cls)
     if to_centre is not None and floor is not None and heights is not None:
         back = _back_rest_centre(points[2], across_of_points, along_of_points, heights,
-                                 to_centre, sigma_depth, config.min_back_rest_width_m)
+                                 to_centre, sigma_depth, config.min_back_rest_width_m,
+                                 math.cos(math.radians(config.max_back_rest_turn_deg)))
     points[2] = along_of_points
     points[0] = across_of_points
     # The footprint from the spread across the line of sight, the height from the spread in
@@ -592,8 +593,8 @@ def _level(direction: NDArray[np.float64], floor: FloorPlane) -> NDArray[np.floa
 
 def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
                       along: NDArray[np.float32], heights: NDArray[np.floating],
-                      to_centre: float, sigma_depth: float, min_width: float = 0.0
-                      ) -> tuple[float, float] | None:
+                      to_centre: float, sigma_depth: float, min_width: float = 0.0,
+                      min_facing: float = 0.8) -> tuple[float, float] | None:
     """A backed seat's centre from its back rest, as (across, level along) coordinates, or
     None where no back rest shows. ``depths`` are the points' camera depths, ``across`` and
     ``along`` their level coordinates across and along the line of sight.
@@ -604,7 +605,9 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
     the depth noise taken out, under a third of that along it); the seat and legs lie to
     one side of it (or, none seen beside it, hidden behind it), and the centre ``to_centre``
     from the line's middle on that side; a "slab" shorter than ``min_width`` is a back post
-    seen edge-on, not a back rest. The trimmed extents the other estimates use lean
+    seen edge-on, not a back rest; with no seat seen beside it, the seat is taken to lie
+    behind it where the slab faces the camera within ``min_facing`` (the cosine: its
+    normal's share along the line of sight). The trimmed extents the other estimates use lean
     to what has most pixels (the back rest seen from the front put a chair 0.1–0.2 m too
     far; seen from behind, a classroom's chairs 0.13 m too near); its own middle does not.
     """
@@ -623,6 +626,10 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
     values, vectors = np.linalg.eigh(cov)
     if values[0] > values[1] / 9.0:   # spreads' ratio 1:3 or rounder: no slab
         return None
+    if values[0] < 0.0:
+        # The depth noise accounts for more than the spread along the line of sight holds:
+        # the slab's turn cannot be read (a real chair's 0.3 m blob so was put 0.24 m off).
+        return None
     normal, direction = vectors[:, 0], vectors[:, 1]
     # Its middle: halfway between its ends along it (the near end of a slab seen at a slant
     # holds far more pixels per metre than the far end: a mean leans to it, 0.1 m at 1.5 m).
@@ -637,7 +644,7 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
     if abs(offset) < 0.5 * to_centre:
         # No seat to either side: it is behind the back rest, hidden by it (a camera above
         # a seat in front of the back rest sees it) — where it is seen from behind.
-        if abs(float(normal[1])) < 0.8 or low_mean[1] < mean[1]:
+        if abs(float(normal[1])) < min_facing or low_mean[1] < mean[1]:
             return None   # seen from the side, or something low in front of it
         offset = float(normal[1])   # the side away from the camera (+ along)
     centre = mean + math.copysign(to_centre, offset) * normal

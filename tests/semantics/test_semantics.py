@@ -3,9 +3,12 @@ drop reasons and roles."""
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from seatcane_common.pinhole import Intrinsics
 from semantics.config import RoleConfig
@@ -202,3 +205,35 @@ def test_a_back_post_seen_edge_on_is_not_taken_for_a_back_rest() -> None:
         if centre is not None:   # the seat is beyond the back rest: 0.2 m past its middle
             assert centre[0] == pytest.approx(0.0, abs=0.03)
             assert centre[1] == pytest.approx(2.215, abs=0.03)
+
+
+def test_a_back_rest_turned_away_hides_the_seat_behind_it() -> None:
+    # A chair at a desk seen from behind and 50° off: its legs stand under the back rest's
+    # line on the floor plan and the seat is hidden behind it. The seat is looked for there,
+    # 0.2 m past the back rest's middle along its normal, up to the configured turn (72°);
+    # at 37° (the old limit) it was not, and a classroom's chairs were put 0.15 m near.
+    from semantics.projection import _back_rest_centre
+
+    rng = np.random.default_rng(11)
+    turn = math.radians(50.0)
+    normal = np.array([math.sin(turn), math.cos(turn)])     # (across, along)
+    direction = np.array([math.cos(turn), -math.sin(turn)])
+    def slab(count: int, behind: float) -> NDArray[np.float64]:
+        return (np.array([0.0, 2.0])[:, None] + np.outer(direction, rng.uniform(-0.2, 0.2, count))
+                + np.outer(normal, behind + rng.uniform(-0.025, 0.025, count)))
+    rest, legs = slab(150, 0.0), slab(150, 0.03)
+    across = np.concatenate([rest[0], legs[0]]).astype(np.float32)
+    along = np.concatenate([rest[1], legs[1]]).astype(np.float32)
+    heights = np.concatenate([rng.uniform(0.65, 0.9, 150), rng.uniform(0.05, 0.45, 150)])
+    placed = _back_rest_centre(along, across, along, heights, 0.2, 0.01, min_width=0.2,
+                               min_facing=math.cos(math.radians(
+                                   ProjectionConfig().max_back_rest_turn_deg)))
+    assert placed is not None   # 2 cm: the slab's ends and middle are a uniform sample's
+    assert placed[0] == pytest.approx(0.2 * normal[0], abs=0.02)
+    assert placed[1] == pytest.approx(2.0 + 0.2 * normal[1], abs=0.02)
+    assert _back_rest_centre(along, across, along, heights, 0.2, 0.01, min_width=0.2,
+                             min_facing=math.cos(math.radians(36.87))) is None
+    # With a depth noise of 5 cm, far more than the slab's own spread across it, what is
+    # left of that spread once the noise is taken out is negative: its turn cannot be read.
+    assert _back_rest_centre(along, across, along, heights, 0.2, 0.05, min_width=0.2,
+                             min_facing=0.3) is None
