@@ -229,6 +229,12 @@ class ProjectionConfig(FrozenModel):
     # 0.15 m near; `slam run` seat RMSE, the classroom at seeds 0 and 1: 0.116/0.113 ->
     # 0.102/0.087 m, a generated café's 0.091 -> 0.078 m; 90° did no better).
     max_back_rest_turn_deg: float = Field(72.0, ge=0, le=90)
+    # A back rest facing the camera with part of it hidden (a café's chair behind a
+    # neighbour's, seen from behind at 3.5 m) is too short for the spreads' ratio, but its
+    # spread along the line of sight, the depth noise taken out, is a back rest's thickness:
+    # up to this (0: no such back rest), and at least this wide.
+    face_on_back_rest_thickness_m: float = Field(0.03, ge=0)
+    min_face_on_back_rest_width_m: float = Field(0.1, ge=0)
     pixel_sigma_px: float = Field(1.0, ge=0)   # mask edges are uncertain by about a pixel
 
 

@@ -318,12 +318,14 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     depth_axis = _level(np.asarray(ray), floor) if floor is not None else np.asarray(ray)
     along_of_points = depth_axis.astype(np.float32) @ points
     sigma_depth = config.depth_noise_k * mode * mode
-    back: tuple[float, float] | None = None
+    back: tuple[float | None, float] | None = None
     to_centre = config.back_to_centre_m.get(detection.cls)
     if to_centre is not None and floor is not None and heights is not None:
         back = _back_rest_centre(points[2], across_of_points, along_of_points, heights,
                                  to_centre, sigma_depth, config.min_back_rest_width_m,
-                                 math.cos(math.radians(config.max_back_rest_turn_deg)))
+                                 math.cos(math.radians(config.max_back_rest_turn_deg)),
+                                 config.face_on_back_rest_thickness_m,
+                                 config.min_face_on_back_rest_width_m)
     points[2] = along_of_points
     points[0] = across_of_points
     # The footprint from the spread across the line of sight, the height from the spread in
@@ -407,9 +409,11 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     if middle is not None:
         centre = centre + (middle - float(across_axis @ centre)) * across_axis
     if back is not None:
-        # The back rest found: it stands at the rear edge, whatever else is hidden.
-        centre = centre + (back[0] - float(across_axis @ centre)) * across_axis \
-            + (back[1] - float(depth_axis @ centre)) * depth_axis
+        # The back rest found: it stands at the rear edge, whatever else is hidden (across
+        # the line of sight only where all of it shows).
+        if back[0] is not None:
+            centre = centre + (back[0] - float(across_axis @ centre)) * across_axis
+        centre = centre + (back[1] - float(depth_axis @ centre)) * depth_axis
     if floor is not None and role is ClassRole.SEAT \
             and floor.height(centre) > config.max_seat_height_m:
         return DropReason.TOO_HIGH
@@ -594,7 +598,8 @@ def _level(direction: NDArray[np.float64], floor: FloorPlane) -> NDArray[np.floa
 def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
                       along: NDArray[np.float32], heights: NDArray[np.floating],
                       to_centre: float, sigma_depth: float, min_width: float = 0.0,
-                      min_facing: float = 0.8) -> tuple[float, float] | None:
+                      min_facing: float = 0.8, face_on_thickness: float = 0.0,
+                      min_face_on_width: float = 0.0) -> tuple[float | None, float] | None:
     """A backed seat's centre from its back rest, as (across, level along) coordinates, or
     None where no back rest shows. ``depths`` are the points' camera depths, ``across`` and
     ``along`` their level coordinates across and along the line of sight.
@@ -605,7 +610,10 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
     the depth noise taken out, under a third of that along it); the seat and legs lie to
     one side of it (or, none seen beside it, hidden behind it), and the centre ``to_centre``
     from the line's middle on that side; a "slab" shorter than ``min_width`` is a back post
-    seen edge-on, not a back rest; with no seat seen beside it, the seat is taken to lie
+    seen edge-on, not a back rest, unless it faces the camera as thin as a back rest is
+    (``face_on_thickness``, at least ``min_face_on_width`` wide: a back rest partly hidden;
+    then only its along coordinate is given, the across one None); with no seat seen beside
+    it, the seat is taken to lie
     behind it where the slab faces the camera within ``min_facing`` (the cosine: its
     normal's share along the line of sight). The trimmed extents the other estimates use lean
     to what has most pixels (the back rest seen from the front put a chair 0.1–0.2 m too
@@ -624,18 +632,26 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
     cov = np.cov(plan, aweights=weights)
     cov[1, 1] = max(cov[1, 1] - sigma_depth**2, 1e-6)   # the noise is along the ray
     values, vectors = np.linalg.eigh(cov)
-    if values[0] > values[1] / 9.0:   # spreads' ratio 1:3 or rounder: no slab
-        return None
-    if values[0] < 0.0:
-        # The depth noise accounts for more than the spread along the line of sight holds:
-        # the slab's turn cannot be read (a real chair's 0.3 m blob so was put 0.24 m off).
-        return None
     normal, direction = vectors[:, 0], vectors[:, 1]
-    # Its middle: halfway between its ends along it (the near end of a slab seen at a slant
-    # holds far more pixels per metre than the far end: a mean leans to it, 0.1 m at 1.5 m).
+    # Its ends along it: the middle is halfway between them (the near end of a slab seen at
+    # a slant holds far more pixels per metre than the far end: a mean leans to it, 0.1 m at
+    # 1.5 m).
     ends = np.percentile(direction @ plan, (2.0, 98.0))
-    if float(ends[1] - ends[0]) < min_width:
-        return None
+    # Spreads' ratio 1:3 or rounder, or the depth noise accounting for more than the spread
+    # along the line of sight holds (a real chair's 0.3 m blob was put 0.24 m off by its
+    # "turn"), is no slab to read a turn from; one shorter than ``min_width`` is a back post.
+    if values[0] > values[1] / 9.0 or values[0] < 0.0 or float(ends[1] - ends[0]) < min_width:
+        # A back rest facing the camera with part of it hidden is short, but as thin along
+        # the line of sight as a back rest is.
+        if face_on_thickness <= 0.0 or cov[1, 1] > face_on_thickness**2:
+            return None
+        normal, direction = np.array([0.0, 1.0]), np.array([1.0, 0.0])
+        ends = np.percentile(plan[0], (2.0, 98.0))
+        if float(ends[1] - ends[0]) < min_face_on_width:
+            return None
+        partial = True   # its middle across is not the seat's: what is hidden says that
+    else:
+        partial = False
     mean = 0.5 * float(ends[0] + ends[1]) * direction + float(mean @ normal) * normal
     low_weights = np.square(depths[low].astype(float))
     low_mean = np.array([np.average(across[low], weights=low_weights),
@@ -648,7 +664,7 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
             return None   # seen from the side, or something low in front of it
         offset = float(normal[1])   # the side away from the camera (+ along)
     centre = mean + math.copysign(to_centre, offset) * normal
-    return float(centre[0]), float(centre[1])
+    return None if partial else float(centre[0]), float(centre[1])
 
 
 @dataclass(frozen=True)

@@ -237,3 +237,31 @@ def test_a_back_rest_turned_away_hides_the_seat_behind_it() -> None:
     # left of that spread once the noise is taken out is negative: its turn cannot be read.
     assert _back_rest_centre(along, across, along, heights, 0.2, 0.05, min_width=0.2,
                              min_facing=0.3) is None
+
+
+def test_a_back_rest_half_hidden_and_facing_the_camera_still_places_the_chair_in_depth() -> None:
+    # A café's chair seen from behind at 3.5 m with a neighbour's hiding half of it: 0.15 m
+    # of its back rest shows, too short for the spreads' ratio or a back rest's width, but
+    # 2.5 cm thin along the line of sight. The seat lies behind it: the centre 0.2 m past
+    # it along the line of sight, across left to what hides it (None). The chair went
+    # 0.15-0.22 m near in 10 of its 14 frames without it; a 12 cm deep blob places nothing.
+    from semantics.projection import _back_rest_centre
+
+    rng = np.random.default_rng(13)
+    rest = (rng.uniform(0.0, 0.15, 200), rng.uniform(3.5, 3.525, 200), rng.uniform(0.6, 0.9, 200))
+    legs = (rng.uniform(0.0, 0.15, 150), rng.uniform(3.52, 3.55, 150), rng.uniform(0.05, 0.45, 150))
+    config = ProjectionConfig()
+
+    def placed(rest: tuple[NDArray[np.float64], ...]) -> tuple[float | None, float] | None:
+        across, along, heights = (np.concatenate([r, g]).astype(np.float32)
+                                  for r, g in zip(rest, legs, strict=True))
+        return _back_rest_centre(along, across, along, heights, 0.2, 0.01,
+                                 config.min_back_rest_width_m, 0.3,
+                                 config.face_on_back_rest_thickness_m,
+                                 config.min_face_on_back_rest_width_m)
+
+    centre = placed(rest)
+    assert centre is not None and centre[0] is None
+    assert centre[1] == pytest.approx(3.5125 + 0.2, abs=0.01)   # the percentiles' sampling
+    deep = (rest[0], rng.uniform(3.4, 3.52, 200), rest[2])
+    assert placed(deep) is None
