@@ -65,8 +65,9 @@ def test_earlier_detections_are_applied_at_their_own_frame(monkeypatch: pytest.M
         EarlierDetections(2, depth, K, first, [chair], 0.0),)), 2, fuse_grid=False)
     [observation] = fed[2].observations
     assert observation.observation_id == observation_id(0, 0)   # frame 0's, not frame 2's
-    # Its centre lies one footprint radius (0.36 m: half the 5–95 % spread of its 0.8 m
-    # width) behind its surface, 2.36 m ahead of the first camera; from the later pose, (1, 0)
-    # facing +y, that is 1.36 m to the right, level with it (2 cm: a lattice sample's worth).
+    # A flat face square to the camera, above the floor, is a chair's back rest seen from
+    # behind: its centre lies 0.2 m behind it (``projection.back_to_centre_m``), 2.2 m ahead
+    # of the first camera; from the later pose, (1, 0) facing +y, that is 1.2 m to the right,
+    # level with it (2 cm: a lattice sample's worth).
     assert observation.xy[0] == pytest.approx(0.0, abs=0.02)
-    assert observation.xy[1] == pytest.approx(-1.36, abs=0.02)
+    assert observation.xy[1] == pytest.approx(-1.2, abs=0.02)
