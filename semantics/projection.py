@@ -442,13 +442,14 @@ def project_all(detections: list[Detection], depth: NDArray[np.floating],
     """Every detection projected (``detection_id``: its index in ``detections``); those
     dropped are counted in ``stats`` by reason."""
     observations = []
-    instances = _instance_counts(detections, depth.shape[:2])
     for index, detection in enumerate(detections):
         if detection.mask is not None and detection.mask.shape != depth.shape[:2]:
             raise SemanticsError(
                 f"the depth image is {depth.shape[1]}×{depth.shape[0]} but detection {index}'s "
                 f"mask is {detection.mask.shape[1]}×{detection.mask.shape[0]}: colour and "
                 "depth must be registered to the same size")
+    instances = _instance_counts(detections, depth.shape[:2])
+    for index, detection in enumerate(detections):
         result = project(detection, depth, intrinsics, t, index, config, roles, floor,
                          instances)
         if isinstance(result, DropReason):
@@ -613,9 +614,9 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
     seen edge-on, not a back rest, unless it faces the camera as thin as a back rest is
     (``face_on_thickness``, at least ``min_face_on_width`` wide: a back rest partly hidden;
     then only its along coordinate is given, the across one None); with no seat seen beside
-    it, the seat is taken to lie
-    behind it where the slab faces the camera within ``min_facing`` (the cosine: its
-    normal's share along the line of sight). The trimmed extents the other estimates use lean
+    it, the seat is taken to lie behind it where the slab faces the camera within
+    ``min_facing`` (the cosine: its normal's share along the line of sight). The trimmed
+    extents the other estimates use lean
     to what has most pixels (the back rest seen from the front put a chair 0.1–0.2 m too
     far; seen from behind, a classroom's chairs 0.13 m too near); its own middle does not.
     """
@@ -730,11 +731,11 @@ def _end_occlusion(region: NDArray[np.bool_], depth: NDArray[np.floating], mode:
 def _instance_counts(detections: Sequence[Detection], shape: tuple[int, ...]
                      ) -> NDArray[np.uint8] | None:
     """How many of the detections' instance masks cover each pixel; None where none has
-    one (a box or a class mask says nothing of where one object ends)."""
+    one (a box or a class mask says nothing of where one object ends). The masks are
+    ``shape``'s (``project_all`` checks)."""
     counts = None
     for detection in detections:
-        if detection.mask is None or not detection.instance_mask \
-                or detection.mask.shape != shape:
+        if detection.mask is None or not detection.instance_mask:
             continue
         if counts is None:
             counts = np.zeros(shape, dtype=np.uint8)
