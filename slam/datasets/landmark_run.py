@@ -41,12 +41,14 @@ ODOMETRY_COVARIANCE_SCALE = 100.0
 def dataset_slam_config() -> SlamConfig:
     """Keyframes by motion only (the file has no clock); every sighting of a real dataset is
     a real object, so one sighting founds a landmark; wider association radius (trees are
-    metres apart and the sightings are σ ≈ 0.6 m)."""
+    metres apart and the sightings are σ ≈ 0.6 m); the gates take the file's covariances as
+    they are (the cap on them is for our projection's, which overstate the error)."""
     return SlamConfig(
         keyframes=KeyframePolicy(distance_m=1.0, angle_rad=math.radians(10.0),
                                  interval_s=1e9),
         association=AssociationConfig(confirm_hits=1, candidate_radius_m=5.0,
-                                      merge_radius_m=1.5, tentative_timeout_s=1e9))
+                                      merge_radius_m=1.5, tentative_timeout_s=1e9,
+                                      gate_max_sd_m=None))
 
 
 def _frames(data: LandmarkDataset, covariance_scale: float = 1.0) -> list[PlanarFrame]:

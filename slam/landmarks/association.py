@@ -45,6 +45,16 @@ def assign(costs: NDArray[np.float64], gate: float) -> list[tuple[int, int]]:
     return [(int(r), int(c)) for r, c in zip(rows, cols, strict=True) if finite[r, c] <= gate]
 
 
+def capped_covariance(covariance: NDArray[np.float64], max_sd_m: float | None
+                      ) -> NDArray[np.float64]:
+    """The covariance with no axis wider than ``max_sd_m`` (None: as it is)."""
+    if max_sd_m is None:
+        return covariance
+    values, vectors = np.linalg.eigh(0.5 * (covariance + covariance.T))
+    clipped = np.minimum(values, max_sd_m**2)
+    return np.asarray((vectors * clipped) @ vectors.T, dtype=np.float64)
+
+
 def information_fuse(mean_a: NDArray[np.float64], cov_a: NDArray[np.float64],
                      mean_b: NDArray[np.float64], cov_b: NDArray[np.float64]
                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -59,6 +59,14 @@ class AssociationConfig(FrozenModel):
     # χ² gate on the 2-D innovation: 13.8 is the 0.999 quantile (2 dof). Wide, because the
     # Hungarian assignment then picks the best of the gated pairs jointly.
     gate_chi2: float = Field(13.8, gt=0)
+    # In the gates, no observation is taken as more uncertain than this along any axis (m):
+    # the projection's covariance of a half-hidden chair at 4–5 m reaches 0.3–0.4 m while
+    # its error stays near 0.1 m (mean NEES 0.36 over two cafés' chairs), and a gate that
+    # wide took a table's neighbouring chair, 1.1 m off, into the same landmark whenever
+    # its own was missed. Not tighter: at 0.15 m four sightings of room 2's chair 0.74 m off
+    # the rest (seen half hidden, their σ rightly large) became a second landmark. The
+    # factors keep the projection's covariance. None: no cap (a dataset's own covariances).
+    gate_max_sd_m: float | None = Field(0.2, gt=0)
     # Landmarks farther than this (plus 3σ of the pose) from the observation are not gated.
     candidate_radius_m: float = Field(2.5, gt=0)
     # A landmark seen within this many keyframes is associated frame by frame (gated through

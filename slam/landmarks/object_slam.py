@@ -20,7 +20,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seatcane_common.transforms import between_pose2
-from slam.landmarks.association import assign, compatible, information_fuse, mahalanobis2
+from slam.landmarks.association import (
+    assign,
+    capped_covariance,
+    compatible,
+    information_fuse,
+    mahalanobis2,
+)
 from slam.landmarks.config import SlamConfig
 from slam.landmarks.graph import LandmarkGraph, MeasurementRecord
 from slam.landmarks.keyframes import KeyframeChain
@@ -74,7 +80,9 @@ class ObjectSlam:
         delta_cov = self.chain.delta_covariance(delta, frame.t)
         anchored = [self._anchor(obs, delta, delta_cov) for obs in frame.observations]
         keyframe_pose = self.graph.pose(keyframe)
-        world = [self._to_world(keyframe_pose, xy, cov) for xy, cov in anchored]
+        cap = self.config.association.gate_max_sd_m
+        world = [self._to_world(keyframe_pose, xy, capped_covariance(cov, cap))
+                 for xy, cov in anchored]
         free = self._associate_landmarks(frame.observations, keyframe, keyframe_pose,
                                          anchored, world)
         for track in self.tentatives.associate(self._frame, frame.t, keyframe,

@@ -16,7 +16,7 @@ from seatcane_common.transforms import between_pose2, compose_pose2
 from sim.venues import load_venue
 from slam.eval.metrics import MappedObject, pairwise_agreement, score_association
 from slam.eval.truth import landmark_owner, landmark_sources
-from slam.landmarks.association import assign, compatible, mahalanobis2
+from slam.landmarks.association import assign, capped_covariance, compatible, mahalanobis2
 from slam.landmarks.config import PlaceRecognitionConfig, RegistrationWorkerMode, SlamConfig
 from slam.landmarks.map_output import write_landmarks_json, write_tum
 from slam.landmarks.object_slam import ObjectSlam
@@ -81,6 +81,57 @@ def test_false_detections_expire_and_chairs_are_kept_apart() -> None:
     assert owners == ["a", "b"]
     for lm in live:
         assert len(sources[lm.id]) == 1   # not one observation of the other chair
+
+
+def _half_hidden_table_pair(config: SlamConfig) -> tuple[ObjectSlam, Counter[int]]:
+    """Two chairs of a table 1.1 m apart, 4 m off, each seen alone for a while (the other
+    missed) before both are seen together; their observations err by 5 cm but claim 0.35 m,
+    as the projection's covariance of a half-hidden chair at that range does. Returns the
+    backend and, per landmark, how many true objects its measurements came from."""
+    rng = np.random.default_rng(11)
+    seen = Sightings()
+    chairs = {"a": (4.0, 0.55), "b": (4.0, -0.55)}
+    claimed = np.eye(2) * 0.35**2
+    slam = ObjectSlam(config)
+    for k in range(24):
+        pose = (0.0, 0.0, 0.0)
+        visible = ["a"] if k < 4 else ["b"] if k < 8 else ["a", "b"]
+        observations = []
+        for name in visible:
+            xy = np.array(chairs[name]) + rng.normal(0.0, SIGMA, 2)
+            observations.append(PlanarObservation("chair", xy, claimed, "seat",
+                                                  observation_id=seen.tag(name)))
+        slam.step(PlanarFrame(0.1 * k, pose, observations))
+    slam.finish()
+    sources = landmark_sources(slam, seen.truth)
+    return slam, Counter({lm.id: len(sources[lm.id]) for lm in slam.live_landmarks()})
+
+
+def test_an_overstated_covariance_does_not_gate_the_neighbouring_chair_in() -> None:
+    """With the projection's 0.35 m taken as it is, the chair seen alone second falls in
+    the first one's gate (3.7σ of 0.5 m) and its sightings join that landmark; with the
+    gates' cap (``gate_max_sd_m``, 0.2 m) each chair is its own landmark, and pure."""
+    capped, objects = _half_hidden_table_pair(SlamConfig())
+    assert len(capped.live_landmarks()) == 2
+    assert set(objects.values()) == {1}
+    uncapped_config = SlamConfig.model_validate({"association": {"gate_max_sd_m": None}})
+    _, mixed = _half_hidden_table_pair(uncapped_config)
+    assert max(mixed.values()) == 2     # the failure the cap removes
+
+
+def test_a_capped_covariance_keeps_its_narrow_axes() -> None:
+    wide_along_x = np.diag([0.4**2, 0.05**2])
+    turned = np.array([[math.cos(0.6), -math.sin(0.6)], [math.sin(0.6), math.cos(0.6)]])
+    covariance = turned @ wide_along_x @ turned.T
+    capped = capped_covariance(covariance, 0.15)
+    values = np.linalg.eigvalsh(capped)
+    assert values == pytest.approx([0.05**2, 0.15**2])
+    # The wide axis keeps its direction; a covariance under the cap is left as it is.
+    assert np.linalg.eigh(capped)[1][:, 1] @ turned[:, 0] == pytest.approx(1.0, abs=1e-9) or \
+        np.linalg.eigh(capped)[1][:, 1] @ turned[:, 0] == pytest.approx(-1.0, abs=1e-9)
+    small = np.eye(2) * 0.1**2
+    assert np.allclose(capped_covariance(small, 0.15), small)
+    assert capped_covariance(covariance, None) is covariance
 
 
 def test_a_wrong_association_is_removed() -> None:
