@@ -5,20 +5,24 @@ something else first (issue 20's "obstacles touched per scenario ≤ 0.5").
     .venv/bin/python -m experiments.cane_touch_floor [--starts 100] [--sweep-deg 15]
 
 The walker here is ideal — it walks exactly where it is told, never veers, turns exactly on
-the mark — and the planner knows the venue exactly; the cane is the simulated user's
-(``sim.user``): a line from the hand (``CaneGeometry``: 0.3 m ahead, 0.12 m right) to the
-tip 1.1 m on, swept ±``sweep`` while walking and held straight ahead while standing and
-turning in place. Every way the user could go is searched at once: a state is a grid cell
-(the venue rasterised, 5 cm), one of sixteen headings and walking or standing; the user
-walks one lattice move (along, diagonal or a knight's move) or turns one heading step in
-place. A move or a turn that brings the cane onto an occupied cell it was not on costs 1, all
-else nothing, and the walk ends as soon as the cane touches the seat (the pilot's arrival:
-``SimulatedUser`` stops there). Dijkstra from each start gives the least number of touches
-any walk needs. Any walk that touches something touches at least one obstacle, so the share
-of starts that need a touch is a floor under the mean obstacles touched per scenario — for
-this walker; a real one, who veers and turns late, needs more room. The lattice only
-approximates "every way": its sixteen headings and 5 cm cells can miss a way through a gap
-narrower than a cell, and a cell the cane's line passes near counts as met.
+the mark — and the planner knows the venue exactly; the body and the cane are the simulated
+user's (``sim.user``: a body of ``UserConfig.body_radius_m``; a line from the hand,
+``CaneGeometry``: 0.3 m ahead and 0.12 m right, to the tip 1.1 m on, swept ±``sweep`` while
+walking and held straight ahead while standing and turning in place, the hand going round
+with the body). Every way the user could go is searched at once: a state is a grid cell (the
+venue rasterised, 5 cm), one of sixteen headings and walking or standing; the user walks one
+lattice move (along, diagonal or a knight's move) or turns one heading step in place. A move
+or a turn that brings the cane onto an occupied cell it was not on costs 1, all else
+nothing, and the walk ends as soon as the cane touches the seat (the pilot's arrival:
+``SimulatedUser`` stops there). Dijkstra from each start gives the fewest touches any walk
+needs; a walk that touches something touches at least one obstacle.
+
+An estimate of the floor, not a proof: the walking cane counts as sweeping its whole fan at
+every cell (the simulated one is a single line at its sweep's phase, so it can pass beside
+a thing the fan meets), only sixteen headings are walked and the start's heading is rounded
+to the nearest, all of which count touches a real walk might avoid; while the cane rests on
+something, coming onto a second thing is not counted, which counts fewer. A real walker, who
+veers and stops late, needs more room than this one.
 """
 
 from __future__ import annotations
@@ -34,11 +38,10 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from experiments.studies.config import PAPER_ROOMS
-from navigation.config import NavConfig
 from navigation.cspace import ConfigurationSpace
 from seatcane_common.cane import CaneGeometry
 from seatcane_common.grid import CellState
-from sim.config import CaneMotionConfig
+from sim.config import CaneMotionConfig, UserConfig
 from sim.groundtruth import rasterize_venue
 from sim.venues import Venue, load_venue
 
@@ -57,7 +60,7 @@ _SAMPLE_DEG = 1.0
 @dataclass(frozen=True)
 class RoomFloor:
     room: str
-    starts: int                   # start poses where the body fits
+    starts: int                   # start poses where the body fits (the others skipped)
     needing_a_touch: float        # the share of them from which every walk touches
     least_touches: NDArray[np.int64]   # per start, the fewest touches any walk needs
 
@@ -103,7 +106,7 @@ def room_floor(venue: Venue, starts: int, sweep_deg: float, seed: int = 0,
     from its start area."""
     geometry = geometry or CaneGeometry()
     grid = rasterize_venue(venue)
-    cspace = ConfigurationSpace(grid, NavConfig().body_radius_m)
+    cspace = ConfigurationSpace(grid, UserConfig().body_radius_m)
     cell_m = grid.resolution
     height, width = grid.shape
     rows_all, cols_all = np.meshgrid(np.arange(height), np.arange(width), indexing="ij")
@@ -200,7 +203,7 @@ def main() -> None:
     for floor in floors:
         print(f"{floor.room:8}{floor.starts:>8}{floor.needing_a_touch:>14.2f}"
               f"{floor.least_touches.mean():>22.2f}")
-    print(f"floor under the mean obstacles touched per scenario: "
+    print(f"the floor (an estimate) under the mean obstacles touched per scenario: "
           f"{np.mean([f.needing_a_touch for f in floors]):.2f}")
 
 

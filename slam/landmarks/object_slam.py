@@ -81,12 +81,15 @@ class ObjectSlam:
         anchored = [self._anchor(obs, delta, delta_cov) for obs in frame.observations]
         keyframe_pose = self.graph.pose(keyframe)
         cap = self.config.association.gate_max_sd_m
-        world = [self._to_world(keyframe_pose, xy, capped_covariance(cov, cap))
-                 for xy, cov in anchored]
+        uncapped = [self._to_world(keyframe_pose, xy, cov) for xy, cov in anchored]
+        # The gates' covariances (``gate_max_sd_m``); the factors and a new landmark's
+        # uncertainty keep the projection's own.
+        world = [(xy, capped_covariance(cov, cap)) for xy, cov in uncapped]
         free = self._associate_landmarks(frame.observations, keyframe, keyframe_pose,
                                          anchored, world)
         for track in self.tentatives.associate(self._frame, frame.t, keyframe,
-                                               frame.observations, anchored, world, free):
+                                               frame.observations, anchored, world, free,
+                                               uncapped):
             self._confirm(track)
         self.tentatives.expire(frame.t)
         self.graph.update()
@@ -177,8 +180,10 @@ class ObjectSlam:
 
     def _confirm(self, track: Tentative) -> None:
         """A tentative seen often enough becomes a landmark, with its buffered measurements."""
+        full = track.full_covariance if track.full_covariance is not None else \
+            track.covariance
         landmark = Landmark(self._next_landmark, track.role, mean=track.mean.copy(),
-                            covariance=track.covariance.copy(),
+                            covariance=full.copy(),
                             covariance_keyframe=self.graph.keyframes - 1,
                             last_keyframe=track.last_keyframe,
                             first_keyframe=min(r.keyframe for r in track.buffered),

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import math
 
-from experiments.cane_touch_floor import cane_cells, room_floor
+import numpy as np
+
+from experiments.cane_touch_floor import cane_cells, covers, room_floor
 from seatcane_common.cane import CaneGeometry
 from sim.venues import parse_venue
 
@@ -53,3 +55,14 @@ def test_the_turning_cane_goes_round_with_the_hand() -> None:
     tip = (round(1.4 / cell), round(0.12 / cell))
     assert tip in cane_cells(0.0, 0.0, math.pi / 2, CaneGeometry(), cell, turning=True)
     assert tip not in cane_cells(0.0, 0.0, math.pi / 2, CaneGeometry(), cell)
+
+
+def test_a_stencil_covers_what_lies_at_its_offset_from_the_cell() -> None:
+    """A stencil reaching 3 cells along +x (columns) and 2 along +y (rows) meets an occupied
+    cell from the cell 3 columns before it and 2 rows below it, not from the mirrored one."""
+    mask = np.zeros((20, 20), dtype=bool)
+    mask[10, 10] = True
+    out = covers(mask, [{(0, 3)}, {(2, 0)}])
+    assert out[0, 10, 7] and not out[0, 10, 13]
+    assert out[1, 8, 10] and not out[1, 12, 10]
+    assert out[0].sum() == 1 and out[1].sum() == 1
