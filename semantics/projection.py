@@ -665,7 +665,7 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
             return None   # seen from the side, or something low in front of it
         offset = float(normal[1])   # the side away from the camera (+ along)
     centre = mean + math.copysign(to_centre, offset) * normal
-    return None if partial else float(centre[0]), float(centre[1])
+    return (None if partial else float(centre[0])), float(centre[1])
 
 
 @dataclass(frozen=True)

@@ -180,10 +180,8 @@ class ObjectSlam:
 
     def _confirm(self, track: Tentative) -> None:
         """A tentative seen often enough becomes a landmark, with its buffered measurements."""
-        full = track.full_covariance if track.full_covariance is not None else \
-            track.covariance
         landmark = Landmark(self._next_landmark, track.role, mean=track.mean.copy(),
-                            covariance=full.copy(),
+                            covariance=track.full_covariance.copy(),
                             covariance_keyframe=self.graph.keyframes - 1,
                             last_keyframe=track.last_keyframe,
                             first_keyframe=min(r.keyframe for r in track.buffered),

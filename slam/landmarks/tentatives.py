@@ -31,16 +31,16 @@ class Tentative:
     id: int
     role: str
     mean: NDArray[np.float64]
+    # The gates' (fused from capped observation covariances,
+    # ``AssociationConfig.gate_max_sd_m``), and from the projection's own: what the landmark
+    # starts with when confirmed.
     covariance: NDArray[np.float64]
+    full_covariance: NDArray[np.float64]
     last_t: float
     classes: Counter[str] = field(default_factory=Counter)
     frames: set[int] = field(default_factory=set)
     buffered: list[MeasurementRecord] = field(default_factory=list)
     last_keyframe: int = 0
-    # ``covariance`` is the gates' (fused from capped observation covariances,
-    # ``AssociationConfig.gate_max_sd_m``); this one, from the projection's own, is what the
-    # landmark starts with when confirmed. None: the same as ``covariance``.
-    full_covariance: NDArray[np.float64] | None = None
 
 
 class TentativeTracks:
@@ -53,11 +53,11 @@ class TentativeTracks:
 
     def associate(self, frame_index: int, t: float, keyframe: int,
                   observations: list[PlanarObservation], anchored: Anchored, world: Anchored,
-                  free: list[int], uncapped: Anchored | None = None) -> list[Tentative]:
+                  free: list[int], uncapped: Anchored) -> list[Tentative]:
         """Match the observations ``free`` (indices) to the tracks, or start tracks with them;
         return the tracks now seen often enough, in the order they got there (no longer
         tracks: the caller makes them landmarks). ``world``: the observations in the world
-        frame with the gates' covariances; ``uncapped``: with their own (None: the same)."""
+        frame with the gates' covariances; ``uncapped``: with their own."""
         cfg = self.config
         tracks = list(self.tracks.values())
         costs = np.full((len(free), len(tracks)), np.inf)
@@ -79,18 +79,16 @@ class TentativeTracks:
             xy, cov = anchored[row]
             w_xy, w_cov = world[row]
             record = MeasurementRecord(keyframe, -1, xy, cov, observation_id=obs.observation_id)
-            own_cov = uncapped[row][1] if uncapped is not None else w_cov
+            own_cov = uncapped[row][1]
             if i in matched:
                 track = tracks[matched[i]]
-                if track.full_covariance is not None:
-                    track.full_covariance = information_fuse(
-                        track.mean, track.full_covariance, w_xy, own_cov)[1]
+                track.full_covariance = information_fuse(
+                    track.mean, track.full_covariance, w_xy, own_cov)[1]
                 track.mean, track.covariance = information_fuse(track.mean, track.covariance,
                                                                 w_xy, w_cov)
                 self.stats.tentative_hits += 1
             else:
-                track = Tentative(self._next, obs.role, w_xy, w_cov, t,
-                                  full_covariance=own_cov)
+                track = Tentative(self._next, obs.role, w_xy, w_cov, own_cov, t)
                 self._next += 1
                 self.tracks[track.id] = track
             track.classes[obs.cls] += 1
