@@ -143,6 +143,17 @@ class RegistrationWorkerMode(StrEnum):
     INLINE = "inline"     # the caller's thread, at the request (profiling; same answers)
 
 
+class CoarseRegistration(StrEnum):
+    """How two keyframe clouds are first brought together, before ICP refines the match."""
+
+    # A search over every planar motion the drift allows, scoring how well the new cloud's
+    # footprint lands on the old one's (correlative scan matching, as for 2-D lidar).
+    CORRELATIVE = "correlative"
+    # FPFH features matched mutually, a planar RANSAC over the matches: needs no window,
+    # but a corridor's walls give few distinctive features.
+    FPFH = "fpfh"
+
+
 class PlaceRecognitionConfig(FrozenModel):
     """Keyframe place recognition by registering point clouds (``place_recognition``).
 
@@ -160,8 +171,10 @@ class PlaceRecognitionConfig(FrozenModel):
     min_age_keyframes: int = Field(40, ge=1)
     cloud_search_radius_m: float = Field(3.0, gt=0)
     # When no old view is that near: as far as the drift's 3σ (the view's turn widened by
-    # its heading's 3σ), up to this, every far_search_spacing_keyframes — global
-    # registration needs no guess, and the match is still gated on the drift (``drift``).
+    # its heading's 3σ), up to this, every far_search_spacing_keyframes — the registration
+    # searches the drift's window, and the match is still gated on it (``drift``). Not
+    # more often: every 3 keyframes, the 4-rooms floor's corridor (rooms alike at a fixed
+    # pitch) matched itself shifted, consistently over two keyframes, in both layouts.
     max_search_radius_m: float = Field(10.0, gt=0)
     far_search_spacing_keyframes: int = Field(10, ge=1)
     # Old views facing the new one within this turn can overlap it enough to register.
@@ -186,15 +199,36 @@ class PlaceRecognitionConfig(FrozenModel):
     # matches a hypothesis is built from no closer together than this many voxels (a short
     # pair fixes the yaw poorly), and how far their two lengths may differ (Open3D's
     # edge-length checker at 0.9).
+    # The coarse step. Correlative: on the floor of 4 rooms a side, 53 of 84 pairs of views
+    # truly within 2 m and 45° of each other at the loop's end registered to their true
+    # motion (FPFH: 16), the estimate 2–4 m off; about 60 ms a pair against FPFH's 300 ms
+    # of features per cloud.
+    coarse: CoarseRegistration = CoarseRegistration.CORRELATIVE
+    # Correlative search: the footprints rasterised at this cell, the old one blurred into a
+    # likelihood field of this σ, the yaw tried at this step (ICP refines within 2 voxels:
+    # 1° moves a point 9 cm at 5 m), over the drift's window, never narrower than these
+    # (the estimate's own error where no drift is claimed).
+    correlation_cell_m: float = Field(0.05, gt=0)
+    correlation_field_sigma_m: float = Field(0.05, gt=0)
+    correlation_yaw_step_rad: float = Field(math.radians(1.0), gt=0)
+    min_window_xy_m: float = Field(0.5, gt=0)
+    min_window_yaw_rad: float = Field(math.radians(10.0), gt=0)
+    # … and never wider than this turn, nor than max_search_radius_m: after a long walk the
+    # drift's 3σ reaches 25 m and 70°, and a corridor matches itself somewhere in a window
+    # that wide (a window that must be capped misses a loop rather than make a false one).
+    max_window_yaw_rad: float = Field(math.radians(30.0), gt=0)
     ransac_hypotheses: int = Field(4000, ge=1)
     min_pair_span_voxels: float = Field(4.0, ge=0)
     edge_length_similarity: float = Field(0.9, gt=0, le=1)
     min_fitness: float = Field(0.5, ge=0, le=1)
     max_rmse_m: float = Field(0.05, gt=0)
     # The clouds are level, so a real match has no roll or pitch to speak of (rotation
-    # matrix entries), nor a height offset.
-    max_tilt: float = Field(0.05, gt=0)
-    max_height_offset_m: float = Field(0.1, gt=0)
+    # matrix entries; 0.1 ≈ 6°: at 0.05, 16 of the 53 true matches above were refused,
+    # ICP's small tilts where the cut clouds hold mostly walls). Its height offset is not
+    # checked unless given (m): walls leave it unobservable — ICP put true matches on that
+    # floor 0.1–0.3 m apart in height (at a 0.1 m check only 29 of the 53 passed).
+    max_tilt: float = Field(0.1, gt=0)
+    max_height_offset_m: float | None = Field(None, gt=0)
     consistency_xy_m: float = Field(0.25, gt=0)
     consistency_yaw_rad: float = Field(math.radians(3.0), gt=0)
     consistency_window_keyframes: int = Field(15, ge=1)

@@ -28,6 +28,7 @@ from slam.landmarks.keyframes import KeyframeChain
 from slam.landmarks.landmark_map import SlamStats
 from slam.landmarks.loop_verification import PlaceMatch, Tolerance, verified
 from slam.landmarks.planar import Pose2
+from slam.landmarks.registration import SearchWindow
 from slam.landmarks.registration_worker import RegistrationRequest, make_worker
 
 log = logging.getLogger(__name__)
@@ -124,10 +125,13 @@ class PlaceRecognizer:
             nearby = far
             self._last_far_search = keyframe
         for _, old in sorted(nearby)[:min(config.place_candidates, room)]:
+            window = self._window(old, keyframe)
             request = RegistrationRequest(self._next_request, old, keyframe,
                                           between_pose2(self.graph.pose(old), here),
-                                          seed=keyframe)
+                                          seed=keyframe, window=window)
             self._next_request += 1
+            log.debug("registering %d → %d within %.2f m, %.1f° of the estimate", old,
+                      keyframe, window.xy_m, math.degrees(window.yaw_rad))
             self._worker.submit(request, {old: self._clouds[old],
                                           keyframe: self._clouds[keyframe]})
             self._open.append(_OpenRequest(
@@ -169,15 +173,24 @@ class PlaceRecognizer:
         self.stats.place_matches += len(accepted)
         return True
 
+    def _window(self, old: int, new: int) -> SearchWindow:
+        """How far from the estimate's guess the odometry's drift between the two keyframes
+        can put the match: 3σ of the drift plus the match's own σ, capped (see the
+        configuration's ``max_window_yaw_rad``). Searched by the registration, and the gate
+        on its answer."""
+        config = self.config
+        shift_var, drift_yaw = self.chain.drift(old, new)
+        return SearchWindow(min(3 * (math.sqrt(shift_var) + config.sigma_xy_m),
+                                config.max_search_radius_m),
+                            min(3 * math.sqrt(drift_yaw) + config.sigma_yaw_rad,
+                                config.max_window_yaw_rad))
+
     def _gated(self, request: RegistrationRequest, delta: Pose2) -> bool:
         """Whether the registration is within what the odometry's drift since can explain
         of the estimate's guess at the request."""
-        config = self.config
-        shift_var, drift_yaw = self.chain.drift(request.old, request.new)
+        window = request.window or self._window(request.old, request.new)
         error = between_pose2(request.guess, delta)
-        shift_sigma = math.sqrt(shift_var) + config.sigma_xy_m
-        if math.hypot(error[0], error[1]) > 3 * shift_sigma or \
-                abs(error[2]) > 3 * math.sqrt(drift_yaw) + config.sigma_yaw_rad:
+        if math.hypot(error[0], error[1]) > window.xy_m or abs(error[2]) > window.yaw_rad:
             log.info("place match %d → %d rejected: %.2f m, %.1f° off the estimate",
                      request.old, request.new, math.hypot(error[0], error[1]),
                      math.degrees(error[2]))

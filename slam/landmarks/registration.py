@@ -2,10 +2,14 @@
 
 Each keyframe keeps a levelled, voxel-filtered cloud of what its camera saw (in its own floor
 frame: x forward, y left, z up; the floor itself cut away, so walls and furniture register).
-Two clouds are registered by global registration (Open3D's FPFH features, mutual matches, a
-planar RANSAC of our own), refined by Open3D's point-to-plane ICP, then verified (overlap and
-RMS); place recognition (``place_recognition``) decides which clouds to register and what a
-match is worth, and ``registration_worker`` runs the registrations off the frame loop.
+Two clouds are first brought together coarsely — by default a correlative search over every
+planar motion in the window the odometry's drift allows (the new cloud's footprint scored on
+a likelihood field of the old one's, one FFT correlation per yaw; Olson's correlative scan
+matching for 2-D lidar), or by global registration (Open3D's FPFH features, mutual matches,
+a planar RANSAC of our own) — then refined by Open3D's point-to-plane ICP, then verified
+(overlap and RMS); place recognition (``place_recognition``) decides which clouds to
+register and what a match is worth, and ``registration_worker`` runs the registrations off
+the frame loop.
 
 Why our own RANSAC: Open3D's ``registration_ransac_based_on_feature_matching`` is not
 reproducible even when seeded (isl-org/Open3D#7475, open), so a walk's loop closures — and its
@@ -22,12 +26,13 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage, signal
 from scipy.spatial import cKDTree
 
 from seatcane_common.open3d_loader import o3d
 from seatcane_common.pinhole import PinholeLike
 from slam.grid.depth_cloud import camera_frame_points
-from slam.landmarks.config import PlaceRecognitionConfig
+from slam.landmarks.config import CoarseRegistration, PlaceRecognitionConfig
 from slam.landmarks.planar import Pose2, levelling_rotation
 
 
@@ -63,40 +68,131 @@ def keyframe_cloud(depth: NDArray[np.floating], intrinsics: PinholeLike,
 
 
 @dataclass(frozen=True)
+class SearchWindow:
+    """Where the new keyframe may be in the old one's frame: within ``xy_m`` and ``yaw_rad``
+    of the guess (the drift's gate)."""
+
+    xy_m: float
+    yaw_rad: float
+
+
+@dataclass(frozen=True)
+class LikelihoodField:
+    """The old cloud's footprint as a grid of how likely a point lands on it (1 on a point,
+    falling off as a Gaussian of the distance to the nearest one)."""
+
+    origin: NDArray[np.float64]    # the world position of cell (0, 0)
+    values: NDArray[np.float64]
+
+
+@dataclass
 class PreparedCloud:
-    """A keyframe cloud with its normals and FPFH features: computed once, however many
-    registrations the keyframe takes part in (the features cost as much as RANSAC)."""
+    """A keyframe cloud with its normals, and what its registrations need of it (FPFH
+    features, its likelihood field) made once on first use, however many registrations the
+    keyframe takes part in (the features cost as much as RANSAC)."""
 
     points: int
     cloud: Any
-    features: Any
+    voxel_m: float
+    _features: Any = None
+    _field: LikelihoodField | None = None
+
+    def features(self) -> Any:
+        if self._features is None:
+            self._features = o3d.pipelines.registration.compute_fpfh_feature(
+                self.cloud, o3d.geometry.KDTreeSearchParamHybrid(radius=10 * self.voxel_m,
+                                                                 max_nn=100))
+        return self._features
+
+    def field(self, cell_m: float, sigma_m: float) -> LikelihoodField:
+        if self._field is None:
+            self._field = likelihood_field(np.asarray(self.cloud.points)[:, :2], cell_m,
+                                           sigma_m)
+        return self._field
 
 
 def prepare(points: NDArray[np.float32], voxel_m: float, min_points: int) -> PreparedCloud:
     if len(points) < min_points:
-        return PreparedCloud(len(points), None, None)   # too little to register
+        return PreparedCloud(len(points), None, voxel_m)   # too little to register
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points.astype(np.float64)))
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=4 * voxel_m, max_nn=30))
-    features = o3d.pipelines.registration.compute_fpfh_feature(
-        cloud, o3d.geometry.KDTreeSearchParamHybrid(radius=10 * voxel_m, max_nn=100))
-    return PreparedCloud(len(points), cloud, features)
+    return PreparedCloud(len(points), cloud, voxel_m)
+
+
+def likelihood_field(points: NDArray[np.float64], cell_m: float, sigma_m: float
+                     ) -> LikelihoodField:
+    """The footprint of planar points on a grid with a margin of 3σ, blurred by σ."""
+    margin = 3 * sigma_m + cell_m
+    origin = points.min(axis=0) - margin
+    cells = np.floor((points - origin) / cell_m).astype(np.intp)
+    shape = tuple(int(n) for n in np.floor((points.max(axis=0) + margin - origin) / cell_m) + 1)
+    empty = np.ones(shape, dtype=bool)
+    empty[cells[:, 0], cells[:, 1]] = False
+    distance = ndimage.distance_transform_edt(empty) * cell_m
+    return LikelihoodField(origin, np.exp(-0.5 * (distance / sigma_m) ** 2))
+
+
+def correlative_search(field: LikelihoodField, points: NDArray[np.float64], guess: Pose2,
+                       window: SearchWindow, cell_m: float, yaw_step_rad: float
+                       ) -> tuple[Pose2, float] | None:
+    """The planar motion within the window around the guess that lands the points best on
+    the field, and its score (the mean likelihood a point lands on: 1 all on the old
+    footprint). Every yaw on a grid of the step; for each, every translation on the cell
+    grid at once, as one FFT cross-correlation of the rotated points' raster with the field.
+    None when no motion of the window brings the two clouds together at all."""
+    steps = max(1, math.ceil(window.yaw_rad / yaw_step_rad))
+    best: tuple[float, Pose2] | None = None
+    for yaw in guess[2] + yaw_step_rad * np.arange(-steps, steps + 1):
+        c, s = math.cos(yaw), math.sin(yaw)
+        rotated = points @ np.array([[c, s], [-s, c]])
+        low = rotated.min(axis=0)
+        cells = np.floor((rotated - low) / cell_m).astype(np.intp)
+        raster = np.zeros(tuple(cells.max(axis=0) + 1))
+        np.add.at(raster, (cells[:, 0], cells[:, 1]), 1.0)
+        # scores[k] = Σ_u raster[u] · field[u + k − (raster.shape − 1)]: the points moved by
+        # t = field.origin − low + (k − raster.shape + 1) · cell.
+        scores = signal.fftconvolve(field.values, raster[::-1, ::-1], mode="full")
+        offset = field.origin - low - (np.array(raster.shape) - 1) * cell_m
+        tx = offset[0] + cell_m * np.arange(scores.shape[0])
+        ty = offset[1] + cell_m * np.arange(scores.shape[1])
+        outside = np.hypot(*np.meshgrid(tx - guess[0], ty - guess[1], indexing="ij")) \
+            > window.xy_m
+        scores[outside] = -np.inf
+        k = np.unravel_index(int(np.argmax(scores)), scores.shape)
+        if np.isfinite(scores[k]) and (best is None or scores[k] > best[0]):
+            best = (float(scores[k]), (float(tx[k[0]]), float(ty[k[1]]), float(yaw)))
+    if best is None or best[0] <= 0:
+        return None
+    return best[1], best[0] / len(points)
 
 
 def register(old: NDArray[np.float32] | PreparedCloud, new: NDArray[np.float32] | PreparedCloud,
-             guess: Pose2, config: PlaceRecognitionConfig, seed: int = 0
-             ) -> Registration | None:
-    """The new keyframe's pose in the old one's frame, or None when no verified match."""
+             guess: Pose2, config: PlaceRecognitionConfig, seed: int = 0,
+             window: SearchWindow | None = None) -> Registration | None:
+    """The new keyframe's pose in the old one's frame, or None when no verified match. The
+    correlative coarse step searches ``window`` around the guess (never narrower than the
+    configuration's least window; that alone when None); FPFH needs none."""
     voxel = config.voxel_m
     old = old if isinstance(old, PreparedCloud) else prepare(old, voxel, config.min_points)
     new = new if isinstance(new, PreparedCloud) else prepare(new, voxel, config.min_points)
     if old.points < config.min_points or new.points < config.min_points:
         return None
-    rng = np.random.default_rng(seed)
-    coarse = planar_ransac(np.asarray(new.cloud.points), np.asarray(old.cloud.points),
-                           _mutual_matches(np.asarray(new.features.data).T,
-                                           np.asarray(old.features.data).T),
-                           3 * voxel, config.min_pair_span_voxels * voxel, rng,
-                           config.ransac_hypotheses, config.edge_length_similarity)
+    coarse: Pose2 | None
+    if config.coarse is CoarseRegistration.CORRELATIVE:
+        window = SearchWindow(max(window.xy_m if window else 0.0, config.min_window_xy_m),
+                              max(window.yaw_rad if window else 0.0, config.min_window_yaw_rad))
+        found = correlative_search(
+            old.field(config.correlation_cell_m, config.correlation_field_sigma_m),
+            np.asarray(new.cloud.points)[:, :2], guess, window, config.correlation_cell_m,
+            config.correlation_yaw_step_rad)
+        coarse = found[0] if found is not None else None
+    else:
+        rng = np.random.default_rng(seed)
+        coarse = planar_ransac(np.asarray(new.cloud.points), np.asarray(old.cloud.points),
+                               _mutual_matches(np.asarray(new.features().data).T,
+                                               np.asarray(old.features().data).T),
+                               3 * voxel, config.min_pair_span_voxels * voxel, rng,
+                               config.ransac_hypotheses, config.edge_length_similarity)
     reg = o3d.pipelines.registration
     start = _matrix(coarse if coarse is not None else guess)
     fine = reg.registration_icp(new.cloud, old.cloud, 2 * voxel, start,
@@ -105,8 +201,9 @@ def register(old: NDArray[np.float32] | PreparedCloud, new: NDArray[np.float32] 
         return None
     transform = np.asarray(fine.transformation)
     # Planar: the clouds are level, so a real match has no roll or pitch to speak of.
-    if abs(transform[2, 0]) > config.max_tilt or abs(transform[2, 1]) > config.max_tilt or \
-            abs(transform[2, 3]) > config.max_height_offset_m:
+    if abs(transform[2, 0]) > config.max_tilt or abs(transform[2, 1]) > config.max_tilt or (
+            config.max_height_offset_m is not None
+            and abs(transform[2, 3]) > config.max_height_offset_m):
         return None
     delta = (float(transform[0, 3]), float(transform[1, 3]),
              math.atan2(float(transform[1, 0]), float(transform[0, 0])))

@@ -34,7 +34,13 @@ from numpy.typing import NDArray
 from slam.errors import SlamError
 from slam.landmarks.config import PlaceRecognitionConfig, RegistrationWorkerMode
 from slam.landmarks.planar import Pose2
-from slam.landmarks.registration import PreparedCloud, Registration, prepare, register
+from slam.landmarks.registration import (
+    PreparedCloud,
+    Registration,
+    SearchWindow,
+    prepare,
+    register,
+)
 
 log = logging.getLogger(__name__)
 
@@ -50,6 +56,7 @@ class RegistrationRequest:
     new: int
     guess: Pose2      # the new keyframe in the old one's frame, by the estimate
     seed: int
+    window: SearchWindow | None = None   # how far from the guess it may be (the drift)
 
 
 class PreparedClouds:
@@ -74,7 +81,7 @@ class PreparedClouds:
 
     def register(self, request: RegistrationRequest) -> Registration | None:
         return register(self.prepared(request.old), self.prepared(request.new), request.guess,
-                        self.config, seed=request.seed)
+                        self.config, seed=request.seed, window=request.window)
 
 
 class RegistrationWorker(Protocol):

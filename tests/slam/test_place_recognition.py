@@ -18,13 +18,24 @@ from sim.kinematics import CaneMount
 from sim.scene import VenueScene
 from sim.venues import load_venue
 from slam.grid.depth_cloud import camera_frame_points
-from slam.landmarks.config import OdometryNoise, PlaceRecognitionConfig, SlamConfig
+from slam.landmarks.config import (
+    CoarseRegistration,
+    OdometryNoise,
+    PlaceRecognitionConfig,
+    SlamConfig,
+)
 from slam.landmarks.graph import LandmarkGraph
 from slam.landmarks.keyframes import KeyframeChain
 from slam.landmarks.landmark_map import SlamStats
 from slam.landmarks.place_recognition import PlaceRecognizer
 from slam.landmarks.planar import PlanarFrame, planar_pose
-from slam.landmarks.registration import level_cloud, register
+from slam.landmarks.registration import (
+    SearchWindow,
+    correlative_search,
+    level_cloud,
+    likelihood_field,
+    register,
+)
 
 
 def _cloud(venue_name: str, user: tuple[float, float, float], seed: int
@@ -50,6 +61,63 @@ def test_two_views_of_one_place_register_to_their_true_motion() -> None:
     # Depth noise at 2–4 m and a 5 cm voxel: a few centimetres and under a degree.
     assert math.hypot(match.delta[0] - truth[0], match.delta[1] - truth[1]) < 0.05
     assert abs(match.delta[2] - truth[2]) < math.radians(1.0)
+
+
+def test_the_correlative_search_finds_a_planar_motion_anywhere_in_its_window() -> None:
+    """A footprint (an L of walls and two boxes, points 5 cm apart) moved by a known planar
+    motion 2.4 m and 12° from the guess is found within a cell and a yaw step."""
+    rng = np.random.default_rng(3)
+    wall = np.linspace(0.0, 4.0, 81)
+    old = np.concatenate([np.column_stack([wall, np.zeros_like(wall)]),
+                          np.column_stack([np.zeros_like(wall[:61]), wall[:61]]),
+                          rng.uniform((1.0, 1.0), (1.4, 1.3), (40, 2)),
+                          rng.uniform((2.5, 0.4), (2.8, 0.9), (40, 2))])
+    truth = (0.6, -0.3, math.radians(8.0))   # the new frame in the old one
+    c, s = math.cos(truth[2]), math.sin(truth[2])
+    # The new view's points: the old ones expressed in the new frame.
+    new = (old - truth[:2]) @ np.array([[c, -s], [s, c]])
+    guess = (truth[0] - 1.9, truth[1] + 1.5, truth[2] - math.radians(12.0))
+    field = likelihood_field(old, 0.05, 0.05)
+    found = correlative_search(field, new, guess, SearchWindow(3.0, math.radians(15.0)),
+                               0.05, math.radians(1.0))
+    assert found is not None
+    pose, score = found
+    # One 5 cm cell (and its rounding) and one 1° step.
+    assert math.hypot(pose[0] - truth[0], pose[1] - truth[1]) <= 0.08
+    assert abs(pose[2] - truth[2]) <= math.radians(1.0) + 1e-9
+    assert score > 0.8   # nearly every point lands on the old footprint
+    # A window that does not reach the motion cannot return it.
+    narrow = correlative_search(field, new, guess, SearchWindow(1.0, math.radians(15.0)),
+                                0.05, math.radians(1.0))
+    assert narrow is None or math.hypot(narrow[0][0] - guess[0],
+                                        narrow[0][1] - guess[1]) <= 1.0 + 1e-9
+
+
+def test_a_registration_searches_the_window_the_drift_allows() -> None:
+    """The estimate 2.4 m and 12° off (a long loop's drift): found when the request's window
+    covers it, not by the least window alone (ICP starts too far to get there)."""
+    old, old_pose = _cloud("room2", (1.8, 1.0, math.pi / 2), seed=1)
+    new, new_pose = _cloud("room2", (2.05, 1.3, math.pi / 2 + 0.15), seed=2)
+    truth = between_pose2(old_pose, new_pose)
+    guess = (truth[0] + 1.9, truth[1] - 1.5, truth[2] + math.radians(12))
+    config = PlaceRecognitionConfig()
+    match = register(old, new, guess, config, window=SearchWindow(3.0, math.radians(15)))
+    assert match is not None
+    assert math.hypot(match.delta[0] - truth[0], match.delta[1] - truth[1]) < 0.05
+    assert abs(match.delta[2] - truth[2]) < math.radians(1.0)
+    unwindowed = register(old, new, guess, config)
+    assert unwindowed is None or math.hypot(unwindowed.delta[0] - truth[0],
+                                            unwindowed.delta[1] - truth[1]) > 0.5
+
+
+def test_fpfh_coarse_registration_remains_an_option() -> None:
+    old, old_pose = _cloud("room2", (1.8, 1.0, math.pi / 2), seed=1)
+    new, new_pose = _cloud("room2", (2.05, 1.3, math.pi / 2 + 0.15), seed=2)
+    truth = between_pose2(old_pose, new_pose)
+    match = register(old, new, (0.0, 0.0, 0.0),
+                     PlaceRecognitionConfig(coarse=CoarseRegistration.FPFH))
+    assert match is not None   # no guess needed: features, not a window
+    assert math.hypot(match.delta[0] - truth[0], match.delta[1] - truth[1]) < 0.05
 
 
 def test_two_different_places_do_not_match() -> None:
