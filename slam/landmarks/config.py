@@ -217,6 +217,15 @@ class PlaceRecognitionConfig(FrozenModel):
     # drift's 3σ reaches 25 m and 70°, and a corridor matches itself somewhere in a window
     # that wide (a window that must be capped misses a loop rather than make a false one).
     max_window_yaw_rad: float = Field(math.radians(30.0), gt=0)
+    # A match is ambiguous, and refused, when a motion more than correlation_distinct_m
+    # from it scores more than this share of its score. On the floors' loop ends (3 and 4
+    # rooms a side; the start's views against the last 40 keyframes'), of the matches ICP
+    # verified, the true ones had rivals at 0.5–0.95 of their score, the false ones (a
+    # corridor of rooms alike, matched one room along) at 0.6–1.0, mostly above 0.9: at
+    # 0.8, 62 of 97 true ones pass and 19 of 292 false ones (the 3-rooms floor's false
+    # loop, at 0.97–0.99, is refused); PCM and the drift's gate see to the rest.
+    correlation_distinct_m: float = Field(0.5, gt=0)
+    correlation_max_rival_ratio: float = Field(0.8, gt=0, le=1)
     ransac_hypotheses: int = Field(4000, ge=1)
     min_pair_span_voxels: float = Field(4.0, ge=0)
     edge_length_similarity: float = Field(0.9, gt=0, le=1)

@@ -132,16 +132,25 @@ def likelihood_field(points: NDArray[np.float64], cell_m: float, sigma_m: float
     return LikelihoodField(origin, np.exp(-0.5 * (distance / sigma_m) ** 2))
 
 
+@dataclass(frozen=True)
+class CorrelativeMatch:
+    pose: Pose2     # the new keyframe in the old one's frame, to a cell and a yaw step
+    score: float    # the mean likelihood a point lands on (1: all on the old footprint)
+    rival: float    # the best score of a motion more than ``distinct_m`` from it
+
+
 def correlative_search(field: LikelihoodField, points: NDArray[np.float64], guess: Pose2,
-                       window: SearchWindow, cell_m: float, yaw_step_rad: float
-                       ) -> tuple[Pose2, float] | None:
+                       window: SearchWindow, cell_m: float, yaw_step_rad: float,
+                       distinct_m: float = 0.5) -> CorrelativeMatch | None:
     """The planar motion within the window around the guess that lands the points best on
-    the field, and its score (the mean likelihood a point lands on: 1 all on the old
-    footprint). Every yaw on a grid of the step; for each, every translation on the cell
-    grid at once, as one FFT cross-correlation of the rotated points' raster with the field.
-    None when no motion of the window brings the two clouds together at all."""
+    the field, its score, and the best score of any motion translated more than
+    ``distinct_m`` from it (a corridor of rooms alike matches itself one room along: a
+    rival nearly as good means the place is ambiguous). Every yaw on a grid of the step;
+    for each, every translation on the cell grid at once, as one FFT cross-correlation of
+    the rotated points' raster with the field. None when no motion of the window brings
+    the two clouds together at all."""
     steps = max(1, math.ceil(window.yaw_rad / yaw_step_rad))
-    best: tuple[float, Pose2] | None = None
+    maps: list[tuple[float, NDArray[np.float32], NDArray[np.float64], NDArray[np.float64]]] = []
     for yaw in guess[2] + yaw_step_rad * np.arange(-steps, steps + 1):
         c, s = math.cos(yaw), math.sin(yaw)
         rotated = points @ np.array([[c, s], [-s, c]])
@@ -158,12 +167,20 @@ def correlative_search(field: LikelihoodField, points: NDArray[np.float64], gues
         outside = np.hypot(*np.meshgrid(tx - guess[0], ty - guess[1], indexing="ij")) \
             > window.xy_m
         scores[outside] = -np.inf
-        k = np.unravel_index(int(np.argmax(scores)), scores.shape)
-        if np.isfinite(scores[k]) and (best is None or scores[k] > best[0]):
-            best = (float(scores[k]), (float(tx[k[0]]), float(ty[k[1]]), float(yaw)))
-    if best is None or best[0] <= 0:
+        maps.append((float(yaw), scores.astype(np.float32), tx, ty))
+    peaks = [np.unravel_index(int(np.argmax(m[1])), m[1].shape) for m in maps]
+    values = [float(m[1][k]) for m, k in zip(maps, peaks, strict=True)]
+    top = int(np.argmax(values))
+    if not np.isfinite(values[top]) or values[top] <= 0:
         return None
-    return best[1], best[0] / len(points)
+    yaw, _, tx, ty = maps[top]
+    best = (float(tx[peaks[top][0]]), float(ty[peaks[top][1]]), yaw)
+    rival = 0.0
+    for _, scores, tx, ty in maps:
+        away = np.hypot(*np.meshgrid(tx - best[0], ty - best[1], indexing="ij")) > distinct_m
+        if away.any():
+            rival = max(rival, float(np.max(scores[away])))
+    return CorrelativeMatch(best, values[top] / len(points), max(rival, 0.0) / len(points))
 
 
 def register(old: NDArray[np.float32] | PreparedCloud, new: NDArray[np.float32] | PreparedCloud,
@@ -184,8 +201,10 @@ def register(old: NDArray[np.float32] | PreparedCloud, new: NDArray[np.float32] 
         found = correlative_search(
             old.field(config.correlation_cell_m, config.correlation_field_sigma_m),
             np.asarray(new.cloud.points)[:, :2], guess, window, config.correlation_cell_m,
-            config.correlation_yaw_step_rad)
-        coarse = found[0] if found is not None else None
+            config.correlation_yaw_step_rad, config.correlation_distinct_m)
+        if found is None or found.rival > config.correlation_max_rival_ratio * found.score:
+            return None   # nothing, or as good a match elsewhere: ambiguous
+        coarse = found.pose
     else:
         rng = np.random.default_rng(seed)
         coarse = planar_ransac(np.asarray(new.cloud.points), np.asarray(old.cloud.points),

@@ -81,16 +81,31 @@ def test_the_correlative_search_finds_a_planar_motion_anywhere_in_its_window() -
     found = correlative_search(field, new, guess, SearchWindow(3.0, math.radians(15.0)),
                                0.05, math.radians(1.0))
     assert found is not None
-    pose, score = found
     # One 5 cm cell (and its rounding) and one 1° step.
-    assert math.hypot(pose[0] - truth[0], pose[1] - truth[1]) <= 0.08
-    assert abs(pose[2] - truth[2]) <= math.radians(1.0) + 1e-9
-    assert score > 0.8   # nearly every point lands on the old footprint
+    assert math.hypot(found.pose[0] - truth[0], found.pose[1] - truth[1]) <= 0.08
+    assert abs(found.pose[2] - truth[2]) <= math.radians(1.0) + 1e-9
+    assert found.score > 0.8   # nearly every point lands on the old footprint
+    assert found.rival < 0.8 * found.score   # and nowhere else does as well
     # A window that does not reach the motion cannot return it.
     narrow = correlative_search(field, new, guess, SearchWindow(1.0, math.radians(15.0)),
                                 0.05, math.radians(1.0))
-    assert narrow is None or math.hypot(narrow[0][0] - guess[0],
-                                        narrow[0][1] - guess[1]) <= 1.0 + 1e-9
+    assert narrow is None or math.hypot(narrow.pose[0] - guess[0],
+                                        narrow.pose[1] - guess[1]) <= 1.0 + 1e-9
+
+
+def test_a_footprint_that_repeats_is_ambiguous() -> None:
+    """A corridor wall with a door recess every 2 m: the view of one recess matches each of
+    them, so the best match has a rival as good, 2 m along."""
+    along = np.arange(0.0, 10.0, 0.05)
+    wall = np.column_stack([along, np.zeros_like(along)])
+    recesses = [np.column_stack([np.full(9, x), np.linspace(0.0, 0.4, 9)])
+                for start in np.arange(1.0, 9.0, 2.0) for x in (start, start + 0.9)]
+    old = np.concatenate([wall, *recesses])
+    view = old[(old[:, 0] > 2.5) & (old[:, 0] < 5.5)] - (4.0, 0.0)   # one recess and a half
+    found = correlative_search(likelihood_field(old, 0.05, 0.05), view, (4.0, 0.0, 0.0),
+                               SearchWindow(3.0, math.radians(5.0)), 0.05, math.radians(1.0))
+    assert found is not None
+    assert found.rival > 0.9 * found.score
 
 
 def test_a_registration_searches_the_window_the_drift_allows() -> None:
