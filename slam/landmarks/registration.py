@@ -105,6 +105,7 @@ class PreparedCloud:
         return self._features
 
     def field(self, cell_m: float, sigma_m: float) -> LikelihoodField:
+        """Made at the first call's cell and σ (a worker registers under one configuration)."""
         if self._field is None:
             self._field = likelihood_field(np.asarray(self.cloud.points)[:, :2], cell_m,
                                            sigma_m)
@@ -141,7 +142,7 @@ class CorrelativeMatch:
 
 def correlative_search(field: LikelihoodField, points: NDArray[np.float64], guess: Pose2,
                        window: SearchWindow, cell_m: float, yaw_step_rad: float,
-                       distinct_m: float = 0.5) -> CorrelativeMatch | None:
+                       distinct_m: float) -> CorrelativeMatch | None:
     """The planar motion within the window around the guess that lands the points best on
     the field, its score, and the best score of any motion translated more than
     ``distinct_m`` from it (a corridor of rooms alike matches itself one room along: a
@@ -180,7 +181,7 @@ def correlative_search(field: LikelihoodField, points: NDArray[np.float64], gues
         away = np.hypot(*np.meshgrid(tx - best[0], ty - best[1], indexing="ij")) > distinct_m
         if away.any():
             rival = max(rival, float(np.max(scores[away])))
-    return CorrelativeMatch(best, values[top] / len(points), max(rival, 0.0) / len(points))
+    return CorrelativeMatch(best, values[top] / len(points), rival / len(points))
 
 
 def register(old: NDArray[np.float32] | PreparedCloud, new: NDArray[np.float32] | PreparedCloud,

@@ -79,7 +79,7 @@ def test_the_correlative_search_finds_a_planar_motion_anywhere_in_its_window() -
     guess = (truth[0] - 1.9, truth[1] + 1.5, truth[2] - math.radians(12.0))
     field = likelihood_field(old, 0.05, 0.05)
     found = correlative_search(field, new, guess, SearchWindow(3.0, math.radians(15.0)),
-                               0.05, math.radians(1.0))
+                               0.05, math.radians(1.0), distinct_m=0.5)
     assert found is not None
     # One 5 cm cell (and its rounding) and one 1° step.
     assert math.hypot(found.pose[0] - truth[0], found.pose[1] - truth[1]) <= 0.08
@@ -88,7 +88,7 @@ def test_the_correlative_search_finds_a_planar_motion_anywhere_in_its_window() -
     assert found.rival < 0.8 * found.score   # and nowhere else does as well
     # A window that does not reach the motion cannot return it.
     narrow = correlative_search(field, new, guess, SearchWindow(1.0, math.radians(15.0)),
-                                0.05, math.radians(1.0))
+                                0.05, math.radians(1.0), distinct_m=0.5)
     assert narrow is None or math.hypot(narrow.pose[0] - guess[0],
                                         narrow.pose[1] - guess[1]) <= 1.0 + 1e-9
 
@@ -103,7 +103,8 @@ def test_a_footprint_that_repeats_is_ambiguous() -> None:
     old = np.concatenate([wall, *recesses])
     view = old[(old[:, 0] > 2.5) & (old[:, 0] < 5.5)] - (4.0, 0.0)   # one recess and a half
     found = correlative_search(likelihood_field(old, 0.05, 0.05), view, (4.0, 0.0, 0.0),
-                               SearchWindow(3.0, math.radians(5.0)), 0.05, math.radians(1.0))
+                               SearchWindow(3.0, math.radians(5.0)), 0.05, math.radians(1.0),
+                               distinct_m=0.5)
     assert found is not None
     assert found.rival > 0.9 * found.score
 
