@@ -184,6 +184,7 @@ class _Variant:
                          "rejected_measurements": slam.stats.rejected,
                          "merged_landmarks": slam.stats.merged,
                          "expired_tentatives": slam.stats.expired,
+                         "absorbed_tentatives": slam.stats.absorbed,
                          "keyframes": slam.stats.keyframes})
         return run
 

@@ -76,6 +76,15 @@ class AssociationConfig(FrozenModel):
     # seen for this long before that (a false detection does not come back).
     confirm_hits: int = Field(3, ge=1)
     tentative_timeout_s: float = Field(3.0, gt=0)
+    # When the map is settled (``ObjectSlam.finish``), an expired tentative joins a
+    # landmark that is the only one of a compatible class inside the χ² gate
+    # (``gate_chi2``, the gates' capped covariances) and was never seen in one frame with
+    # it: most were glimpses of an object on a revisit before the loop closed, when its
+    # landmark was old and no candidate for the frame's gates. Its measurements go into
+    # the graph and face the residual check like any other. Off, they are lost: 2–3 % of
+    # a café's sightings, recall the EKF baseline (which keeps every sighting) does not
+    # lose.
+    absorb_expired: bool = True
     # Landmark covariances are refreshed from iSAM2 at most every this many keyframes (a
     # marginal of an old landmark costs milliseconds in a large graph; between refreshes the
     # cached one is used — it only shrinks as the landmark is seen again).
@@ -132,8 +141,13 @@ class LoopClosureConfig(FrozenModel):
     match_sigma_m: float = Field(0.1, gt=0)
     match_chi2: float = Field(5.99, gt=0)
     max_rotation_rad: float = Field(math.radians(2.0), gt=0)
-    # A relocalised pose must be one the drift allows: χ² 0.999 quantile, 3 dof.
-    pose_gate_chi2: float = Field(16.27, gt=0)
+    # A relocalised pose must be one the drift allows: χ² 0.99 quantile, 3 dof. Not 0.999:
+    # the odometry noise the backend assumes is ~3× the T265-like source's (2 % a metre
+    # against its 0.7 % scale error), so a true loop sits well inside 1σ, and a café of
+    # tables alike offers a false one further out — a table first seen matched onto one
+    # seen 60 keyframes before, 2.78 m off, at 3.8σ of the drift (0.73 m) with 7 landmarks
+    # agreeing, and the later, true closure was 0.18 m (association trial drift=1/r2).
+    pose_gate_chi2: float = Field(11.34, gt=0)
 
 
 class RegistrationWorkerMode(StrEnum):

@@ -61,6 +61,7 @@ class SlamStats:
     confirmed: int = 0
     expired: int = 0
     expired_observations: int = 0
+    absorbed: int = 0        # expired tentatives whose measurements joined a landmark
     rejected: int = 0
     merged: int = 0
     dropped: int = 0         # landmarks whose every measurement was proven wrong

@@ -93,8 +93,9 @@ def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig
         # The old landmark carries on as the recent one: gated as seen just now.
         kept.last_keyframe = keyframe
         kept.local_covariance = gone.local_covariance.copy()
-    log.info("loop closed: %d recent landmarks matched to old ones (shift %.2f m, %.1f°)",
-             len(pairs), math.hypot(transform[0], transform[1]), math.degrees(transform[2]))
+    log.info("loop closed: %d recent landmarks matched to old ones (shift %.2f m, %.1f°; the "
+             "drift's σ %.2f m, %.1f°)", len(pairs), math.hypot(transform[0], transform[1]),
+             math.degrees(transform[2]), math.sqrt(shift_var), math.degrees(math.sqrt(turn_var)))
     graph.update()
     landmarks.refresh_means()
     return True

@@ -200,6 +200,76 @@ class ObjectSlam:
         log.debug("landmark %d (%s) confirmed after %d frames", landmark.id, landmark.cls,
                   len(track.frames))
 
+    def _absorb_lost(self) -> None:
+        """The final pass over the tentatives that expired unplaced: on the settled map,
+        each goes to the one landmark it can only be. Most were glimpses of an object on a
+        revisit, before the loop closed, when its landmark was old and no candidate (a
+        café walked round loses 2–3 % of its sightings so)."""
+        placed = []
+        live = self.map.live()
+        cap = self.config.association.gate_max_sd_m
+        for track in self.tentatives.lost:
+            mean, covariance = None, None
+            for record in track.buffered:
+                xy, own = self._to_world(self.graph.pose(record.keyframe), record.xy,
+                                         record.covariance)
+                cov = capped_covariance(own, cap)
+                mean, covariance = (xy, cov) if mean is None or covariance is None \
+                    else information_fuse(mean, covariance, xy, cov)
+            if mean is None or covariance is None:
+                continue
+            landmark = self._only_landmark(track, mean, covariance, live)
+            if landmark is not None:
+                self._join(track, landmark)
+                placed.append(track)
+        if placed:
+            self.tentatives.lost = [t for t in self.tentatives.lost if t not in placed]
+            self.graph.update()
+            self.graph.settle()
+
+    def _only_landmark(self, track: Tentative, mean: NDArray[np.float64],
+                       covariance: NDArray[np.float64], candidates: list[Landmark]
+                       ) -> Landmark | None:
+        """The one landmark among ``candidates`` of a compatible class, never seen in a
+        frame with the track, inside the χ² gate (``gate_chi2``) of the track at
+        ``mean``, ``covariance``; None when none or several are. The gate holds the
+        landmark's marginal and the odometry chain's uncertainty between the track's last
+        sighting and the landmark's nearest (the chain's alone: loose where a loop closed
+        between, which only makes a second candidate likelier and the pass more careful)."""
+        cfg = self.config.association
+        last = track.buffered[-1]
+        jacobian = point_jacobian_wrt_pose(self.graph.pose(last.keyframe), last.xy)
+        cls = track.classes.most_common(1)[0][0]
+        gated = []
+        for landmark in candidates:
+            if landmark.frames & track.frames \
+                    or np.hypot(*(landmark.mean - mean)) > cfg.candidate_radius_m \
+                    or not compatible(cls, track.role, landmark.cls, landmark.role,
+                                      cfg.seat_classes_interchangeable):
+                continue
+            nearest = min((landmark.first_keyframe, landmark.last_keyframe),
+                          key=lambda k: abs(k - last.keyframe))
+            since, until = sorted((nearest, last.keyframe))
+            innovation = landmark.covariance + covariance \
+                + jacobian @ self.chain.relative(since, until) @ jacobian.T
+            if mahalanobis2(landmark.mean - mean, innovation) <= cfg.gate_chi2:
+                gated.append(landmark)
+        return gated[0] if len(gated) == 1 else None
+
+    def _join(self, track: Tentative, landmark: Landmark) -> None:
+        """The track's measurements become the landmark's (checked by their residuals
+        like any other)."""
+        for record in track.buffered:
+            record.landmark = landmark.id
+            self.graph.add_measurement(record)
+            self._since_check.append(record)
+        landmark.classes.update(track.classes)
+        landmark.frames |= track.frames
+        self._touched.add(landmark.id)
+        self.stats.absorbed += 1
+        log.debug("tentative of %d frames absorbed into landmark %d", len(track.frames),
+                  landmark.id)
+
     # --- at each keyframe -------------------------------------------------------------------
     def _after_keyframe(self) -> None:
         self.map.refresh_means(self.map.dirty)
@@ -234,6 +304,10 @@ class ObjectSlam:
         self.graph.update()
         self.graph.settle()
         self.map.refresh_means(set(self.landmarks))
+        if self.config.association.absorb_expired and self.tentatives.lost:
+            self._refresh_all()
+            self._absorb_lost()
+            self._since_check = []
         self.map.reject([r for r in self.graph.measurements if not r.removed])
         self._refresh_all()
         if self.config.loop_closure.enabled:

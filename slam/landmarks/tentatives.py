@@ -3,8 +3,9 @@
 What the frame's association to the mapped landmarks leaves over is matched to the
 tentative tracks (one assignment per frame) or starts a track. A track seen in
 ``confirm_hits`` frames becomes a landmark with its buffered measurements; one not seen for
-``tentative_timeout_s`` is forgotten (a false detection does not come back) and its
-measurements are kept aside, for evaluation to count as lost.
+``tentative_timeout_s`` is forgotten (a false detection does not come back) and kept aside:
+when the map is settled the core places it in the one landmark it can only be
+(``AssociationConfig.absorb_expired``), else evaluation counts its measurements lost.
 """
 
 from __future__ import annotations
@@ -48,7 +49,8 @@ class TentativeTracks:
         self.config = config
         self.stats = stats
         self.tracks: dict[int, Tentative] = {}
-        self.expired_records: list[MeasurementRecord] = []
+        # Expired tracks no landmark took (``lose``): the final pass may still place them.
+        self.lost: list[Tentative] = []
         self._next = 0
 
     def associate(self, frame_index: int, t: float, keyframe: int,
@@ -102,10 +104,16 @@ class TentativeTracks:
         return confirmed
 
     def expire(self, t: float) -> None:
-        """Forget the tracks not seen for ``tentative_timeout_s``."""
+        """Forget the tracks not seen for ``tentative_timeout_s``; they are kept aside in
+        ``lost`` (evaluation counts their measurements lost, unless the core's final pass
+        places them)."""
         timeout = self.config.tentative_timeout_s
         for track in [tr for tr in self.tracks.values() if t - tr.last_t > timeout]:
-            self.expired_records.extend(track.buffered)
+            self.lost.append(track)
             self.stats.expired += 1
             self.stats.expired_observations += len(track.buffered)
             del self.tracks[track.id]
+
+    @property
+    def expired_records(self) -> list[MeasurementRecord]:
+        return [record for track in self.lost for record in track.buffered]

@@ -83,6 +83,57 @@ def test_false_detections_expire_and_chairs_are_kept_apart() -> None:
         assert len(sources[lm.id]) == 1   # not one observation of the other chair
 
 
+def _glimpse_after_an_excursion(config: SlamConfig, chairs: dict[str, tuple[float, float]],
+                                glimpse_xy: tuple[float, float], glimpse_sd_m: float
+                                ) -> tuple[ObjectSlam, Sightings]:
+    """The chairs seen from the origin, then 40 keyframes of looking away (no landmark is
+    recent any more, so none is a candidate for the frame's gates), then chair ``a`` seen
+    once at ``glimpse_xy`` claiming ``glimpse_sd_m``: a tentative of one sighting, which
+    expires."""
+    rng = np.random.default_rng(8)
+    seen = Sightings()
+    slam = ObjectSlam(config)
+    origin = (0.0, 0.0, 0.0)
+    t = 0.0
+    for _ in range(10):
+        slam.step(PlanarFrame(t, origin, seen(chairs, origin, rng)))
+        t += 0.1
+    for _ in range(40):   # a keyframe every interval (2 s) with nothing in view
+        t += 2.1
+        slam.step(PlanarFrame(t, origin, []))
+    glimpse = PlanarObservation("chair", np.array(glimpse_xy), np.eye(2) * glimpse_sd_m**2,
+                                "seat", observation_id=seen.tag("a"))
+    slam.step(PlanarFrame(t + 0.1, origin, [glimpse]))
+    for k in range(40):
+        slam.step(PlanarFrame(t + 0.2 + 0.1 * k, origin, []))
+    slam.finish()
+    return slam, seen
+
+
+def test_a_glimpse_on_a_revisit_joins_the_one_landmark_it_can_be() -> None:
+    """Its landmark no candidate when the glimpse came, the glimpse expires; the settled
+    map places it (``absorb_expired``), which recall counts. Off, it is lost."""
+    chairs = {"a": (2.0, 0.0), "b": (2.0, 1.5)}
+    slam, seen = _glimpse_after_an_excursion(SlamConfig(), chairs, (2.04, 0.02), SIGMA)
+    assert slam.stats.expired == 1 and slam.stats.absorbed == 1
+    assert slam.expired_records == []
+    sources = landmark_sources(slam, seen.truth)
+    assert sorted(sum(c.values()) for c in sources.values()) == [10, 11]
+    assert all(len(c) == 1 for c in sources.values())   # each landmark one chair's alone
+    off = SlamConfig.model_validate({"association": {"absorb_expired": False}})
+    lost, _ = _glimpse_after_an_excursion(off, chairs, (2.04, 0.02), SIGMA)
+    assert lost.stats.absorbed == 0 and len(lost.expired_records) == 1
+
+
+def test_a_glimpse_two_landmarks_could_be_stays_lost() -> None:
+    """Chairs 0.5 m apart and a glimpse between them claiming 0.35 m (capped to the gates'
+    0.2 m): both pass its gate, so it joins neither."""
+    chairs = {"a": (2.0, 0.25), "b": (2.0, -0.25)}
+    slam, _ = _glimpse_after_an_excursion(SlamConfig(), chairs, (2.0, 0.05), 0.35)
+    assert len(slam.live_landmarks()) == 2
+    assert slam.stats.absorbed == 0 and len(slam.expired_records) == 1
+
+
 def _half_hidden_table_pair(config: SlamConfig) -> tuple[ObjectSlam, Counter[int]]:
     """Two chairs of a table 1.1 m apart, 4 m off, each seen alone for a while (the other
     missed) before both are seen together; their observations err by 5 cm but claim 0.35 m,
