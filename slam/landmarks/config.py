@@ -193,6 +193,10 @@ class PlaceRecognitionConfig(FrozenModel):
     far_search_spacing_keyframes: int = Field(10, ge=1)
     # Old views facing the new one within this turn can overlap it enough to register.
     max_view_turn_deg: float = Field(45.0, gt=0, le=180)
+    # At the walk's end, its last this many views are each searched as far as the drift
+    # allows (``PlaceRecognizer.drain``): a revisit in the last keyframes has had one far
+    # search at most, and no second match to confirm it. 0: none.
+    final_search_keyframes: int = Field(5, ge=0)
     # Ranking old views: a turn of one radian separates two views about as much as a walk
     # of this many metres (what an 87° field of view shares at 2–4 m).
     view_turn_m: float = Field(3.0, ge=0)

@@ -74,7 +74,10 @@ class PlaceRecognizer:
         return self._take_answers(lambda request: request.due_t <= now)
 
     def drain(self) -> bool:
-        """Take every open registration's answer (waiting for them): at the end of a walk."""
+        """At the end of a walk: search the last views as far as the drift allows
+        (``final_search_keyframes``), then take every open registration's answer (waiting
+        for them)."""
+        self._search_last_views()
         return self._take_answers(lambda request: True)
 
     def close(self) -> None:
@@ -90,13 +93,44 @@ class PlaceRecognizer:
         room = config.max_open_registrations - len(self._open)
         if room <= 0:
             return
-        here = self.graph.pose(keyframe)
         self._pending = [m for m in self._pending
                          if keyframe - m.new <= config.consistency_window_keyframes]
-        nearby: list[tuple[float, int]] = []
-        far: list[tuple[float, int]] = []
         far_search = bool(self._pending) or \
             keyframe - self._last_far_search >= config.far_search_spacing_keyframes
+        nearby, far = self._candidates(keyframe, far_search)
+        if not nearby and far:
+            # A registration costs a few hundred ms: views only the drift makes near are
+            # tried every ``far_search_spacing_keyframes``, and every keyframe while a match
+            # waits for the one that confirms it.
+            nearby = far
+            self._last_far_search = keyframe
+        for old in nearby[:min(config.place_candidates, room)]:
+            self._submit(old, keyframe)
+
+    def _search_last_views(self) -> None:
+        """The walk's last ``final_search_keyframes`` views, each registered to its nearest
+        old views, or, with none near, to the nearest the drift allows. During the walk the
+        far search runs only every ``far_search_spacing_keyframes``: a revisit in the last
+        few keyframes got one far search and no second, confirming match (the 4-rooms
+        floor's layout 0 came back to its start in its last five keyframes)."""
+        config = self.config
+        last = self.graph.keyframes - 1
+        asked = {(o.request.old, o.request.new) for o in self._open}
+        for keyframe in range(max(0, last - config.final_search_keyframes + 1), last + 1):
+            if keyframe not in self._clouds:
+                continue
+            nearby, far = self._candidates(keyframe, far_search=True)
+            for old in (nearby or far)[:config.place_candidates]:
+                if (old, keyframe) not in asked:
+                    self._submit(old, keyframe)
+
+    def _candidates(self, keyframe: int, far_search: bool) -> tuple[list[int], list[int]]:
+        """The old views near the keyframe's by the estimate, and (with ``far_search``)
+        those only the drift since makes near; each nearest first."""
+        config = self.config
+        here = self.graph.pose(keyframe)
+        nearby: list[tuple[float, int]] = []
+        far: list[tuple[float, int]] = []
         shift_var, yaw_var = self.chain.drift_to(keyframe) if far_search else (None, None)
         for index in self._clouds:
             if keyframe - index < config.min_age_keyframes:
@@ -118,25 +152,22 @@ class PlaceRecognizer:
                     config.max_view_turn_deg + 3 * math.degrees(math.sqrt(yaw_var[index])),
                     180.0):
                 far.append((distance + config.view_turn_m * abs(step[2]), index))
-        if not nearby and far:
-            # A registration costs a few hundred ms: views only the drift makes near are
-            # tried every ``far_search_spacing_keyframes``, and every keyframe while a match
-            # waits for the one that confirms it.
-            nearby = far
-            self._last_far_search = keyframe
-        for _, old in sorted(nearby)[:min(config.place_candidates, room)]:
-            window = self._window(old, keyframe)
-            request = RegistrationRequest(self._next_request, old, keyframe,
-                                          between_pose2(self.graph.pose(old), here),
-                                          seed=keyframe, window=window)
-            self._next_request += 1
-            log.debug("registering %d → %d within %.2f m, %.1f° of the estimate", old,
-                      keyframe, window.xy_m, math.degrees(window.yaw_rad))
-            self._worker.submit(request, {old: self._clouds[old],
-                                          keyframe: self._clouds[keyframe]})
-            self._open.append(_OpenRequest(
-                request, self.chain.times[keyframe] + config.result_latency_s))
-            self.stats.place_registrations += 1
+        return [i for _, i in sorted(nearby)], [i for _, i in sorted(far)]
+
+    def _submit(self, old: int, keyframe: int) -> None:
+        window = self._window(old, keyframe)
+        request = RegistrationRequest(self._next_request, old, keyframe,
+                                      between_pose2(self.graph.pose(old),
+                                                    self.graph.pose(keyframe)),
+                                      seed=keyframe, window=window)
+        self._next_request += 1
+        log.debug("registering %d → %d within %.2f m, %.1f° of the estimate", old,
+                  keyframe, window.xy_m, math.degrees(window.yaw_rad))
+        self._worker.submit(request, {old: self._clouds[old],
+                                      keyframe: self._clouds[keyframe]})
+        self._open.append(_OpenRequest(
+            request, self.chain.times[keyframe] + self.config.result_latency_s))
+        self.stats.place_registrations += 1
 
     # --- the answers -----------------------------------------------------------------------
     def _take_answers(self, due: Callable[[_OpenRequest], bool]) -> bool:

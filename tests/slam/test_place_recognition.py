@@ -235,3 +235,20 @@ def test_an_old_place_the_drift_has_moved_metres_off_is_still_searched() -> None
 def test_a_far_search_shorter_than_the_near_one_is_refused() -> None:
     with pytest.raises(ValueError, match="max_search_radius_m"):
         PlaceRecognitionConfig(cloud_search_radius_m=3.0, max_search_radius_m=2.0)
+
+
+def test_the_walks_last_views_are_searched_as_far_as_the_drift_allows() -> None:
+    """A revisit in the walk's last keyframes has had no far search of its own (they run
+    every ``far_search_spacing_keyframes``): at the end (``drain``) the last
+    ``final_search_keyframes`` views are searched; with none, the revisit stays unmatched."""
+    config = PlaceRecognitionConfig(min_age_keyframes=10, min_consistent_matches=1,
+                                    max_search_radius_m=10.0)
+    for last_views, matches in ((0, 0), (1, 1)):
+        places, stats = _drifted_revisit(config.model_copy(
+            update={"final_search_keyframes": last_views}))
+        try:
+            assert places.drain() == bool(matches)   # recognise() was never asked
+        finally:
+            places.close()
+        assert stats.place_matches == matches
+        assert stats.place_registrations == matches
