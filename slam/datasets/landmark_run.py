@@ -25,6 +25,7 @@ from slam.landmarks.config import (
     PRIOR_YAW_SIGMA_RAD,
     AssociationConfig,
     KeyframePolicy,
+    LoopClosureConfig,
     SlamConfig,
 )
 from slam.landmarks.object_slam import ObjectSlam
@@ -42,13 +43,20 @@ def dataset_slam_config() -> SlamConfig:
     """Keyframes by motion only (the file has no clock); every sighting of a real dataset is
     a real object, so one sighting founds a landmark; wider association radius (trees are
     metres apart and the sightings are σ ≈ 0.6 m); the gates take the file's covariances as
-    they are (the cap on them is for our projection's, which overstate the error)."""
+    they are (the cap on them is for our projection's, which overstate the error); two maps
+    of one place agree per landmark to 0.25 m, not a chair's 0.1 m (a tree is placed from a
+    dozen sightings of σ ≈ 0.6 m)."""
     return SlamConfig(
         keyframes=KeyframePolicy(distance_m=1.0, angle_rad=math.radians(10.0),
                                  interval_s=1e9),
         association=AssociationConfig(confirm_hits=1, candidate_radius_m=5.0,
                                       merge_radius_m=1.5, tentative_timeout_s=1e9,
-                                      gate_max_sd_m=None))
+                                      gate_max_sd_m=None),
+        # Victoria Park, ids stripped (ARI, landmarks for the file's 151, pairwise
+        # precision): 0.1 m 0.942 / 220 / 0.994 (revisits left unclosed), 0.2 m 0.965 /
+        # 185 / 0.987, 0.25 m 0.971 / 160 / 0.970, 0.3 m 0.960 / 173 / 0.959, 0.4 m 0.926 /
+        # 223 (false loops). The count moves by tens between neighbouring values.
+        loop_closure=LoopClosureConfig(match_sigma_m=0.25))
 
 
 def _frames(data: LandmarkDataset, covariance_scale: float = 1.0) -> list[PlanarFrame]:

@@ -73,15 +73,17 @@ def test_broken_dataset_files_are_clear_errors(tmp_path: Path, text: str, messag
 def test_victoria_park_association_against_the_files() -> None:
     """Real outdoor data: 6969 poses, 3640 tree sightings with the file's landmark ids
     stripped; our association must recover the file's. (The file's odometry covariance is
-    scaled by 100: see ODOMETRY_COVARIANCE_SCALE.) Today: ARI 0.90, pairwise precision 0.95,
-    recall 0.86, 187 landmarks for 151; the thresholds leave a little room below that."""
+    scaled by 100: see ODOMETRY_COVARIANCE_SCALE.) Today: ARI 0.971, pairwise precision
+    0.970, recall 0.972, 160 landmarks for 151, 4.9 m against the file's map; the thresholds
+    leave room below that (the landmark count moves by tens with the loop's match σ)."""
     from slam.datasets.landmark_run import associate_landmark_dataset
 
     report = associate_landmark_dataset(
         load_landmark_dataset(shared_data("gtsam/victoria_park.txt")))
     print(f"\nVictoria Park: {report}")
-    assert report["adjusted_rand_index"] >= 0.85
-    assert report["pairwise_precision"] >= 0.9 and report["pairwise_recall"] >= 0.8
+    assert report["adjusted_rand_index"] >= 0.93
+    assert report["pairwise_precision"] >= 0.93 and report["pairwise_recall"] >= 0.9
+    assert report["our_landmarks"] <= 200
     # Against the map optimised with the file's ids (started from ours): metres, over a
     # park some 250 m across, mostly from the trees we split.
     assert report["landmark_rmse_vs_file_m"] <= 6.0
