@@ -83,7 +83,7 @@ class AssociationConfig(FrozenModel):
     # landmark was old and no candidate for the frame's gates. Its measurements go into
     # the graph and face the residual check like any other. Off, they are lost: 2–3 % of
     # a café's sightings, recall the EKF baseline (which keeps every sighting) does not
-    # lose.
+    # lose. A glimpse placed across a loop closes it: not done with loop closure off.
     absorb_expired: bool = True
     # Landmark covariances are refreshed from iSAM2 at most every this many keyframes (a
     # marginal of an old landmark costs milliseconds in a large graph; between refreshes the

@@ -209,15 +209,12 @@ class ObjectSlam:
         live = self.map.live()
         cap = self.config.association.gate_max_sd_m
         for track in self.tentatives.lost:
-            mean, covariance = None, None
-            for record in track.buffered:
-                xy, own = self._to_world(self.graph.pose(record.keyframe), record.xy,
-                                         record.covariance)
-                cov = capped_covariance(own, cap)
-                mean, covariance = (xy, cov) if mean is None or covariance is None \
-                    else information_fuse(mean, covariance, xy, cov)
-            if mean is None or covariance is None:
-                continue
+            sightings = [self._to_world(self.graph.pose(record.keyframe), record.xy,
+                                        record.covariance) for record in track.buffered]
+            mean, covariance = sightings[0][0], capped_covariance(sightings[0][1], cap)
+            for xy, own in sightings[1:]:
+                mean, covariance = information_fuse(mean, covariance, xy,
+                                                    capped_covariance(own, cap))
             landmark = self._only_landmark(track, mean, covariance, live)
             if landmark is not None:
                 self._join(track, landmark)
@@ -304,7 +301,10 @@ class ObjectSlam:
         self.graph.update()
         self.graph.settle()
         self.map.refresh_means(set(self.landmarks))
-        if self.config.association.absorb_expired and self.tentatives.lost:
+        # Placing a glimpse of a revisit in the landmark seen before the loop is a loop
+        # closure: not done without loop closure (the baseline that measures it).
+        if self.config.association.absorb_expired and self.config.loop_closure.enabled \
+                and self.tentatives.lost:
             self._refresh_all()
             self._absorb_lost()
             self._since_check = []
