@@ -254,15 +254,13 @@ class ObjectSlam:
         return gated[0] if len(gated) == 1 else None
 
     def _join(self, track: Tentative, landmark: Landmark) -> None:
-        """The track's measurements become the landmark's (checked by their residuals
-        like any other)."""
+        """The track's measurements become the landmark's (``finish`` checks their
+        residuals with every other measurement's next)."""
         for record in track.buffered:
             record.landmark = landmark.id
             self.graph.add_measurement(record)
-            self._since_check.append(record)
         landmark.classes.update(track.classes)
         landmark.frames |= track.frames
-        self._touched.add(landmark.id)
         self.stats.absorbed += 1
         log.debug("tentative of %d frames absorbed into landmark %d", len(track.frames),
                   landmark.id)
@@ -305,9 +303,9 @@ class ObjectSlam:
         # closure: not done without loop closure (the baseline that measures it).
         if self.config.association.absorb_expired and self.config.loop_closure.enabled \
                 and self.tentatives.lost:
-            self._refresh_all()
+            for landmark in self.map.live():   # the gates take the settled marginals
+                self.map.refresh_covariance(landmark)
             self._absorb_lost()
-            self._since_check = []
         self.map.reject([r for r in self.graph.measurements if not r.removed])
         self._refresh_all()
         if self.config.loop_closure.enabled:

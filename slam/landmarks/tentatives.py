@@ -49,7 +49,7 @@ class TentativeTracks:
         self.config = config
         self.stats = stats
         self.tracks: dict[int, Tentative] = {}
-        # Expired tracks no landmark took (``lose``): the final pass may still place them.
+        # Expired tracks: the core's final pass may still place them in landmarks.
         self.lost: list[Tentative] = []
         self._next = 0
 
