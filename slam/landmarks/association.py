@@ -3,8 +3,6 @@ assignment per frame (two detections of one frame never go to one landmark)."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
@@ -69,14 +67,64 @@ def rigid_from_pairs(local_a: NDArray[np.float64], local_b: NDArray[np.float64],
                      world_a: NDArray[np.float64], world_b: NDArray[np.float64]
                      ) -> NDArray[np.float64]:
     """The planar poses that map two points seen locally onto each pair of world points
-    (rows of ``world_a`` and ``world_b``): (x, y, yaw) as rows."""
-    local = local_b - local_a
+    (rows of ``world_a`` and ``world_b``): (x, y, yaw) as rows. The local points are one
+    pair for every row (shape (2,)) or a pair per row (shape (h, 2))."""
+    local_a = np.asarray(local_a, dtype=np.float64)
+    local = np.asarray(local_b, dtype=np.float64) - local_a
     world = world_b - world_a
-    yaw = np.arctan2(world[:, 1], world[:, 0]) - math.atan2(local[1], local[0])
+    yaw = np.arctan2(world[:, 1], world[:, 0]) - np.arctan2(local[..., 1], local[..., 0])
     c, s = np.cos(yaw), np.sin(yaw)
-    tx = world_a[:, 0] - (c * local_a[0] - s * local_a[1])
-    ty = world_a[:, 1] - (s * local_a[0] + c * local_a[1])
+    tx = world_a[:, 0] - (c * local_a[..., 0] - s * local_a[..., 1])
+    ty = world_a[:, 1] - (s * local_a[..., 0] + c * local_a[..., 1])
     return np.column_stack([tx, ty, np.arctan2(s, c)])
+
+
+def _pair_hypotheses(local: NDArray[np.float64], local_var: NDArray[np.float64],
+                     candidates: list[NDArray[np.intp]], means: NDArray[np.float64],
+                     max_hypotheses: int) -> NDArray[np.float64]:
+    """The poses that map two observations onto two distinct candidate landmarks as far
+    apart as they are (within 3σ of the spacing), the first ``max_hypotheses`` in the order
+    of the observation pairs (i < j), then of their candidates.
+
+    Vectorised over the pairs (a loop check at 1,000 keyframes tried some 300 pairs one by
+    one, 7 ms): the candidates padded to one width, the landmarks' spacings read from one
+    matrix, the pairs taken in chunks that bound the memory."""
+    n = len(local)
+    counts = np.array([len(c) for c in candidates], dtype=np.intp)
+    first, second = np.triu_indices(n, k=1)
+    separation = np.hypot(*(local[second] - local[first]).T)
+    usable = (separation >= 0.3) & (counts[first] > 0) & (counts[second] > 0)
+    first, second, separation = first[usable], second[usable], separation[usable]
+    if not len(first):
+        return np.empty((0, 3))
+    spread = 3.0 * np.sqrt(local_var[first] + local_var[second])
+    width = int(counts.max())
+    padded = np.full((n, width), -1, dtype=np.intp)
+    for i, c in enumerate(candidates):
+        padded[i, :len(c)] = c
+    # The spacings of the landmarks that are someone's candidate, indexed compactly.
+    used = np.unique(padded[padded >= 0])
+    compact = np.where(padded >= 0, np.searchsorted(used, np.maximum(padded, 0)), 0)
+    spacing = np.hypot(*(means[used][:, None, :] - means[used][None, :, :]).transpose(2, 0, 1))
+    found: list[NDArray[np.float64]] = []
+    room = max_hypotheses
+    chunk = max(1, 2_000_000 // (width * width))
+    for start in range(0, len(first), chunk):
+        i, j = first[start:start + chunk], second[start:start + chunk]
+        a, b = padded[i][:, :, None], padded[j][:, None, :]        # pairs × width × width
+        near = np.abs(spacing[compact[i][:, :, None], compact[j][:, None, :]]
+                      - separation[start:start + chunk, None, None]) \
+            <= spread[start:start + chunk, None, None]
+        pair, row, column = np.nonzero(near & (a >= 0) & (b >= 0) & (a != b))
+        pair, row, column = pair[:room], row[:room], column[:room]
+        if len(pair):
+            found.append(rigid_from_pairs(local[i[pair]], local[j[pair]],
+                                          means[padded[i[pair], row]],
+                                          means[padded[j[pair], column]]))
+            room -= len(pair)
+        if room <= 0:
+            break
+    return np.concatenate(found) if found else np.empty((0, 3))
 
 
 def best_pose_hypothesis(local: NDArray[np.float64], local_var: NDArray[np.float64],
@@ -98,23 +146,8 @@ def best_pose_hypothesis(local: NDArray[np.float64], local_var: NDArray[np.float
     itself shifted by one chair).
     """
     n = len(local)
-    found: list[NDArray[np.float64]] = []
-    room = max_hypotheses
-    spread = 3.0 * np.sqrt(local_var[:, None] + local_var[None, :])
-    for i in range(n):
-        for j in range(i + 1, n):
-            separation = float(np.hypot(*(local[j] - local[i])))
-            if room <= 0 or separation < 0.3 or not len(candidates[i]) \
-                    or not len(candidates[j]):
-                continue
-            ci, cj = candidates[i], candidates[j]
-            gaps = np.hypot(*(means[ci][:, None, :] - means[cj][None, :, :]).transpose(2, 0, 1))
-            a, b = np.nonzero(np.abs(gaps - separation) <= spread[i, j])
-            distinct = ci[a] != cj[b]
-            a, b = a[distinct][:room], b[distinct][:room]
-            if len(a):
-                found.append(rigid_from_pairs(local[i], local[j], means[ci[a]], means[cj[b]]))
-                room -= len(a)
+    pairs = _pair_hypotheses(local, local_var, candidates, means, max_hypotheses)
+    found: list[NDArray[np.float64]] = [pairs] if len(pairs) else []
     if not found:   # one observation, or no consistent pair: keep the prior's heading
         c, s = np.cos(prior[2]), np.sin(prior[2])
         rot = np.array([[c, -s], [s, c]])

@@ -266,6 +266,53 @@ def test_the_poses_from_pairs_map_the_local_pair_onto_each_world_pair() -> None:
                                atol=1e-9)
 
 
+
+def _pair_hypotheses_one_by_one(local: np.ndarray, local_var: np.ndarray,
+                                candidates: list[np.ndarray], means: np.ndarray,
+                                max_hypotheses: int) -> np.ndarray:
+    """The pair hypotheses as first written, a pair of observations at a time: the
+    reference the vectorised ``_pair_hypotheses`` must reproduce, order and cap included."""
+    from slam.landmarks.association import rigid_from_pairs
+
+    found, room = [], max_hypotheses
+    for i in range(len(local)):
+        for j in range(i + 1, len(local)):
+            separation = float(np.hypot(*(local[j] - local[i])))
+            ci, cj = candidates[i], candidates[j]
+            if room <= 0 or separation < 0.3 or not len(ci) or not len(cj):
+                continue
+            gaps = np.hypot(*(means[ci][:, None, :] - means[cj][None, :, :]).transpose(2, 0, 1))
+            spread = 3.0 * np.sqrt(local_var[i] + local_var[j])
+            a, b = np.nonzero(np.abs(gaps - separation) <= spread)
+            keep = ci[a] != cj[b]
+            a, b = a[keep][:room], b[keep][:room]
+            if len(a):
+                found.append(rigid_from_pairs(local[i], local[j], means[ci[a]], means[cj[b]]))
+                room -= len(a)
+    return np.concatenate(found) if found else np.empty((0, 3))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_vectorised_pair_hypotheses_are_the_pairwise_loops(seed: int) -> None:
+    from slam.landmarks.association import _pair_hypotheses
+
+    rng = np.random.default_rng(seed)
+    for _ in range(40):
+        n, m = int(rng.integers(1, 20)), int(rng.integers(0, 40))
+        means = rng.uniform(-8, 8, (m, 2))
+        # Observations partly of the landmarks (so that spacings match), partly not.
+        local = rng.uniform(-4, 4, (n, 2))
+        shown = rng.choice(m, size=min(n, m), replace=False) if m else np.array([], int)
+        local[:len(shown)] = means[shown] + rng.normal(0, 0.05, (len(shown), 2))
+        candidates = [np.sort(rng.choice(m, size=int(rng.integers(0, m + 1)), replace=False))
+                      .astype(np.intp) if m else np.array([], np.intp) for _ in range(n)]
+        local_var = np.full(n, float(rng.uniform(0.001, 0.05)))
+        cap = int(rng.choice([3, 40, 400]))
+        # The same arithmetic in another order: equal to rounding.
+        np.testing.assert_allclose(_pair_hypotheses(local, local_var, candidates, means, cap),
+                                   _pair_hypotheses_one_by_one(local, local_var, candidates,
+                                                               means, cap), atol=1e-9)
+
 def test_outputs_are_written(tmp_path: Path) -> None:
     rng = np.random.default_rng(7)
     seen = Sightings()
