@@ -14,6 +14,7 @@ import functools
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from navigation.reactive import blocking_points
 from seatcane.config import SeatcaneConfig
@@ -22,7 +23,7 @@ from seatcane_common.cane import body_position
 from seatcane_common.grid import CellState, GridMap
 from seatcane_common.pinhole import PinholeLike
 from seatcane_common.planes import FloorPlane
-from seatcane_common.transforms import compose_pose2
+from seatcane_common.transforms import compose_pose2, invert_transform, pose2_to_transform
 from semantics.config import RoleConfig
 from semantics.detector import Detection
 from semantics.projection import project_all
@@ -104,7 +105,7 @@ class Perception:
         # Keyframe scans are not kept for rebuilds: a room-sized session closes no loop that
         # would move them, and keeping one costs 13 ms (voxel filter).
         if fuse_grid or new_keyframe:
-            self.mapper.step(frame.depth, frame.T_world_camera)
+            self.mapper.step(frame.depth, self.map_camera(frame))
             self._grid = None
         self.poses.append((frame.t, self.pose()))
         return new_keyframe
@@ -165,10 +166,26 @@ class Perception:
         self.bumped.append((float(point[0]), float(point[1])))
         self._grid = None
 
+    def map_camera(self, frame: SessionFrame) -> NDArray[np.float64]:
+        """The frame's camera pose in the map's frame (call after :meth:`step` took it): the
+        odometry's, moved by what the landmark map has corrected of it so far — the pose
+        now against the odometry's, a turn about the vertical and a shift.
+
+        The grid is fused, and the depth ahead read, at this pose, so that the grid, the
+        landmarks and the user's pose (all three guide the walk) share one frame. Fused at
+        the odometry's, the grid drifted from the other two as the walk went on: in café
+        choice trial r12, after 15 m walked looking for a seat, the odometry was 0.4 m and
+        9° off (the landmark map's pose 0.08 m at worst), the grid 0.75 m off the truth by
+        the wall chairs while their landmarks were 0.05 m off, and the wall behind them
+        missed their anchor rays."""
+        odometry = pose2_to_transform(*planar_pose(frame.T_world_camera))
+        correction = pose2_to_transform(*self.pose()) @ invert_transform(odometry)
+        return np.asarray(correction @ frame.T_world_camera, dtype=np.float64)
+
     def fuse(self, frame: SessionFrame) -> None:
         """Take this frame's depth into the grid now (an obstacle that appeared while the
         user walked, which the keyframes alone would take in late)."""
-        self.mapper.step(frame.depth, frame.T_world_camera)
+        self.mapper.step(frame.depth, self.map_camera(frame))
         self._grid = None
 
     def obstacle_ahead(self, frame: SessionFrame, body: Pose2,
@@ -176,7 +193,7 @@ class Perception:
         """The frame's points in the corridor the body walks into next that the map does
         not have (``navigation.reactive``); ``ignore``: the goal seat's surroundings."""
         nav = self.config.navigation
-        points = depth_to_world(frame.depth, frame.intrinsics, frame.T_world_camera,
+        points = depth_to_world(frame.depth, frame.intrinsics, self.map_camera(frame),
                                 depth_max=self.config.grid.depth_max_m,
                                 stride=self.config.grid.stride)
         if points is None:

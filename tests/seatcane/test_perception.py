@@ -71,3 +71,34 @@ def test_earlier_detections_are_applied_at_their_own_frame(monkeypatch: pytest.M
     # level with it (2 cm: a lattice sample's worth).
     assert observation.xy[0] == pytest.approx(0.0, abs=0.02)
     assert observation.xy[1] == pytest.approx(-1.2, abs=0.02)
+
+
+def test_the_grid_is_fused_at_the_landmark_maps_pose_not_the_odometrys(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """When the landmark map has corrected the odometry (here: 0.5 m and 10° of drift), the
+    depth goes into the grid at the corrected pose, where the landmarks and the user's pose
+    are; the camera's height and tilt stay the odometry's."""
+    from seatcane_common.grid import CellState
+    from slam.landmarks.planar import planar_pose
+
+    perception = Perception(load_config(), K)
+    odometry = _camera(0.0, 0.0)
+    corrected = (0.5, 0.0, math.radians(10.0))
+    depth = np.full((120, 160), 2.0, dtype=np.float32)   # a wall 2 m ahead, every pixel
+    perception.step(SessionFrame(0.0, np.zeros_like(depth), K, odometry, []), 0,
+                    fuse_grid=False)
+    monkeypatch.setattr(perception, "pose", lambda: corrected)
+    frame = SessionFrame(0.1, depth, K, odometry, [])
+    moved = perception.map_camera(frame)
+    assert planar_pose(moved) == pytest.approx(corrected, abs=1e-9)
+    assert moved[2, 3] == pytest.approx(odometry[2, 3], abs=1e-12)
+    assert moved[2, :3] == pytest.approx(odometry[2, :3], abs=1e-12)
+    perception.fuse(frame)
+    grid = perception.grid()
+    # The wall's middle: 2 m along the corrected heading from the corrected position, not
+    # 2 m along x from the odometry's (0.5 m and 0.35 m away: 10 and 7 cells of 5 cm).
+    c, s = math.cos(corrected[2]), math.sin(corrected[2])
+    there = np.array([[0.5 + 2.0 * c, 2.0 * s]])
+    assert grid.near(there, 0.1).any() and (grid.states[grid.near(there, 0.1)]
+                                            == CellState.OCCUPIED).any()
+    assert not (grid.states[grid.near(np.array([[2.0, 0.0]]), 0.1)] == CellState.OCCUPIED).any()
