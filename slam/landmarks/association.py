@@ -86,9 +86,10 @@ def _pair_hypotheses(local: NDArray[np.float64], local_var: NDArray[np.float64],
     apart as they are (within 3σ of the spacing), the first ``max_hypotheses`` in the order
     of the observation pairs (i < j), then of their candidates.
 
-    Vectorised over the pairs (a loop check at 1,000 keyframes tried some 300 pairs one by
-    one, 7 ms): the candidates padded to one width, the landmarks' spacings read from one
-    matrix, the pairs taken in chunks that bound the memory."""
+    Vectorised over the pairs (pair by pair, a loop check of the hall benchmark at 1,000
+    keyframes took 3.7 ms a call; so, 1.6 ms): the candidates padded to one width, the
+    landmarks' spacings read from one matrix, the pairs taken in chunks that bound the
+    memory."""
     n = len(local)
     counts = np.array([len(c) for c in candidates], dtype=np.intp)
     first, second = np.triu_indices(n, k=1)

@@ -266,7 +266,6 @@ def test_the_poses_from_pairs_map_the_local_pair_onto_each_world_pair() -> None:
                                atol=1e-9)
 
 
-
 def _pair_hypotheses_one_by_one(local: np.ndarray, local_var: np.ndarray,
                                 candidates: list[np.ndarray], means: np.ndarray,
                                 max_hypotheses: int) -> np.ndarray:
@@ -312,6 +311,7 @@ def test_the_vectorised_pair_hypotheses_are_the_pairwise_loops(seed: int) -> Non
         np.testing.assert_allclose(_pair_hypotheses(local, local_var, candidates, means, cap),
                                    _pair_hypotheses_one_by_one(local, local_var, candidates,
                                                                means, cap), atol=1e-9)
+
 
 def test_outputs_are_written(tmp_path: Path) -> None:
     rng = np.random.default_rng(7)
