@@ -52,6 +52,21 @@ class Landmark:
         return sum(self.classes.values())
 
 
+@dataclass(frozen=True)
+class RefusedMerge:
+    """A pair ``merge`` refused after their joint marginal: at ``keyframe``, not asked again
+    for ``wait`` keyframes; refused as rivalled, asked again as soon as a tie has been made
+    since (``ties``: the map's count then)."""
+
+    keyframe: int
+    wait: int
+    ties: int
+    rivalled: bool = False
+
+    def due(self, keyframe: int, ties: int) -> bool:
+        return (self.rivalled and ties != self.ties) or keyframe - self.keyframe >= self.wait
+
+
 @dataclass
 class SlamStats:
     frames: int = 0
@@ -83,8 +98,10 @@ class LandmarkMap:
         # Landmarks whose estimate changed since the merge test last looked at them.
         self.dirty: set[int] = set()
         # Pairs seen far apart in time that ``merge`` refused after their joint marginal
-        # (milliseconds each), by the keyframe it did: not asked again for a while.
-        self.refused_merges: dict[tuple[int, int], int] = {}
+        # (milliseconds each): not asked again for a while.
+        self.refused_merges: dict[tuple[int, int], RefusedMerge] = {}
+        # Ties made so far (merges and loop closures): what can settle a rivalled pair.
+        self.ties = 0
 
     def live(self) -> list[Landmark]:
         return [lm for lm in self.landmarks.values()
@@ -128,6 +145,7 @@ class LandmarkMap:
             kept.last_keyframe = gone.last_keyframe
             kept.local_covariance = gone.local_covariance.copy()
         self.stats.merged += 1
+        self.ties += 1
         log.debug("landmarks %d and %d merged", kept.id, gone.id)
 
     def reject(self, records: list[MeasurementRecord]) -> None:

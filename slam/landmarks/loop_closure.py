@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import logging
 import math
-from math import inf
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,7 +17,7 @@ from numpy.typing import NDArray
 from slam.landmarks.association import assign, best_pose_hypothesis, compatible, mahalanobis2
 from slam.landmarks.config import AssociationConfig, SlamConfig
 from slam.landmarks.keyframes import KeyframeChain
-from slam.landmarks.landmark_map import Landmark, LandmarkMap
+from slam.landmarks.landmark_map import Landmark, LandmarkMap, RefusedMerge
 from slam.landmarks.planar import transform_point
 
 log = logging.getLogger(__name__)
@@ -46,13 +45,14 @@ def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig
     pose_cov = graph.pose_covariance(keyframe)
     reach = loop.search_radius_m + 3.0 * math.sqrt(float(np.trace(pose_cov[:2, :2])))
     centre = np.array(graph.pose(keyframe)[:2])
-    old = [lm for lm in old if np.hypot(*(lm.mean - centre)) <= reach]
-    if len(old) < loop.min_matches:
-        return False
     # Both maps about the current position: the transform's translation is then the
     # shift there (about the world origin a small turn would read as a large shift).
-    local = np.array([lm.mean for lm in recent]) - centre
     means = np.array([lm.mean for lm in old]) - centre
+    in_reach = np.flatnonzero(np.hypot(means[:, 0], means[:, 1]) <= reach)
+    if len(in_reach) < loop.min_matches:
+        return False
+    old, means = [old[i] for i in in_reach], means[in_reach]
+    local = np.array([lm.mean for lm in recent]) - centre
     match_var = loop.match_sigma_m ** 2
     # A landmark's class is a vote count: read once per landmark, not once per pair.
     old_kinds = [(o.cls, o.role) for o in old]
@@ -189,16 +189,19 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
             pair = (min(first.id, second.id), max(first.id, second.id))
             overlap = max(cfg.overlap_merge_by_class_m.get(first.cls, cfg.overlap_merge_m),
                           cfg.overlap_merge_by_class_m.get(second.cls, cfg.overlap_merge_m))
+            refused = landmarks.refused_merges.get(pair)
             if gap is not None and across:
-                if not everything and keyframe - landmarks.refused_merges.get(pair, -inf) \
-                        < cfg.marginal_refresh_keyframes:
+                if not everything and refused is not None \
+                        and not refused.due(keyframe, landmarks.ties):
                     continue
                 joint = _separation_across(landmarks, chain, first, second, gap, cfg,
                                            overlap)
                 if joint is None:
                     continue
                 separation = joint
-                landmarks.refused_merges[pair] = keyframe   # forgotten below if merged
+                # Forgotten below if merged.
+                landmarks.refused_merges[pair] = RefusedMerge(
+                    keyframe, cfg.marginal_refresh_keyframes, landmarks.ties)
             else:
                 separation = landmarks.covariance(first) + landmarks.covariance(second)
             # Closer than two such objects can stand: one, whatever the shared frames and
@@ -214,7 +217,14 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
                 if mahalanobis2(first.mean - second.mean, separation) > cfg.merge_chi2:
                     continue
                 if across and _rivalled(first, second, live, means, separation, cfg):
-                    continue   # one of several it could be: a loop closure's to match
+                    # One of several it could be: a loop closure's to match. Asked again
+                    # later and later while nothing is tied.
+                    last = refused.wait if refused is not None and refused.rivalled \
+                        and refused.ties == landmarks.ties else cfg.marginal_refresh_keyframes
+                    landmarks.refused_merges[pair] = RefusedMerge(
+                        keyframe, min(2 * last, cfg.rivalled_merge_max_wait_keyframes),
+                        landmarks.ties, rivalled=True)
+                    continue
             landmarks.refused_merges.pop(pair, None)
             kept, gone = (first, second) if first.id < second.id else (second, first)
             # A duplicate of a landmark seen lately carries on as one seen lately (else its

@@ -240,16 +240,49 @@ def test_a_lap_along_evenly_spaced_chairs_ties_no_two_chairs() -> None:
     two chairs (before: a merge by overlap tied chair 191 to chair 0 at keyframe 987, map
     matching 8 more pairs at 1,014, each 15 chairs apart), and the lap still maps each chair
     once until it comes round (ids: slam.datasets.hall tags each observation with its
-    chair)."""
+    chair).
+
+    The pair refused as rivalled (one of several chairs it could be, the drift's σ 4-10 m)
+    is asked again (its joint marginal, 7-10 ms) each time twice as late while nothing is
+    tied: only a tie can settle it (before: every 20 keyframes, two of the 100 steps to
+    1,000 that set the benchmark's p99)."""
     from slam.datasets.hall import hall_lap, mixed_landmarks
     from slam.landmarks.config import OdometryNoise
 
     slam = ObjectSlam(SlamConfig(odometry=OdometryNoise(yaw_bias_sigma_rad_per_s=0.0)))
+    asked: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    joint = slam.graph.separation_covariance
+
+    def recorded(first: int, second: int) -> np.ndarray:
+        asked.setdefault((min(first, second), max(first, second)), []).append((slam.graph.keyframes, slam.map.ties))
+        return joint(first, second)
+
+    slam.graph.separation_covariance = recorded  # type: ignore[method-assign]
     for frame in hall_lap(1100):
         slam.step(frame)
     assert mixed_landmarks(slam) == []
     # 200 chairs, the first ~20 seen twice (the odometry cannot say where the lap closed).
     assert 200 <= len(slam.live_landmarks()) <= 225
+    refresh = slam.config.association.marginal_refresh_keyframes
+    assert asked, "the lap's return asks no joint marginal: the test no longer tests it"
+    for pair, times in asked.items():
+        assert (pair, slam.map.refused_merges[pair].rivalled) == (pair, True)
+        gaps = [b[0] - a[0] for a, b in zip(times, times[1:], strict=False) if a[1] == b[1]]
+        assert all(gap >= 2 * refresh for gap in gaps[:1]), (pair, times)
+        assert all(b >= 2 * a for a, b in zip(gaps, gaps[1:], strict=False)), (pair, times)
+        # Within the 100 keyframes after it (the benchmark's window), once (before: twice).
+        assert sum(1 for k, _ in times if k < times[0][0] + 100) == 1, (pair, times)
+
+
+def test_a_rivalled_refusal_is_due_again_after_a_tie_or_its_wait() -> None:
+    from slam.landmarks.landmark_map import RefusedMerge
+
+    rivalled = RefusedMerge(keyframe=100, wait=80, ties=3, rivalled=True)
+    assert not rivalled.due(179, ties=3) and rivalled.due(180, ties=3)
+    assert rivalled.due(101, ties=4)   # a tie may have settled the drift between them
+    refused = RefusedMerge(keyframe=100, wait=20, ties=3)
+    # Refused by the χ² (not rivalled): the refresh, as every cached marginal.
+    assert not refused.due(119, ties=4) and refused.due(120, ties=3)
 
 
 def test_the_poses_from_pairs_map_the_local_pair_onto_each_world_pair() -> None:
