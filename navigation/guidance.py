@@ -104,8 +104,13 @@ class Guidance:
                             strict=True))
         replan = None
         if not arrived:
-            previous = self.waypoints[self.index - 1]
-            if _distance_to_segment(position, previous, waypoint) > cfg.off_path_m:
+            # Off the path: far from the segment ahead and from the one into the waypoint
+            # reached last. That is reached where the user will be when a code given now
+            # takes effect, up to ``lead_m`` + ``waypoint_radius_m`` before they stand on
+            # it: short of a sharp turn they are still on the segment into it, and can be
+            # that far from the next (the demo's room2 walk was replanned so, 0.67 m "off").
+            if min(_distance_to_segment(position, self.waypoints[i], self.waypoints[i + 1])
+                   for i in range(max(self.index - 2, 0), self.index)) > cfg.off_path_m:
                 replan = ReplanReason.OFF_PATH
             # The rest of the path as planned (not from where the user is: a veer close to
             # an obstacle is OFF_PATH's business, and would otherwise ask for a new plan at

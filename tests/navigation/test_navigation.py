@@ -158,6 +158,15 @@ def test_guidance_bearing_waypoints_arrival_and_replanning() -> None:
     assert guidance.update((2.5, 2.4, math.pi / 2)).arrived
     off = Guidance(path, np.array([2.5, 3.2]), 0.3).update((1.5, 1.6, 0.0))
     assert off.replan is ReplanReason.OFF_PATH
+    # The turn reached ahead of time (0.7 m on, where a code given now takes effect): the
+    # user, 0.7 m short of it on the segment into it, is on the path, not 0.7 m off it.
+    early = Guidance(path, np.array([2.5, 3.2]), 0.3)
+    step = early.update((1.8, 0.5, 0.0), lead_m=0.7)
+    assert step.waypoint_reached and step.target_index == 2 and step.replan is None
+    assert early.update((1.9, 0.5, 0.0), lead_m=0.7).replan is None
+    # Walked on past the turn along the old line: off the path once 0.6 m past it.
+    assert early.update((2.9, 0.5, 0.0)).replan is None
+    assert early.update((3.2, 0.5, 0.0)).replan is ReplanReason.OFF_PATH
     # A box appears on the path: the map changes and guidance asks for a new plan.
     room = parse_venue("walls: [[0, 0], [4, 0], [4, 4], [0, 4]]\nobjects: []\n"
                        "start: {pose: [0.5, 0.5, 0]}\n")
