@@ -4,6 +4,7 @@ beside ours)."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from collections import Counter
@@ -254,7 +255,8 @@ def test_a_lap_along_evenly_spaced_chairs_ties_no_two_chairs() -> None:
     joint = slam.graph.separation_covariance
 
     def recorded(first: int, second: int) -> np.ndarray:
-        asked.setdefault((min(first, second), max(first, second)), []).append((slam.graph.keyframes, slam.map.ties))
+        pair = (min(first, second), max(first, second))
+        asked.setdefault(pair, []).append((slam.graph.keyframes, slam.map.ties))
         return joint(first, second)
 
     slam.graph.separation_covariance = recorded  # type: ignore[method-assign]
@@ -267,9 +269,9 @@ def test_a_lap_along_evenly_spaced_chairs_ties_no_two_chairs() -> None:
     assert asked, "the lap's return asks no joint marginal: the test no longer tests it"
     for pair, times in asked.items():
         assert (pair, slam.map.refused_merges[pair].rivalled) == (pair, True)
-        gaps = [b[0] - a[0] for a, b in zip(times, times[1:], strict=False) if a[1] == b[1]]
+        gaps = [b[0] - a[0] for a, b in itertools.pairwise(times) if a[1] == b[1]]
         assert all(gap >= 2 * refresh for gap in gaps[:1]), (pair, times)
-        assert all(b >= 2 * a for a, b in zip(gaps, gaps[1:], strict=False)), (pair, times)
+        assert all(b >= 2 * a for a, b in itertools.pairwise(gaps)), (pair, times)
         # Within the 100 keyframes after it (the benchmark's window), once (before: twice).
         assert sum(1 for k, _ in times if k < times[0][0] + 100) == 1, (pair, times)
 
