@@ -76,5 +76,6 @@ def main() -> None:
           f"two chairs {len(mixed_landmarks(slam))} (budget: median ≤ 5 ms at 1,000 "
           "keyframes, 200 landmarks)")
 
+
 if __name__ == "__main__":
     main()
