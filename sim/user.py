@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 import shapely
@@ -32,6 +33,14 @@ WALL_ID = "wall"
 _SEQUENCE_HOLD_S = 0.9
 
 
+class Activity(StrEnum):
+    """What the user was doing at a contact."""
+
+    STANDING = "standing"
+    TURNING = "turning"            # in place, on a turn code
+    WALKING = "walking"
+
+
 @dataclass(frozen=True)
 class Contact:
     """The body or the cane touched something."""
@@ -40,6 +49,34 @@ class Contact:
     object_id: str        # venue object id, "wall", or "drop:<id>"
     part: str             # "body" or "cane"
     position: tuple[float, float]
+    activity: Activity = Activity.STANDING
+    walked_m: float = 0.0  # how far the user had walked by then (0: before the first step)
+
+
+PHASES = ("first_turn", "turning", "walking", "standing")
+
+
+def contact_phase(contact: Contact) -> str:
+    """Where in the walk a contact came: ``first_turn`` (in place before the first step:
+    the turn onto the path from where the scan left the user), ``turning`` (in place,
+    later), ``walking`` or ``standing``."""
+    if contact.activity is Activity.WALKING:
+        return "walking"
+    if contact.walked_m == 0.0:
+        return "first_turn"
+    return "turning" if contact.activity is Activity.TURNING else "standing"
+
+
+def obstacles_by_phase(contacts: list[Contact]) -> dict[str, int]:
+    """Each obstacle touched counted once, in the phase of its first contact (the phases
+    sum to the obstacles touched, Fig. 7's count)."""
+    first: dict[str, Contact] = {}
+    for contact in sorted(contacts, key=lambda c: c.t):
+        first.setdefault(contact.object_id, contact)
+    counts = dict.fromkeys(PHASES, 0)
+    for contact in first.values():
+        counts[contact_phase(contact)] += 1
+    return counts
 
 
 @dataclass
@@ -59,6 +96,7 @@ class WalkState:
     cane: CaneState = field(default_factory=CaneState)
     walking: bool = False
     distance_m: float = 0.0
+    activity: Activity = Activity.STANDING
 
 
 class SimulatedUser:
@@ -168,16 +206,20 @@ class SimulatedUser:
         command = self._perceived(t)
         x, y, yaw = state.pose
         state.walking = False
+        state.activity = Activity.STANDING
         if command.left > 0 and command.right > 0:
             self._last_both_t = t
         if not self._guided or command.wait or t - self._last_both_t < _SEQUENCE_HOLD_S:
             pass  # standing: waiting to be guided or feeling the start/stop sequence
         elif command.left > command.right:
+            state.activity = Activity.TURNING
             yaw += math.radians(cfg.turn_rate_deg_s) * command.left * dt
         elif command.right > command.left:
+            state.activity = Activity.TURNING
             yaw -= math.radians(cfg.turn_rate_deg_s) * command.right * dt
         else:
             state.walking = True
+            state.activity = Activity.WALKING
             yaw += math.radians(cfg.heading_noise_deg_per_sqrt_s) * math.sqrt(dt) * float(
                 self.rng.standard_normal())
             step = cfg.walking_speed_m_s * dt
@@ -240,7 +282,8 @@ class SimulatedUser:
         if t - last <= self.config.contact_debounce_s:
             return  # the same contact, still going on
         self.contacts.append(Contact(t, object_id, part, (float(position[0]),
-                                                           float(position[1]))))
+                                                           float(position[1])),
+                                     self.state.activity, round(self.state.distance_m, 3)))
 
     @property
     def collisions(self) -> int:

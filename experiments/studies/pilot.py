@@ -23,6 +23,8 @@ What is measured, as the paper measures it:
   obstacles the users physically interacted with"). ``collisions`` counts the touches
   (debounced: one held contact is one), as ``run.json`` does; ``body_contacts`` the touches
   of the body alone (a walker stopped by an obstacle, not the cane finding it).
+  ``obstacles_touched_by_phase`` says where each was first touched: at the turn in place
+  before the first step, at a later turn in place, walking, or standing (they sum to it).
 
 The simulated participant does not listen: the verbal condition changes what is said, not the
 walk, so on/off differ by their noise only. The paper saw its users do better without it.
@@ -41,6 +43,7 @@ from experiments.studies.runner import Row, StudyError, Trial, config_digest, tr
 from seatcane.config import SeatcaneConfig, resolve_simulation
 from seatcane.run import reproducible_config
 from seatcane.session import SessionState
+from sim.user import PHASES
 
 STUDY = "pilot"
 
@@ -142,6 +145,7 @@ def run_pilot_trial(config_data: dict[str, Any], trial: Trial) -> dict[str, Any]
         "navigation_time_s": _walking_time(report) if found else None,
         "collisions": int(report["collisions"]),
         "obstacles_touched": int(report["obstacles_touched"]),
+        "obstacles_touched_by_phase": report["obstacles_touched_by_phase"],
         "body_contacts": int(report["body_contacts"]),
         "cane_contacts": int(report["cane_contacts"]),
         "people_contacts": int(report["people_contacts"]),
@@ -194,6 +198,11 @@ def summarise(rows: list[Row]) -> dict[str, Any]:
         "mean_collisions": output.finite_mean([r["collisions"] for r in results]),
         "mean_obstacles_touched": output.finite_mean([r["obstacles_touched"]
                                                       for r in results]),
+        # Where they were first touched (rows written before it was kept have none).
+        "mean_obstacles_touched_by_phase": {
+            phase: output.finite_mean([r["obstacles_touched_by_phase"][phase] for r in results
+                                       if "obstacles_touched_by_phase" in r])
+            for phase in PHASES},
         "mean_body_contacts": output.finite_mean([r["body_contacts"] for r in results]),
         "mean_cane_contacts": output.finite_mean([r.get("cane_contacts") for r in results]),
         "people_contacts": sum(r.get("people_contacts") or 0 for r in results),
@@ -269,6 +278,9 @@ def table(data: dict[str, Any]) -> str:
             if s["sd_navigation_time_s"] is not None else "")),
         ("obstacles touched per scenario (Fig. 7)", "mostly 0–1 (bars, no number given)",
          _number(s["mean_obstacles_touched"], "", 2)),
+        ("… first touched at the first turn / later turns / walking / standing", "—",
+         " / ".join(_number(s["mean_obstacles_touched_by_phase"].get(phase), "", 2)
+                    for phase in PHASES)),
         ("contacts per scenario (cane + body)", "—",
          _number(s["mean_collisions"], "", 2)
          + (f" ({_percent(s['zero_collision_rate'])} with none; body alone "

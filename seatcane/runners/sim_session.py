@@ -25,6 +25,7 @@ from seatcane.session import Goal, Session, SessionFrame, SessionOutput, Session
 from seatcane.sources.sim import SimEvents, SimSource
 from seatcane.speech import Speaker
 from sim.groundtruth import object_positions
+from sim.user import obstacles_by_phase
 from sim.venues import Venue, load_venue
 from slam.eval.metrics import ate_rmse
 from slam.eval.truth import landmark_owner, score_slam
@@ -136,8 +137,12 @@ def simulated_report(config: SeatcaneConfig, venue: Venue, session: Session, sou
         "cane_contacts": sum(1 for c in contacts if c.part == "cane"),
         "body_contacts": sum(1 for c in contacts if c.part == "body"),
         "people_contacts": sum(1 for c in contacts if _is_person(venue, c.object_id)),
-        "contacts": [{"t": round(c.t, 3), "object_id": c.object_id, "part": c.part}
+        "contacts": [{"t": round(c.t, 3), "object_id": c.object_id, "part": c.part,
+                      "activity": str(c.activity), "walked_m": c.walked_m}
                      for c in contacts],
+        # Each obstacle touched counted once, where it was first touched: the turn in place
+        # before the first step, a turn in place later, walking, or standing.
+        "obstacles_touched_by_phase": obstacles_by_phase(contacts),
         "world_in_venue": list(source.start),
         "slam": {"ate_rmse_m": ate_rmse(session.slam.trajectory(), keyframe_truth),
                  "landmark_rmse_m": score.landmark_rmse_m,

@@ -117,6 +117,9 @@ def test_small_pilot_table_json_csv_and_plots(small_pilot: StudyOutput) -> None:
                              abs=1e-4), "mean_navigation_time_s": 45.0,
                              "mean_collisions": None, "mean_obstacles_touched": None}
     summary = data["summary"]
+    # Each obstacle counted once, where it was first touched.
+    assert sum(summary["mean_obstacles_touched_by_phase"].values()) == \
+        pytest.approx(summary["mean_obstacles_touched"])
     found = [s["seat_found"] for s in data["scenarios"]]
     assert summary["seat_found_rate"] == pytest.approx(np.mean(found))
     # The preferred rate counts rooms 2 and 3 only, as the paper's 83.3 % (20 of 24) does.

@@ -68,6 +68,7 @@ def test_walking_into_a_wall_makes_contacts_and_is_blocked() -> None:
     assert user.pose[0] < 6.0 - UserConfig().body_radius_m + 1e-9  # never through the wall
     first = user.contacts[0]
     assert first.part == "cane"  # the cane reaches the wall before the body does
+    assert first.activity == "walking" and first.walked_m > 0.0
 
 
 def test_walking_into_a_box_counts_it() -> None:
@@ -170,3 +171,17 @@ def test_a_cane_resting_on_a_wall_when_the_walk_begins_is_no_touch_until_it_touc
     user.feel(user.state.t, 0.0, HARD)  # and back
     user.advance(2.0)
     assert [c.object_id for c in user.contacts] == ["wall"]
+
+
+def test_each_obstacle_is_counted_once_in_the_phase_it_was_first_touched() -> None:
+    from sim.user import Activity, Contact, obstacles_by_phase
+
+    contacts = [
+        Contact(1.0, "bin", "cane", (0.0, 0.0), Activity.TURNING, 0.0),      # the first turn
+        Contact(3.0, "bin", "cane", (0.0, 0.0), Activity.WALKING, 1.2),      # again: not counted
+        Contact(4.0, "chair", "cane", (0.0, 0.0), Activity.WALKING, 1.5),
+        Contact(6.0, "wall", "body", (0.0, 0.0), Activity.TURNING, 2.0),     # a later turn
+        Contact(7.0, "box", "cane", (0.0, 0.0), Activity.STANDING, 2.4),
+    ]
+    assert obstacles_by_phase(list(reversed(contacts))) == {
+        "first_turn": 1, "turning": 1, "walking": 1, "standing": 1}
