@@ -291,3 +291,46 @@ def test_a_seat_against_the_wall_of_the_next_room_still_gets_its_narrow_door_sai
     plan = plan_to_seat(_two_rooms(0.9), (2.2, 3.3, 0.0), (3.6, 3.3), 0.3, "chair", config)
     assert plan.plan.found
     assert plan.narrow and "narrow passage" in plan.overview
+
+
+def _boxes_beside(beside_m: float) -> GridMap:
+    """A 6 × 6 m room (5 cm cells, walls round it), a chair against the west wall at
+    (0.6, 3.0), and two boxes 0.3 m square ``beside_m`` north and south of (1.5, 3.0)."""
+    states = np.zeros((120, 120), dtype=np.int8)
+    yy, xx = np.mgrid[0:120, 0:120]
+    x, y = (xx + 0.5) * 0.05, (yy + 0.5) * 0.05
+    states[[0, -1], :] = CellState.OCCUPIED
+    states[:, [0, -1]] = CellState.OCCUPIED
+    for box_y in (3.0 - beside_m, 3.0 + beside_m):
+        states[(np.abs(x - 1.5) < 0.15) & (np.abs(y - box_y) < 0.15)] = CellState.OCCUPIED
+    states[np.hypot(x - 0.6, y - 3.0) < 0.25] = CellState.OCCUPIED   # the chair
+    return GridMap(states, 0.05, (0.0, 0.0))
+
+
+def test_a_turn_that_would_sweep_the_cane_onto_a_box_either_way_is_made_further_on() -> None:
+    """Facing away from the seat, two boxes 1 m to each side and half a metre back: turning
+    round in place sweeps the held cane (its tip 1.4 m out) over one of them whichever
+    way. The user first walks on, straight ahead, to where the turn is clear of both
+    (its start a waypoint radius short of it, where the code will be felt), and turns
+    there."""
+    from navigation.plan import plan_to_seat, start_turn_touches
+
+    config = NavConfig(body_radius_m=0.3)
+    start = (2.0, 3.0, 0.0)
+    grid = _boxes_beside(1.0)
+    plan = plan_to_seat(grid, start, (0.6, 3.0), 0.3, "chair", config)
+    assert plan.plan.found
+    first, turn = (np.asarray(p) for p in plan.plan.waypoints[:2])
+    assert np.allclose(first, start[:2])
+    assert turn[0] > 2.8 and abs(turn[1] - 3.0) < 1e-6     # straight ahead, then the turn
+    cspace = plan.cspace
+    assert start_turn_touches(cspace, first, 0.0, np.array([1.0, 3.0]), config) >= 1
+    assert start_turn_touches(cspace, turn, 0.0, np.asarray(plan.plan.waypoints[2]),
+                              config) == 0
+    assert plan.overview.startswith("Chair found about 1 meter away in the 6 o'clock")
+    assert plan.plan.waypoints[-1][0] < 1.5
+    # Off, or with the boxes out of the cane's reach: the turn where the user stands.
+    for grid_, config_ in ((grid, config.model_copy(update={"walk_before_turn_m": ()})),
+                           (_boxes_beside(1.8), config)):
+        plain = plan_to_seat(grid_, start, (0.6, 3.0), 0.3, "chair", config_)
+        assert plain.plan.found and plain.plan.waypoints[1][0] < 2.0
