@@ -50,6 +50,12 @@ def plan_to_seat(grid: GridMap, start: tuple[float, float, float], seat: tuple[f
     ``seat_radius`` (in front of it when ``seat_yaw`` is known)."""
     cspace = ConfigurationSpace(grid, config.body_radius_m, config.unknown_is_obstacle,
                                 config.walkable_pocket_m2)
+    return _seat_plan(grid, cspace, start, seat, seat_radius, seat_class, config, seat_yaw)
+
+
+def _seat_plan(grid: GridMap, cspace: ConfigurationSpace, start: tuple[float, float, float],
+               seat: tuple[float, float], seat_radius: float, seat_class: str,
+               config: NavConfig, seat_yaw: float | None) -> SeatPlan:
     start_xy = np.array(start[:2])
     reach = config.seat_reach_m
     if seat_yaw is None:
@@ -133,29 +139,31 @@ def _walk_before_turning(grid: GridMap, cspace: ConfigurationSpace,
     reach, half = config.turn_sweep_reach_m, config.walk_sweep_half_angle_deg
     if walk_end_hits(cspace, at, heading, reach, half, ignore_within=ignore):
         return plan   # walking ahead from here touches already
-    chosen: SeatPlan | None = None
+    # The spot first, by the turn there toward where the path from here heads (a plan per
+    # spot costs as much as the first: 40-60 ms in a room), then the plan from the best.
+    toward = np.asarray(waypoints[1], dtype=np.float64)
+    spot_found: tuple[int, NDArray[np.float64]] | None = None
     for distance in sorted(config.walk_before_turn_m):
         spot = at + distance * ahead
         if not cspace.is_free(*spot) or not cspace.segment_free(at, spot) or \
                 walk_end_hits(cspace, spot, heading, reach, half, ignore_within=ignore):
             break   # farther on is no better: the walk there passes this
-        there = plan_to_seat(grid, (float(spot[0]), float(spot[1]), heading), seat,
-                             seat_radius, seat_class,
-                             config.model_copy(update={"walk_before_turn_m": ()}),
-                             seat_yaw=seat_yaw)
-        if not there.plan.found or len(there.plan.waypoints) < 2 or \
-                distance + _length(there.plan.waypoints) > \
-                length + config.walk_before_turn_max_extra_m:
-            continue
-        # The turn begins where the user will be told it, up to a waypoint radius short.
-        touches = max(start_turn_touches(cspace, point, heading,
-                                         np.asarray(there.plan.waypoints[1]), config, ignore)
-                      for point in (spot, spot - config.waypoint_radius_m * ahead))
-        if touches < best:
-            best, chosen = touches, there
+        touches = _turn_touches_from(cspace, spot, heading, toward, config, ignore)
+        if touches < best and (spot_found is None or touches < spot_found[0]):
+            spot_found = (touches, spot)
             if touches == 0:
                 break
-    if chosen is None:
+    if spot_found is None:
+        return plan
+    spot = spot_found[1]
+    chosen = _seat_plan(grid, cspace, (float(spot[0]), float(spot[1]), heading), seat,
+                        seat_radius, seat_class,
+                        config.model_copy(update={"walk_before_turn_m": ()}), seat_yaw)
+    if not chosen.plan.found or len(chosen.plan.waypoints) < 2 or \
+            float(np.linalg.norm(spot - at)) + _length(chosen.plan.waypoints) > \
+            length + config.walk_before_turn_max_extra_m or \
+            _turn_touches_from(cspace, spot, heading, np.asarray(chosen.plan.waypoints[1]),
+                               config, ignore) >= best:
         return plan
     spot = np.asarray(chosen.plan.waypoints[0], dtype=np.float64)
     chosen.plan.waypoints.insert(0, at)
@@ -166,6 +174,16 @@ def _walk_before_turning(grid: GridMap, cspace: ConfigurationSpace,
     if walked is not None and chosen.narrowest_m is not None:
         chosen.narrowest_m = min(chosen.narrowest_m, walked)
     return chosen
+
+
+def _turn_touches_from(cspace: ConfigurationSpace, spot: NDArray[np.float64], heading: float,
+                       toward: NDArray[np.float64], config: NavConfig,
+                       ignore: tuple[NDArray[np.float64], float]) -> int:
+    """The turn at a spot walked to straight ahead, onto ``toward``: it begins where the
+    code is felt, up to a waypoint radius short of the spot, or at it."""
+    back = config.waypoint_radius_m * np.array([math.cos(heading), math.sin(heading)])
+    return max(start_turn_touches(cspace, point, heading, toward, config, ignore)
+               for point in (spot, spot - back))
 
 
 def _length(waypoints: list[NDArray[np.float64]]) -> float:
