@@ -161,9 +161,34 @@ def headline(rows: list[Row]) -> dict[str, dict[str, float | None]]:
             for backend in BACKENDS}
 
 
+# The figures ours is compared to the EKF on, whether more is better, and the digits they
+# are printed to: a loss is named only where it shows in the printed figures.
+COMPARED = {"association_precision": (True, 3), "association_recall": (True, 3),
+            "duplicate_landmarks": (False, 1), "landmark_rmse_m": (False, 3)}
+
+
+def losses(summary: dict[str, Any]) -> list[dict[str, Any]]:
+    """Every sweep cell and figure where the EKF does better than ours, as printed."""
+    found = []
+    for knob, per_value in summary.items():
+        for entry in per_value:
+            if "ours" not in entry or "baseline_ekf" not in entry:
+                continue
+            for metric, (higher_is_better, digits) in COMPARED.items():
+                ours, ekf = entry["ours"][metric], entry["baseline_ekf"][metric]
+                if ours is None or ekf is None:
+                    continue
+                ours_shown, ekf_shown = round(ours, digits), round(ekf, digits)
+                if (ekf_shown > ours_shown) if higher_is_better else (ekf_shown < ours_shown):
+                    found.append({"knob": knob, "value": entry["value"], "metric": metric,
+                                  "ours": ours, "baseline_ekf": ekf})
+    return found
+
+
 def report(rows: list[Row]) -> dict[str, Any]:
-    return {"study": STUDY, "summary": summarise(rows), "headline": headline(rows),
-            "trials": flat_rows(rows),
+    summary = summarise(rows)
+    return {"study": STUDY, "summary": summary, "headline": headline(rows),
+            "losses": losses(summary), "trials": flat_rows(rows),
             "failed": output.failures(rows)}
 
 
@@ -214,6 +239,16 @@ def table(data: dict[str, Any]) -> str:
             failed = f"  ({entry['failed']} failed)" if entry["failed"] else ""
             lines.append(f"  {entry['value']:>6g}: {cell(entry['ours'])}  |  "
                          f"{cell(entry['baseline_ekf'])}{failed}")
+    lines.append("")
+    lost = data.get("losses", [])
+    if lost:
+        lines.append(f"where the EKF does better ({len(lost)} of the cells' figures):")
+        for loss in lost:
+            digits = COMPARED[loss["metric"]][1]
+            lines.append(f"  {loss['knob']}={loss['value']:g}: {loss['metric']} "
+                         f"{n(loss['ours'], digits)} against {n(loss['baseline_ekf'], digits)}")
+    else:
+        lines.append("ours is at least as good as the EKF in every cell, on every figure")
     lines.extend(output.failure_lines(data["failed"]))
     return "\n".join(lines)
 

@@ -201,3 +201,28 @@ def test_choice_study_compares_the_sessions_seat_with_the_truths(tmp_path: Path)
         run_choice_study(tmp_path / "bad", ChoiceDesign(families=("room9",)))
     with pytest.raises(StudyError, match="the study sets the seed"):
         run_choice_study(tmp_path / "bad", ChoiceDesign(families=("row:seed=3",)))
+
+
+def test_the_cells_where_the_ekf_does_better_are_named_as_printed() -> None:
+    def figures(precision: float, recall: float, duplicates: float, rmse: float
+                ) -> dict[str, float]:
+        return {"association_precision": precision, "association_recall": recall,
+                "duplicate_landmarks": duplicates, "landmark_rmse_m": rmse,
+                "missed_landmarks": 0.0, "seat_rmse_m": rmse}
+
+    summary = {"miss_rate": [
+        {"value": 0.0, "trials": 3, "failed": 0, "ours": figures(0.999, 0.995, 0.0, 0.097),
+         "baseline_ekf": figures(0.989, 0.9953, 1.3, 0.161)},      # 0.9953 prints as 0.995
+        {"value": 0.5, "trials": 3, "failed": 0, "ours": figures(0.977, 0.968, 0.0, 0.254),
+         "baseline_ekf": figures(0.969, 0.983, 1.0, 0.187)},
+        {"value": 0.9, "trials": 3, "failed": 3}]}
+    lost = association.losses(summary)
+    assert [(loss["value"], loss["metric"]) for loss in lost] == [
+        (0.5, "association_recall"), (0.5, "landmark_rmse_m")]
+    data = {"summary": summary, "losses": lost, "failed": [],
+            "headline": {backend: figures(0.99, 0.99, 0.0, 0.1)
+                         for backend in association.BACKENDS}}
+    text = association.table(data)
+    assert "miss_rate=0.5: association_recall 0.968 against 0.983" in text
+    data["losses"] = []
+    assert "at least as good as the EKF in every cell" in association.table(data)
