@@ -215,14 +215,12 @@ def sweep_hits(cspace: ConfigurationSpace, at: Point, heading: float, turn: floa
 
 
 def sweep_touches(cspace: ConfigurationSpace, at: Point, heading: float, turn: float,
-                  reach_m: float, ignore_within: tuple[Point, float] | None = None) -> int:
+                  reach_m: float) -> int:
     """How many times the held cane, turning in place at ``at`` from ``heading`` through
     ``turn`` (rad, left positive), comes onto something mapped: each run of the sweep's
     rays that meet occupied cells is one touch, and a cane already resting on something at
-    the start touches nothing new until it has come free of it (cells within
-    ``ignore_within``, a centre and a radius, left out)."""
-    hit = np.asarray(_sweep_rays(cspace, at, heading, turn, reach_m, ignore_within
-                                 ).any(axis=1), dtype=bool)
+    the start touches nothing new until it has come free of it."""
+    hit = np.asarray(_sweep_rays(cspace, at, heading, turn, reach_m).any(axis=1), dtype=bool)
     return int(np.count_nonzero(hit[1:] & ~hit[:-1]))
 
 

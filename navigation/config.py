@@ -183,13 +183,6 @@ class NavConfig(FrozenModel):
     turn_slide_m: float = Field(0.6, ge=0.0)
     walk_sweep_half_angle_deg: float = Field(20.0, ge=0.0, le=90.0)
     waypoint_radius_m: float = Field(0.3, gt=0.0)   # a waypoint is reached within this
-    # Where the turn in place onto the path from where the user stands would bring the held
-    # cane onto something mapped (either way round), the user first walks straight ahead
-    # one of these distances, if the walking cane comes onto nothing that way, and turns
-    # there when that turn touches less (empty: always turn where they stand).
-    walk_before_turn_m: tuple[float, ...] = (0.6, 0.9, 1.2)
-    # … at most this much longer than the path from where they stand.
-    walk_before_turn_max_extra_m: float = Field(3.0, ge=0.0)
     # Told to walk straight this long, the body moved less than this: stuck against
     # something the map lacks; the frame goes into the map and the path is planned again.
     stuck_s: float = Field(3.0, gt=0.0)

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from navigation.clearance import sweep_touches, turn_touches, walk_end_hits
+from navigation.clearance import turn_touches, walk_end_hits
 from navigation.config import NavConfig
 from navigation.cspace import ConfigurationSpace
 from navigation.goal import approach_candidates, open_side
@@ -50,12 +50,6 @@ def plan_to_seat(grid: GridMap, start: tuple[float, float, float], seat: tuple[f
     ``seat_radius`` (in front of it when ``seat_yaw`` is known)."""
     cspace = ConfigurationSpace(grid, config.body_radius_m, config.unknown_is_obstacle,
                                 config.walkable_pocket_m2)
-    return _seat_plan(grid, cspace, start, seat, seat_radius, seat_class, config, seat_yaw)
-
-
-def _seat_plan(grid: GridMap, cspace: ConfigurationSpace, start: tuple[float, float, float],
-               seat: tuple[float, float], seat_radius: float, seat_class: str,
-               config: NavConfig, seat_yaw: float | None) -> SeatPlan:
     start_xy = np.array(start[:2])
     reach = config.seat_reach_m
     if seat_yaw is None:
@@ -90,105 +84,7 @@ def _seat_plan(grid: GridMap, cspace: ConfigurationSpace, start: tuple[float, fl
             led.goal = (float(target[0]), float(target[1]))
             plan = led
     plan.cane_approach = reach > config.seat_reach_m
-    return _walk_before_turning(grid, cspace, start, plan, seat, seat_radius, seat_class,
-                                config, seat_yaw)
-
-
-def start_turn_touches(cspace: ConfigurationSpace, at: NDArray[np.float64], heading: float,
-                       toward: NDArray[np.float64], config: NavConfig,
-                       ignore_within: tuple[NDArray[np.float64], float] | None = None) -> int:
-    """What the held cane comes onto turning in place at ``at`` from ``heading`` to face
-    ``toward``, the way round that touches less (the long way only where guidance would
-    take it: ``turning.long_way_max_extra_deg``; cells within ``ignore_within`` left
-    out)."""
-    offset = np.asarray(toward, dtype=np.float64) - at
-    if float(np.linalg.norm(offset)) == 0.0:
-        return 0
-    error = math.remainder(math.atan2(float(offset[1]), float(offset[0])) - heading,
-                           2 * math.pi)
-    reach = config.turn_sweep_reach_m
-    touches = sweep_touches(cspace, at, heading, error, reach, ignore_within)
-    if touches and error != 0.0 and \
-            math.degrees(2 * math.pi - 2 * abs(error)) <= config.turning.long_way_max_extra_deg:
-        other = error - math.copysign(2 * math.pi, error)
-        touches = min(touches, sweep_touches(cspace, at, heading, other, reach, ignore_within))
-    return touches
-
-
-def _walk_before_turning(grid: GridMap, cspace: ConfigurationSpace,
-                         start: tuple[float, float, float], plan: SeatPlan,
-                         seat: tuple[float, float], seat_radius: float, seat_class: str,
-                         config: NavConfig, seat_yaw: float | None) -> SeatPlan:
-    """The plan, or, where the turn onto it from where the user stands would bring the held
-    cane onto something, the walk straight ahead to a spot where the turn touches less
-    (``walk_before_turn_m``), the walking cane coming onto nothing on the way, then the
-    plan from there. Standing where the scan left them, a user's turn sweeps the cane's tip
-    1.4 m round: the bin 1.3 m beside the demo's start is touched whichever way."""
-    waypoints = plan.plan.waypoints
-    if not plan.plan.found or len(waypoints) < 2 or not config.walk_before_turn_m:
-        return plan
-    at = np.asarray(waypoints[0], dtype=np.float64)
-    heading = float(start[2])
-    # The seat's own cells: the cane touching them is finding it.
-    ignore = (np.asarray(seat, dtype=np.float64), seat_radius + _SEAT_OWN_MARGIN_M)
-    best = start_turn_touches(cspace, at, heading, np.asarray(waypoints[1]), config, ignore)
-    if best == 0:
-        return plan
-    ahead = np.array([math.cos(heading), math.sin(heading)])
-    length = _length(waypoints)
-    reach, half = config.turn_sweep_reach_m, config.walk_sweep_half_angle_deg
-    if walk_end_hits(cspace, at, heading, reach, half, ignore_within=ignore):
-        return plan   # walking ahead from here touches already
-    # The spot first, by the turn there toward where the path from here heads (a plan per
-    # spot costs as much as the first: 40-60 ms in a room), then the plan from the best.
-    toward = np.asarray(waypoints[1], dtype=np.float64)
-    spot_found: tuple[int, NDArray[np.float64]] | None = None
-    for distance in sorted(config.walk_before_turn_m):
-        spot = at + distance * ahead
-        if not cspace.is_free(*spot) or not cspace.segment_free(at, spot) or \
-                walk_end_hits(cspace, spot, heading, reach, half, ignore_within=ignore):
-            break   # farther on is no better: the walk there passes this
-        touches = _turn_touches_from(cspace, spot, heading, toward, config, ignore)
-        if touches < best and (spot_found is None or touches < spot_found[0]):
-            spot_found = (touches, spot)
-            if touches == 0:
-                break
-    if spot_found is None:
-        return plan
-    spot = spot_found[1]
-    chosen = _seat_plan(grid, cspace, (float(spot[0]), float(spot[1]), heading), seat,
-                        seat_radius, seat_class,
-                        config.model_copy(update={"walk_before_turn_m": ()}), seat_yaw)
-    if not chosen.plan.found or len(chosen.plan.waypoints) < 2 or \
-            float(np.linalg.norm(spot - at)) + _length(chosen.plan.waypoints) > \
-            length + config.walk_before_turn_max_extra_m or \
-            _turn_touches_from(cspace, spot, heading, np.asarray(chosen.plan.waypoints[1]),
-                               config, ignore) >= best:
-        return plan
-    spot = np.asarray(chosen.plan.waypoints[0], dtype=np.float64)
-    chosen.plan.waypoints.insert(0, at)
-    chosen.plan.raw.insert(0, at)
-    # Said from where the user stands, as before; the straight walk's clearance counts.
-    chosen.overview = plan.overview
-    walked = path_clearance(cspace, [at, spot])
-    if walked is not None and chosen.narrowest_m is not None:
-        chosen.narrowest_m = min(chosen.narrowest_m, walked)
-    return chosen
-
-
-def _turn_touches_from(cspace: ConfigurationSpace, spot: NDArray[np.float64], heading: float,
-                       toward: NDArray[np.float64], config: NavConfig,
-                       ignore: tuple[NDArray[np.float64], float]) -> int:
-    """The turn at a spot walked to straight ahead, onto ``toward``: it begins where the
-    code is felt, up to a waypoint radius short of the spot, or at it."""
-    back = config.waypoint_radius_m * np.array([math.cos(heading), math.sin(heading)])
-    return max(start_turn_touches(cspace, point, heading, toward, config, ignore)
-               for point in (spot, spot - back))
-
-
-def _length(waypoints: list[NDArray[np.float64]]) -> float:
-    return float(sum(np.linalg.norm(np.asarray(b) - np.asarray(a))
-                     for a, b in itertools.pairwise(waypoints)))
+    return plan
 
 
 def _lead_in(cspace: ConfigurationSpace, plan: SeatPlan, seat: NDArray[np.float64],
