@@ -53,18 +53,23 @@ class Contact:
     walked_m: float = 0.0  # how far the user had walked by then (0: before the first step)
 
 
-PHASES = ("first_turn", "turning", "walking", "standing")
+class Phase(StrEnum):
+    """Where in the walk a contact came."""
+
+    FIRST_TURN = "first_turn"   # turning in place before the first step: onto the path
+    TURNING = "turning"         # turning in place, later
+    WALKING = "walking"
+    STANDING = "standing"
 
 
-def contact_phase(contact: Contact) -> str:
-    """Where in the walk a contact came: ``first_turn`` (in place before the first step:
-    the turn onto the path from where the scan left the user), ``turning`` (in place,
-    later), ``walking`` or ``standing``."""
+def contact_phase(contact: Contact) -> Phase:
+    """The phase of the walk a contact came in (a turn in place before any step is the
+    turn onto the path from where the scan left the user)."""
     if contact.activity is Activity.WALKING:
-        return "walking"
-    if contact.walked_m == 0.0:
-        return "first_turn"
-    return "turning" if contact.activity is Activity.TURNING else "standing"
+        return Phase.WALKING
+    if contact.activity is Activity.TURNING:
+        return Phase.FIRST_TURN if contact.walked_m == 0.0 else Phase.TURNING
+    return Phase.STANDING
 
 
 def obstacles_by_phase(contacts: list[Contact]) -> dict[str, int]:
@@ -73,9 +78,9 @@ def obstacles_by_phase(contacts: list[Contact]) -> dict[str, int]:
     first: dict[str, Contact] = {}
     for contact in sorted(contacts, key=lambda c: c.t):
         first.setdefault(contact.object_id, contact)
-    counts = dict.fromkeys(PHASES, 0)
+    counts = {str(phase): 0 for phase in Phase}
     for contact in first.values():
-        counts[contact_phase(contact)] += 1
+        counts[str(contact_phase(contact))] += 1
     return counts
 
 

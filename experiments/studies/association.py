@@ -224,9 +224,7 @@ def table(data: dict[str, Any]) -> str:
     lines = output.text_table(rows)
 
     def cell(figures: dict[str, float | None]) -> str:
-        return (f"{n(figures['association_precision'], 3)} / "
-                f"{n(figures['association_recall'], 3)} / "
-                f"{n(figures['duplicate_landmarks'], 1)} / {n(figures['landmark_rmse_m'], 3)}")
+        return " / ".join(n(figures[metric], digits) for metric, (_, digits) in COMPARED.items())
 
     for knob, per_value in data["summary"].items():
         lines.append("")
@@ -240,7 +238,7 @@ def table(data: dict[str, Any]) -> str:
             lines.append(f"  {entry['value']:>6g}: {cell(entry['ours'])}  |  "
                          f"{cell(entry['baseline_ekf'])}{failed}")
     lines.append("")
-    lost = data.get("losses", [])
+    lost = data["losses"] if "losses" in data else losses(data["summary"])  # older files
     if lost:
         lines.append(f"where the EKF does better ({len(lost)} of the cells' figures):")
         for loss in lost:

@@ -43,7 +43,7 @@ from experiments.studies.runner import Row, StudyError, Trial, config_digest, tr
 from seatcane.config import SeatcaneConfig, resolve_simulation
 from seatcane.run import reproducible_config
 from seatcane.session import SessionState
-from sim.user import PHASES
+from sim.user import Phase
 
 STUDY = "pilot"
 
@@ -200,9 +200,10 @@ def summarise(rows: list[Row]) -> dict[str, Any]:
                                                       for r in results]),
         # Where they were first touched (rows written before it was kept have none).
         "mean_obstacles_touched_by_phase": {
-            phase: output.finite_mean([r["obstacles_touched_by_phase"][phase] for r in results
-                                       if "obstacles_touched_by_phase" in r])
-            for phase in PHASES},
+            str(phase): output.finite_mean([r["obstacles_touched_by_phase"][phase]
+                                            for r in results
+                                            if "obstacles_touched_by_phase" in r])
+            for phase in Phase},
         "mean_body_contacts": output.finite_mean([r["body_contacts"] for r in results]),
         "mean_cane_contacts": output.finite_mean([r.get("cane_contacts") for r in results]),
         "people_contacts": sum(r.get("people_contacts") or 0 for r in results),
@@ -280,7 +281,7 @@ def table(data: dict[str, Any]) -> str:
          _number(s["mean_obstacles_touched"], "", 2)),
         ("… first touched at the first turn / later turns / walking / standing", "—",
          " / ".join(_number(s["mean_obstacles_touched_by_phase"].get(phase), "", 2)
-                    for phase in PHASES)),
+                    for phase in Phase)),
         ("contacts per scenario (cane + body)", "—",
          _number(s["mean_collisions"], "", 2)
          + (f" ({_percent(s['zero_collision_rate'])} with none; body alone "

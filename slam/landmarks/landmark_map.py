@@ -66,6 +66,12 @@ class RefusedMerge:
     def due(self, keyframe: int, ties: int) -> bool:
         return (self.rivalled and ties != self.ties) or keyframe - self.keyframe >= self.wait
 
+    def next_rivalled_wait(self, ties: int, refresh: int, longest: int) -> int:
+        """The wait after this pair is refused as rivalled again: twice this one's while
+        nothing was tied since, else twice the marginal refresh; at most ``longest``."""
+        last = self.wait if self.rivalled and self.ties == ties else refresh
+        return min(2 * last, longest)
+
 
 @dataclass
 class SlamStats:
@@ -100,7 +106,8 @@ class LandmarkMap:
         # Pairs seen far apart in time that ``merge`` refused after their joint marginal
         # (milliseconds each): not asked again for a while.
         self.refused_merges: dict[tuple[int, int], RefusedMerge] = {}
-        # Ties made so far (merges and loop closures): what can settle a rivalled pair.
+        # Ties made so far (merges, map-matched loop closures) and place-recognition
+        # closures: what can settle a rivalled pair.
         self.ties = 0
 
     def live(self) -> list[Landmark]:

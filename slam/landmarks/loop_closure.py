@@ -172,6 +172,9 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
         return
     means = np.array([lm.mean for lm in live])
     keyframe = landmarks.graph.keyframes - 1
+    # The ties as the graph's estimate holds them: one made in this pass reaches iSAM2 at
+    # its end, and a rivalled pair asked again before would be asked on the old estimate.
+    ties = landmarks.ties
     tied = False
     for first in changed:
         if first.merged_into is not None:
@@ -192,7 +195,7 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
             refused = landmarks.refused_merges.get(pair)
             if gap is not None and across:
                 if not everything and refused is not None \
-                        and not refused.due(keyframe, landmarks.ties):
+                        and not refused.due(keyframe, ties):
                     continue
                 joint = _separation_across(landmarks, chain, first, second, gap, cfg,
                                            overlap)
@@ -201,7 +204,7 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
                 separation = joint
                 # Forgotten below if merged.
                 landmarks.refused_merges[pair] = RefusedMerge(
-                    keyframe, cfg.marginal_refresh_keyframes, landmarks.ties)
+                    keyframe, cfg.marginal_refresh_keyframes, ties)
             else:
                 separation = landmarks.covariance(first) + landmarks.covariance(second)
             # Closer than two such objects can stand: one, whatever the shared frames and
@@ -219,11 +222,12 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
                 if across and _rivalled(first, second, live, means, separation, cfg):
                     # One of several it could be: a loop closure's to match. Asked again
                     # later and later while nothing is tied.
-                    last = refused.wait if refused is not None and refused.rivalled \
-                        and refused.ties == landmarks.ties else cfg.marginal_refresh_keyframes
-                    landmarks.refused_merges[pair] = RefusedMerge(
-                        keyframe, min(2 * last, cfg.rivalled_merge_max_wait_keyframes),
-                        landmarks.ties, rivalled=True)
+                    refresh = cfg.marginal_refresh_keyframes
+                    wait = min(2 * refresh, cfg.rivalled_merge_max_wait_keyframes) \
+                        if refused is None else refused.next_rivalled_wait(
+                            ties, refresh, cfg.rivalled_merge_max_wait_keyframes)
+                    landmarks.refused_merges[pair] = RefusedMerge(keyframe, wait, ties,
+                                                                  rivalled=True)
                     continue
             landmarks.refused_merges.pop(pair, None)
             kept, gone = (first, second) if first.id < second.id else (second, first)

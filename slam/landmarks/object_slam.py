@@ -278,6 +278,7 @@ class ObjectSlam:
         # Every keyframe: a revisit may last only a few (it costs nothing elsewhere).
         if self.places is not None and self.places.recognise():
             self.stats.loop_closures += 1
+            self.map.ties += 1   # pose constraints: they settle rivalled pairs as ties do
             self.map.refresh_means()
         merge(self.map, self.config, self.chain)
 
@@ -295,6 +296,7 @@ class ObjectSlam:
         if self.places is not None:
             if self.places.drain():
                 self.stats.loop_closures += 1
+                self.map.ties += 1
             self.places.close()
         self.graph.update()
         self.graph.settle()

@@ -182,6 +182,7 @@ def test_each_obstacle_is_counted_once_in_the_phase_it_was_first_touched() -> No
         Contact(4.0, "chair", "cane", (0.0, 0.0), Activity.WALKING, 1.5),
         Contact(6.0, "wall", "body", (0.0, 0.0), Activity.TURNING, 2.0),     # a later turn
         Contact(7.0, "box", "cane", (0.0, 0.0), Activity.STANDING, 2.4),
+        Contact(0.5, "bag", "cane", (0.0, 0.0), Activity.STANDING, 0.0),    # no turn yet
     ]
     assert obstacles_by_phase(list(reversed(contacts))) == {
-        "first_turn": 1, "turning": 1, "walking": 1, "standing": 1}
+        "first_turn": 1, "turning": 1, "walking": 1, "standing": 2}

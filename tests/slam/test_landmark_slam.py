@@ -285,6 +285,15 @@ def test_a_rivalled_refusal_is_due_again_after_a_tie_or_its_wait() -> None:
     refused = RefusedMerge(keyframe=100, wait=20, ties=3)
     # Refused by the χ² (not rivalled): the refresh, as every cached marginal.
     assert not refused.due(119, ties=4) and refused.due(120, ties=3)
+    # Refused as rivalled again and again: 40, 80, 160, 320, 320 while nothing is tied;
+    # after a tie, from twice the refresh again.
+    waits, record = [], refused
+    for _ in range(5):
+        wait = record.next_rivalled_wait(3, refresh=20, longest=320)
+        waits.append(wait)
+        record = RefusedMerge(record.keyframe + wait, wait, 3, rivalled=True)
+    assert waits == [40, 80, 160, 320, 320]
+    assert record.next_rivalled_wait(4, refresh=20, longest=320) == 40
 
 
 def test_the_poses_from_pairs_map_the_local_pair_onto_each_world_pair() -> None:
