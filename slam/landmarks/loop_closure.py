@@ -223,9 +223,8 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
                     # One of several it could be: a loop closure's to match. Asked again
                     # later and later while nothing is tied.
                     refresh = cfg.marginal_refresh_keyframes
-                    wait = min(2 * refresh, cfg.rivalled_merge_max_wait_keyframes) \
-                        if refused is None else refused.next_rivalled_wait(
-                            ties, refresh, cfg.rivalled_merge_max_wait_keyframes)
+                    wait = (refused or RefusedMerge(keyframe, refresh, ties)).next_rivalled_wait(
+                        ties, refresh, cfg.rivalled_merge_max_wait_keyframes)
                     landmarks.refused_merges[pair] = RefusedMerge(keyframe, wait, ties,
                                                                   rivalled=True)
                     continue
