@@ -14,15 +14,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from navigation.cspace import ConfigurationSpace
-from seatcane_common.grid import CellState, GridMap
+from seatcane_common.grid import CellState
 
 Point = NDArray[np.float64]
 
 # Candidate bearings around the seat, and the radial step between candidate distances.
 _BEARINGS = 36
 _RADIAL_STEP_M = 0.05
-# A seat whose free runs' resultant is under this share of their sum has no open side.
-_MIN_OPENNESS = 0.1
 # Bearings within this of the seat's front count as "the front".
 _FRONT_HALF_ANGLE = math.radians(60.0)
 
@@ -64,31 +62,6 @@ def approach_candidates(cspace: ConfigurationSpace, seat: Point, seat_radius: fl
             break
     found.sort(key=lambda item: item[0])
     return [point for _, point in found]
-
-
-def open_side(grid: GridMap, seat: Point, seat_radius: float, depth_m: float = 1.5,
-              bearings: int = 72) -> float | None:
-    """The bearing (rad) from the seat's centre towards its free floor: the resultant of
-    the free runs (to the first cell not seen free, out to ``depth_m``) on ``bearings``
-    rays. That is the seat's open side — away from the table it stands at, the wall it
-    stands against, its neighbours in a row — where it is sat on from, as a rule. None when
-    the floor round it is about as free on every side (a chair in the open) or on none.
-    (The map's landmarks carry no orientation; the grid shows where the room is.)"""
-    seat = np.asarray(seat, dtype=np.float64)[:2]
-    angles = 2 * np.pi * np.arange(bearings) / bearings
-    radii = np.arange(seat_radius + 0.1, seat_radius + depth_m + 1e-9, grid.resolution / 2)
-    directions = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
-    points = seat[None, None, :] + radii[None, :, None] * directions[:, None, :]
-    blocked = grid.state_at(points) != CellState.FREE
-    # The free run on each bearing: up to the first cell not seen free.
-    first = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(radii))
-    runs = first * (grid.resolution / 2)
-    # The resultant of the free runs: open on three sides is open towards the middle one,
-    # not to whichever of the three comes first. Open all round (or nowhere) has no side.
-    x, y = float(runs @ np.cos(angles)), float(runs @ np.sin(angles))
-    if math.hypot(x, y) < _MIN_OPENNESS * max(float(runs.sum()), 1e-9):
-        return None
-    return math.atan2(y, x)
 
 
 def _reach_clear(cspace: ConfigurationSpace, seat: Point, direction: Point, from_m: float,

@@ -18,10 +18,10 @@ from scipy import ndimage
 from navigation.clearance import turn_touches, walk_end_hits
 from navigation.config import NavConfig
 from navigation.cspace import ConfigurationSpace
-from navigation.goal import approach_candidates, open_side
+from navigation.goal import approach_candidates
 from navigation.overview import overview_sentence
 from navigation.planner import NoPathReason, PlanResult, plan_path
-from seatcane_common.grid import CellState, GridMap
+from seatcane_common.grid import CellState, GridMap, open_side
 
 # The map's blob of the seat walked to reaches this far past its footprint's radius (the
 # grid's 5 cm cells and the landmark's ~7 cm error): the cane meeting it is arriving.

@@ -206,3 +206,32 @@ class GridMap:
         image[self.free] = 254
         image[self.occupied] = 0
         return image[::-1]
+
+
+# A point whose free runs' resultant is under this share of their sum has no open side.
+_MIN_OPENNESS = 0.1
+
+
+def open_side(grid: GridMap, seat: NDArray[np.floating], seat_radius: float, depth_m: float = 1.5,
+              bearings: int = 72) -> float | None:
+    """The bearing (rad) from the seat's centre towards its free floor: the resultant of
+    the free runs (to the first cell not seen free, out to ``depth_m``) on ``bearings``
+    rays. That is the seat's open side — away from the table it stands at, the wall it
+    stands against, its neighbours in a row — where it is sat on from, as a rule. None when
+    the floor round it is about as free on every side (a chair in the open) or on none.
+    (The map's landmarks carry no orientation; the grid shows where the room is.)"""
+    seat = np.asarray(seat, dtype=np.float64)[:2]
+    angles = 2 * np.pi * np.arange(bearings) / bearings
+    radii = np.arange(seat_radius + 0.1, seat_radius + depth_m + 1e-9, grid.resolution / 2)
+    directions = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
+    points = seat[None, None, :] + radii[None, :, None] * directions[:, None, :]
+    blocked = grid.state_at(points) != CellState.FREE
+    # The free run on each bearing: up to the first cell not seen free.
+    first = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(radii))
+    runs = first * (grid.resolution / 2)
+    # The resultant of the free runs: open on three sides is open towards the middle one,
+    # not to whichever of the three comes first. Open all round (or nowhere) has no side.
+    x, y = float(runs @ np.cos(angles)), float(runs @ np.sin(angles))
+    if math.hypot(x, y) < _MIN_OPENNESS * max(float(runs.sum()), 1e-9):
+        return None
+    return math.atan2(y, x)

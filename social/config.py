@@ -40,6 +40,14 @@ class AnchorConfig(FrozenModel):
     ray_cast_radius_m: float = Field(1.2, gt=0)  # "anchored to" means within arm's length
     wall_threshold: float = Field(0.6, ge=0, lt=1)  # a window counts above this hit fraction
     window: WindowMode = WindowMode.PAPER
+    # Ray 0 points where a seat faces (Algorithm 1's windows do not wrap: a wall across
+    # ray 0 is seen by fewer of them). A mapped seat has no orientation; it faces the table
+    # whose centre is within this (a café's chairs stand 0.73 m from theirs, a lounge's
+    # armchairs 0.9 m, a classroom's 0.63 m), else its open side on the grid (away from the
+    # wall or the row it stands in), else towards the user. With the world's x axis for
+    # every mapped seat, as before, the counters turned with the start's heading, and the
+    # truth's, which face, were not what the map's were.
+    facing_table_m: float = Field(0.95, gt=0)
 
 
 class ProximityConfig(FrozenModel):

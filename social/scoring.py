@@ -16,6 +16,7 @@ Normalisation, which the paper leaves open ("normalised"):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -23,7 +24,7 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import NDArray
 
-from seatcane_common.grid import CellState, GridMap
+from seatcane_common.grid import CellState, GridMap, open_side
 from semantics.roles import ClassRole, role_of
 from social.config import AnchorConfig, ProximityConfig, SocialConfig, WindowMode
 
@@ -71,6 +72,37 @@ def ray_hits(grid: GridMap, seats: NDArray[np.floating], yaws: NDArray[np.floati
     occupied = grid.state_at(points) == CellState.OCCUPIED
     occupied &= (radii[None, :] >= starts[:, None] - 1e-9)[:, None, :]
     return np.asarray(occupied.any(axis=-1))
+
+
+def seat_facings(grid: GridMap, seats: Sequence[MapObject], tables: NDArray[np.floating],
+                 user: NDArray[np.floating], config: AnchorConfig | None = None
+                 ) -> NDArray[np.float64]:
+    """Where each seat faces (rad), its ray 0: its own yaw when known (the truth's);
+    else the nearest table whose centre is within ``facing_table_m``; else its open side on
+    the grid (``open_side``); else (free all round, or nowhere) towards the user, who comes
+    to it through the free floor. Each is the scene's, not the map frame's: the counters
+    turn with the scene."""
+    config = config or AnchorConfig()
+    tables = np.asarray(tables, dtype=np.float64).reshape(-1, 2)
+    facings = np.zeros(len(seats))
+    for i, seat in enumerate(seats):
+        if seat.yaw is not None:
+            facings[i] = seat.yaw
+            continue
+        here = np.asarray(seat.position, dtype=np.float64)
+        if len(tables):
+            offsets = tables - here
+            distances = np.hypot(offsets[:, 0], offsets[:, 1])
+            nearest = int(distances.argmin())
+            if distances[nearest] <= config.facing_table_m:
+                facings[i] = math.atan2(offsets[nearest, 1], offsets[nearest, 0])
+                continue
+        side = open_side(grid, here, config.ignore_radius_m)
+        if side is None:
+            towards = np.asarray(user, dtype=np.float64)[:2] - here
+            side = math.atan2(towards[1], towards[0])
+        facings[i] = side
+    return facings
 
 
 def ignore_radius(config: AnchorConfig, mapped: bool) -> float:
@@ -206,6 +238,7 @@ class SeatScore:
     rays: NDArray[np.bool_] = field(repr=False)  # the green/red rays of Fig. 3
     to_user_m: float = float("inf")
     nearest_stranger_m: float = float("inf")   # the nearest mapped person (inf: none)
+    facing_rad: float = 0.0       # where ray 0 points: the seat's facing (``seat_facings``)
 
     @property
     def available(self) -> bool:
@@ -255,8 +288,11 @@ def score_seats(grid: GridMap, objects: Sequence[MapObject], user: tuple[float, 
     if not seats:
         return Selection(None, [], "no seat in the map")
     positions = np.array([seat.position for seat in seats])
-    yaws = np.array([seat.yaw if seat.yaw is not None else 0.0 for seat in seats])
-    hits = ray_hits(_without_people(grid, objects, config), positions, yaws, config.anchor,
+    anchor_grid = _without_people(grid, objects, config)
+    tables = np.array([obj.position for obj in objects if obj.kind is ClassRole.SUCCESS],
+                      dtype=np.float64).reshape(-1, 2)
+    yaws = seat_facings(anchor_grid, seats, tables, np.array(user[:2]), config.anchor)
+    hits = ray_hits(anchor_grid, positions, yaws, config.anchor,
                     np.array([ignore_radius(config.anchor, seat.covariance is not None)
                               for seat in seats]))
     counters = wall_counters(hits, config.anchor.window_size, config.anchor.wall_threshold,
@@ -288,7 +324,7 @@ def score_seats(grid: GridMap, objects: Sequence[MapObject], user: tuple[float, 
                                 terms[i], share, total, hits[i],
                                 float(np.linalg.norm(here - user_xy)),
                                 float(np.linalg.norm(humans - here, axis=1).min())
-                                if len(humans) else float("inf")))
+                                if len(humans) else float("inf"), float(yaws[i])))
     ranked = sorted((s for s in scores if s.score is not None),
                     key=lambda s: (-(s.score or 0.0), s.id))
     rest = [s for s in scores if s.score is None]
@@ -330,6 +366,7 @@ def ranking_rows(selection: Selection, rays: bool = False) -> list[dict[str, obj
             "nearest_stranger_m": None if not np.isfinite(seat.nearest_stranger_m)
             else seat.nearest_stranger_m}
         if rays:
+            row["rays_from_rad"] = seat.facing_rad   # ray k points facing + 2πk / n_rays
             row["rays_hit"] = [bool(v) for v in seat.rays]
         rows.append(row)
     return rows

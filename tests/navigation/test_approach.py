@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from navigation.config import NavConfig
-from navigation.goal import open_side
 from navigation.guidance import Guidance
 from navigation.plan import plan_to_seat
+from seatcane_common.grid import open_side
 from sim.groundtruth import rasterize_venue
 from sim.venues import parse_venue
 

@@ -22,6 +22,7 @@ from social.scoring import (
     proximity,
     ray_hits,
     score_seats,
+    seat_facings,
     shares,
     softmax,
     wall_counters,
@@ -196,10 +197,15 @@ def test_ranking_is_invariant_to_moving_and_turning_the_scene(k: int, dx: int, d
             xy = tuple(rng.uniform(-half + 0.5, half - 0.5, 2).round(2) + 0.0123)
             if grid.state_at(np.array([xy]))[0] == CellState.FREE:
                 break
-        seats.append(MapObject(f"s{i}", "chair", xy, float(rng.integers(0, 4)) * math.pi / 2))
+        # Half the seats as the map holds them, with no orientation: they face their table
+        # or their open side, found on the grid, so they turn with the scene too.
+        yaw = float(rng.integers(0, 4)) * math.pi / 2 if i % 2 else None
+        seats.append(MapObject(f"s{i}", "chair", xy, yaw))
     human = MapObject("p", "person", tuple(rng.uniform(-1.5, 1.5, 2)))
+    table = MapObject("t", "dining table", (seats[0].position[0] + 0.7, seats[0].position[1]))
     user = (0.3, -1.2, 0.0)
-    config = SocialConfig(anchor=AnchorConfig(window=WindowMode.CIRCULAR, n_rays=72))
+    # The paper's windows, which do not wrap: ray 0 must turn with the scene.
+    config = SocialConfig(anchor=AnchorConfig(window=WindowMode.PAPER, n_rays=72))
 
     def ranking(g: GridMap, objects: list[MapObject], pose: tuple[float, float, float]
                 ) -> list[tuple[str, float]]:
@@ -217,10 +223,47 @@ def test_ranking_is_invariant_to_moving_and_turning_the_scene(k: int, dx: int, d
 
     moved = [MapObject(s.id, s.cls, move(s.position),
                        None if s.yaw is None else s.yaw + k * math.pi / 2)
-             for s in [*seats, human]]
+             for s in [*seats, human, table]]
     mx, my = move(user[:2])
     assert ranking(turned, moved, (mx, my, user[2] + k * math.pi / 2)) == \
-        ranking(grid, [*seats, human], user)
+        ranking(grid, [*seats, human, table], user)
+
+
+def test_a_mapped_seat_faces_its_table_else_its_open_side() -> None:
+    """A seat of the map has no orientation: ray 0 points at the table it stands at, else
+    away from what it stands against, as a seat of the truth's faces. A chair with a wall
+    0.4 m east of it, across the world's x axis: facing west, its counter is the truth's;
+    with ray 0 east, in the wall, the paper's windows (which do not wrap) lose the windows
+    across it."""
+    resolution = 0.05
+    cells = np.full((80, 80), CellState.FREE, dtype=np.int8)
+    grid = GridMap(cells, resolution, (-2.0, -2.0))
+    xs = -2.0 + (np.arange(80) + 0.5) * resolution
+    rows_y, cols_x = xs[:, None], xs[None, :]
+    cells[(np.abs(rows_y) <= 1.2) & (cols_x >= 0.4) & (cols_x <= 0.5)] = CellState.OCCUPIED
+    user = (-1.5, 0.0, 0.0)
+    config = SocialConfig()
+
+    def counter(seat: MapObject, *others: MapObject) -> int:
+        return score_seats(grid, [seat, *others], user, config).ranking[0].wall_counter
+
+    mapped = MapObject("c", "chair", (0.0123, 0.0123))
+    facing_west = MapObject("c", "chair", mapped.position, math.pi)
+    facing_wall = MapObject("c", "chair", mapped.position, 0.0)
+    at = np.array(user[:2])
+    assert seat_facings(grid, [mapped], np.empty((0, 2)), at)[0] == pytest.approx(math.pi,
+                                                                                abs=0.05)
+    assert counter(mapped) == counter(facing_west) > counter(facing_wall) > 0
+    # A table 0.73 m north of it (a café's chair): it faces the table.
+    table = MapObject("t", "dining table", (0.0123, 0.7423))
+    facing = seat_facings(grid, [mapped], np.array([table.position]), at, config.anchor)[0]
+    assert facing == pytest.approx(math.pi / 2)
+    assert score_seats(grid, [mapped, table], user, config).ranking[0].facing_rad == \
+        pytest.approx(math.pi / 2)
+    # Farther than ``facing_table_m``, the table is not its own: the open side again.
+    far = np.array([[0.0123, 0.0123 + config.anchor.facing_table_m + 0.05]])
+    assert seat_facings(grid, [mapped], far, at, config.anchor)[0] == pytest.approx(math.pi,
+                                                                                  abs=0.05)
 
 
 def test_policies() -> None:
