@@ -288,16 +288,6 @@ def score_seats(grid: GridMap, objects: Sequence[MapObject], user: tuple[float, 
     if not seats:
         return Selection(None, [], "no seat in the map")
     positions = np.array([seat.position for seat in seats])
-    anchor_grid = _without_people(grid, objects, config)
-    tables = np.array([obj.position for obj in objects if obj.kind is ClassRole.SUCCESS],
-                      dtype=np.float64).reshape(-1, 2)
-    yaws = seat_facings(anchor_grid, seats, tables, np.array(user[:2]), config.anchor)
-    hits = ray_hits(anchor_grid, positions, yaws, config.anchor,
-                    np.array([ignore_radius(config.anchor, seat.covariance is not None)
-                              for seat in seats]))
-    counters = wall_counters(hits, config.anchor.window_size, config.anchor.wall_threshold,
-                             config.anchor.window)
-    anchors = shares(counters)
 
     def of(role: ClassRole) -> NDArray[np.float64]:
         points = [obj.position for obj in objects if obj.kind is role]
@@ -305,6 +295,14 @@ def score_seats(grid: GridMap, objects: Sequence[MapObject], user: tuple[float, 
 
     humans, belongings, tables = of(ClassRole.HUMAN), of(ClassRole.OCCUPIED), of(ClassRole.SUCCESS)
     user_xy = np.array(user[:2])
+    anchor_grid = _without_people(grid, objects, config)
+    yaws = seat_facings(anchor_grid, seats, tables, user_xy, config.anchor)
+    hits = ray_hits(anchor_grid, positions, yaws, config.anchor,
+                    np.array([ignore_radius(config.anchor, seat.covariance is not None)
+                              for seat in seats]))
+    counters = wall_counters(hits, config.anchor.window_size, config.anchor.wall_threshold,
+                             config.anchor.window)
+    anchors = shares(counters)
     sitters = [obj for obj in objects if obj.kind in (ClassRole.HUMAN, ClassRole.OCCUPIED)]
     verdicts = [availability(seat, _near(seat, sitters, config.taken_radius_m), config)
                 for seat in seats]
