@@ -41,6 +41,7 @@ from slam.landmarks.planar import (
     observation_id,
     planar_observations,
     planar_pose,
+    planar_view,
 )
 from slam.landmarks.registration import keyframe_cloud
 
@@ -112,6 +113,8 @@ def run_slam_variants(venue: Venue, config: SeatcaneConfig,
                                                               config.grid.floor_height_m))
         planar = planar_observations(observations, shot.T_world_camera, shot.index)
         odometry_pose = planar_pose(shot.T_world_camera)
+        view = planar_view(image.intrinsics.width, image.intrinsics.fx,
+                           semantics.projection.max_range_m)
         # Made only if a backend keeps the frame as a keyframe, once per setting however
         # many backends ask.
         cloud = functools.cache(functools.partial(keyframe_cloud, image.depth, image.intrinsics,
@@ -119,7 +122,7 @@ def run_slam_variants(venue: Venue, config: SeatcaneConfig,
         for variant in variants.values():
             places = variant.slam.config.place_recognition
             variant.step(PlanarFrame(shot.t, odometry_pose, planar,
-                                     cloud=functools.partial(cloud, places)))
+                                     cloud=functools.partial(cloud, places), view=view))
         truth_poses.append((shot.t, planar_pose(shot.true_T_world_camera)))
         odometry_poses.append((shot.t, odometry_pose))
     runs = {name: variant.finish(venue, config.seed, walk, truth, truth_poses, odometry_poses)

@@ -38,6 +38,7 @@ from slam.landmarks.planar import (
     Pose2,
     planar_observations,
     planar_pose,
+    planar_view,
     rotation,
     transform_point,
 )
@@ -98,7 +99,10 @@ class Perception:
         keyframes = self.slam.graph.keyframes
         self.slam.step(PlanarFrame(frame.t, odometry, planar, cloud=cloud,
                                    gyro_yaw=frame.gyro_yaw,
-                                   gyro_yaw_sigma_rad=frame.gyro_yaw_sigma_rad))
+                                   gyro_yaw_sigma_rad=frame.gyro_yaw_sigma_rad,
+                                   view=planar_view(frame.intrinsics.width,
+                                                    frame.intrinsics.fx,
+                                                    semantics.projection.max_range_m)))
         new_keyframe = self.slam.graph.keyframes > keyframes
         if self.config.slam.departures.enabled:
             self._watch_people(frame, odometry)

@@ -76,6 +76,19 @@ class AssociationConfig(FrozenModel):
     # seen for this long before that (a false detection does not come back).
     confirm_hits: int = Field(3, ge=1)
     tentative_timeout_s: float = Field(3.0, gt=0)
+    # ... unseen for that long *while in view* (``PlanarFrame.view``, where the source knows
+    # its camera): an object glimpsed at the edge of a turn and out of view until the turn
+    # comes back to it was not missed by the detector, and its first sightings wait for
+    # the next (at half the detections missed, a café's chair walked round was glimpsed
+    # twice 9 s in, then at 35 s and 46 s: five sightings in three tentatives, all expired,
+    # and never a landmark). Not past this age, however long out of view (the odometry's
+    # drift grows). None: the plain timeout, in view or not.
+    tentative_max_age_s: float | None = Field(30.0, gt=0)
+    # In view: this far inside the view's sides (an object cut by the frame's edge may go
+    # undetected) and at least this far off (nearer, a low object is under the camera's
+    # view: pitched 25° down, it sees the floor from about 0.6 m).
+    tentative_view_margin_deg: float = Field(5.0, ge=0.0, lt=90.0)
+    tentative_view_min_range_m: float = Field(0.6, ge=0.0)
     # When the map is settled (``ObjectSlam.finish``), an expired tentative joins a
     # landmark that is the only one of a compatible class inside the χ² gate
     # (``gate_chi2``, the gates' capped covariances) and was never seen in one frame with

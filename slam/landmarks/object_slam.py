@@ -91,7 +91,9 @@ class ObjectSlam:
                                                frame.observations, anchored, world, free,
                                                uncapped):
             self._confirm(track)
-        self.tentatives.expire(frame.t)
+        position = transform_point(keyframe_pose, np.array(delta[:2]))
+        camera = (float(position[0]), float(position[1]), keyframe_pose[2] + delta[2])
+        self.tentatives.expire(frame.t, camera, frame.view)
         self.graph.update()
         self.map.dirty |= self._touched
         self.map.refresh_means(self._touched)

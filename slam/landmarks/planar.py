@@ -70,6 +70,33 @@ class PlanarObservation:
 
 
 @dataclass(frozen=True)
+class PlanarView:
+    """What a frame's camera can see, on the floor plan: the horizontal half angle about its
+    line of sight and the range the detections are placed out to."""
+
+    half_angle_rad: float
+    max_range_m: float
+
+    def contains(self, camera: Pose2, points: NDArray[np.float64], margin_rad: float,
+                 min_range_m: float) -> NDArray[np.bool_]:
+        """Which floor points (N×2, the camera's frame of reference) lie well inside the
+        view from ``camera`` (a floor pose): ``margin_rad`` in from its sides, between
+        ``min_range_m`` and its range."""
+        offsets = np.atleast_2d(points) - np.array(camera[:2])
+        distance = np.hypot(offsets[:, 0], offsets[:, 1])
+        bearing = np.abs(np.remainder(np.arctan2(offsets[:, 1], offsets[:, 0]) - camera[2]
+                                      + math.pi, 2 * math.pi) - math.pi)
+        return np.asarray((bearing <= self.half_angle_rad - margin_rad)
+                          & (distance >= min_range_m) & (distance <= self.max_range_m))
+
+
+def planar_view(width: int, fx: float, max_range_m: float) -> PlanarView:
+    """The view of a pinhole camera ``width`` pixels wide with focal length ``fx`` (pixels),
+    its detections placed out to ``max_range_m``."""
+    return PlanarView(math.atan2(width / 2.0, fx), max_range_m)
+
+
+@dataclass(frozen=True)
 class PlanarFrame:
     """One frame's input: time, the odometry's floor pose (its own world frame) and what was
     seen, in this pose's level frame."""
@@ -87,6 +114,9 @@ class PlanarFrame:
     # its σ: fused in the graph as its own factor between keyframes, beside the odometry.
     gyro_yaw: float | None = None
     gyro_yaw_sigma_rad: float = 0.0
+    # What the camera could see: a tentative landmark out of it is not missed by the
+    # detector (``AssociationConfig.tentative_max_age_s``). None: not known.
+    view: PlanarView | None = None
 
 
 def planar_pose(T_world_camera: NDArray[np.float64]) -> Pose2:  # noqa: N803

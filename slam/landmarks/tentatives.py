@@ -3,13 +3,15 @@
 What the frame's association to the mapped landmarks leaves over is matched to the
 tentative tracks (one assignment per frame) or starts a track. A track seen in
 ``confirm_hits`` frames becomes a landmark with its buffered measurements; one not seen for
-``tentative_timeout_s`` is forgotten (a false detection does not come back) and kept aside:
+``tentative_timeout_s`` while in the camera's view (or, where the view is not known, at all)
+is forgotten (a false detection does not come back) and kept aside:
 when the map is settled the core places it in the one landmark it can only be
 (``AssociationConfig.absorb_expired``), else evaluation counts its measurements lost.
 """
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -20,7 +22,7 @@ from slam.landmarks.association import assign, compatible, information_fuse, mah
 from slam.landmarks.config import AssociationConfig
 from slam.landmarks.graph import MeasurementRecord
 from slam.landmarks.landmark_map import SlamStats
-from slam.landmarks.planar import PlanarObservation
+from slam.landmarks.planar import PlanarObservation, PlanarView, Pose2
 
 Anchored = list[tuple[NDArray[np.float64], NDArray[np.float64]]]
 
@@ -42,6 +44,8 @@ class Tentative:
     frames: set[int] = field(default_factory=set)
     buffered: list[MeasurementRecord] = field(default_factory=list)
     last_keyframe: int = 0
+    # Time in the camera's view since last seen (s): the detector's misses, not the turn's.
+    unseen_in_view_s: float = 0.0
 
 
 class TentativeTracks:
@@ -52,6 +56,7 @@ class TentativeTracks:
         # Expired tracks: the core's final pass may still place them in landmarks.
         self.lost: list[Tentative] = []
         self._next = 0
+        self._last_t: float | None = None
 
     def associate(self, frame_index: int, t: float, keyframe: int,
                   observations: list[PlanarObservation], anchored: Anchored, world: Anchored,
@@ -103,12 +108,36 @@ class TentativeTracks:
                 confirmed.append(track)
         return confirmed
 
-    def expire(self, t: float) -> None:
-        """Forget the tracks not seen for ``tentative_timeout_s``; they are kept aside in
-        ``lost`` (evaluation counts their measurements lost, unless the core's final pass
-        places them)."""
-        timeout = self.config.tentative_timeout_s
-        for track in [tr for tr in self.tracks.values() if t - tr.last_t > timeout]:
+    def expire(self, t: float, camera: Pose2 | None = None, view: PlanarView | None = None
+               ) -> None:
+        """Forget the tracks not seen for ``tentative_timeout_s`` — of time in ``view`` from
+        ``camera`` (the frame's floor pose, the tracks' frame) where both are given and
+        ``tentative_max_age_s`` is set, and never older than that; else of any time. They
+        are kept aside in ``lost`` (evaluation counts their measurements lost, unless the
+        core's final pass places them)."""
+        cfg = self.config
+        dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
+        self._last_t = t
+        tracks = list(self.tracks.values())
+        if not tracks:
+            return
+        if camera is None or view is None or cfg.tentative_max_age_s is None:
+            gone = [t - track.last_t > cfg.tentative_timeout_s for track in tracks]
+        else:
+            inside = view.contains(camera, np.array([track.mean for track in tracks]),
+                                   math.radians(cfg.tentative_view_margin_deg),
+                                   cfg.tentative_view_min_range_m)
+            gone = []
+            for track, in_view in zip(tracks, inside, strict=True):
+                if track.last_t >= t:
+                    track.unseen_in_view_s = 0.0   # seen in this frame
+                elif in_view:
+                    track.unseen_in_view_s += dt
+                gone.append(track.unseen_in_view_s > cfg.tentative_timeout_s
+                            or t - track.last_t > cfg.tentative_max_age_s)
+        for track, expired in zip(tracks, gone, strict=True):
+            if not expired:
+                continue
             self.lost.append(track)
             self.stats.expired += 1
             self.stats.expired_observations += len(track.buffered)

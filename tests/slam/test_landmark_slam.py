@@ -21,7 +21,7 @@ from slam.landmarks.association import assign, capped_covariance, compatible, ma
 from slam.landmarks.config import PlaceRecognitionConfig, RegistrationWorkerMode, SlamConfig
 from slam.landmarks.map_output import write_landmarks_json, write_tum
 from slam.landmarks.object_slam import ObjectSlam
-from slam.landmarks.planar import PlanarFrame, PlanarObservation
+from slam.landmarks.planar import PlanarFrame, PlanarObservation, PlanarView, planar_view
 from tests.slam.walks import landmark_walk
 
 SIGMA = 0.05  # m: the simulated observations below
@@ -82,6 +82,74 @@ def test_false_detections_expire_and_chairs_are_kept_apart() -> None:
     assert owners == ["a", "b"]
     for lm in live:
         assert len(sources[lm.id]) == 1   # not one observation of the other chair
+
+
+# The simulated D455's view: 87° across (848 px wide), detections placed out to 5 m.
+D455_VIEW = planar_view(848, 424 / math.tan(math.radians(43.5)), 5.0)
+
+
+def test_the_view_is_the_cameras_half_angle_inside_its_margin_and_range() -> None:
+    assert D455_VIEW.half_angle_rad == pytest.approx(math.radians(43.5))
+    camera = (1.0, 1.0, math.pi)   # facing −x: the bearings wrap round ±180°
+    points = np.array([[-1.0, 1.0], [-1.0, 2.8], [0.8, 1.0], [-4.5, 1.0], [3.0, 1.0]])
+    # Ahead; 42° off (inside the half angle, not 5° inside it); 0.2 m off (under the
+    # camera); 5.5 m off; behind.
+    inside = D455_VIEW.contains(camera, points, math.radians(5.0), 0.6)
+    assert inside.tolist() == [True, False, False, False, False]
+    assert D455_VIEW.contains(camera, points[1:2], 0.0, 0.6).tolist() == [True]
+
+
+def _glimpse_then_a_turn(view: PlanarView | None, away_s: float, config: SlamConfig | None = None
+                         ) -> ObjectSlam:
+    """A chair 2 m ahead seen once; the camera turned away from it (behind: out of view) for
+    ``away_s`` with nothing detected; then turned back, the chair seen twice more."""
+    rng = np.random.default_rng(11)
+    seen = Sightings()
+    chair = {"a": (2.0, 0.0)}
+    slam = ObjectSlam(config)
+    facing, away = (0.0, 0.0, 0.0), (0.0, 0.0, math.pi)
+    slam.step(PlanarFrame(0.0, facing, seen(chair, facing, rng), view=view))
+    steps = round(away_s / 0.1)
+    for k in range(1, steps + 1):
+        slam.step(PlanarFrame(0.1 * k, away, [], view=view))
+    for k in range(steps + 1, steps + 3):
+        slam.step(PlanarFrame(0.1 * k, facing, seen(chair, facing, rng), view=view))
+    return slam
+
+
+def test_a_glimpse_out_of_view_waits_for_the_turn_to_come_back() -> None:
+    """Seen once at the edge of a turn, the chair is out of view for 10 s, then seen twice:
+    with the view known, the three sightings make one landmark (the detector missed nothing
+    while it was behind the camera); with the plain timeout (3 s of any time) the first
+    expires and the other two are too few."""
+    slam = _glimpse_then_a_turn(D455_VIEW, 10.0)
+    assert slam.stats.expired == 0
+    assert [len(lm.frames) for lm in slam.live_landmarks()] == [3]
+    blind = _glimpse_then_a_turn(None, 10.0)
+    assert blind.stats.expired == 1 and blind.live_landmarks() == []
+    # Out of view for longer than ``tentative_max_age_s`` (30 s), it is forgotten all the
+    # same: the odometry has drifted since.
+    old = _glimpse_then_a_turn(D455_VIEW, 31.0)
+    assert old.stats.expired == 1 and old.live_landmarks() == []
+    plain = SlamConfig.model_validate({"association": {"tentative_max_age_s": None}})
+    assert _glimpse_then_a_turn(D455_VIEW, 10.0, plain).stats.expired == 1
+
+
+def test_a_false_detection_in_view_still_expires() -> None:
+    """A detection of nothing stays in view while the camera looks on: 3 s of it unseen
+    and it is forgotten, as before."""
+    seen = Sightings()
+    slam = ObjectSlam()
+    ahead = (0.0, 0.0, 0.0)
+    fake = PlanarObservation("chair", np.array([2.0, 0.3]), np.eye(2) * SIGMA**2, "seat",
+                             observation_id=seen.tag(None))
+    slam.step(PlanarFrame(0.0, ahead, [fake], view=D455_VIEW))
+    for k in range(1, 29):
+        slam.step(PlanarFrame(0.1 * k, ahead, [], view=D455_VIEW))
+    assert slam.stats.expired == 0   # 2.8 s
+    for k in range(29, 35):
+        slam.step(PlanarFrame(0.1 * k, ahead, [], view=D455_VIEW))
+    assert slam.stats.expired == 1 and slam.live_landmarks() == []
 
 
 def _glimpse_after_an_excursion(config: SlamConfig, chairs: dict[str, tuple[float, float]],
