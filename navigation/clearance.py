@@ -215,17 +215,49 @@ def sweep_hits(cspace: ConfigurationSpace, at: Point, heading: float, turn: floa
 
 
 def sweep_touches(cspace: ConfigurationSpace, at: Point, heading: float, turn: float,
-                  reach_m: float) -> int:
+                  reach_m: float, same_contact_deg: float = 0.0) -> int:
     """How many times the held cane, turning in place at ``at`` from ``heading`` through
-    ``turn`` (rad, left positive), comes onto something mapped: each run of the sweep's
-    rays that meet occupied cells is one touch, and a cane already resting on something at
-    the start touches nothing new until it has come free of it."""
-    hit = np.asarray(_sweep_rays(cspace, at, heading, turn, reach_m).any(axis=1), dtype=bool)
-    return int(np.count_nonzero(hit[1:] & ~hit[:-1]))
+    ``turn`` (rad, left positive), comes onto something mapped: each thing (an occupied
+    component, ``ConfigurationSpace.occupied_things``) the sweep's rays come onto is one
+    touch, and again each time it comes back onto it more than ``same_contact_deg`` of the
+    turn after leaving it (within that, the contact still going on: a wall's corner slid
+    along). What the cane already rests on at the start is no new touch until it has come
+    free of it so."""
+    things = things_swept(cspace, at, heading, turn, reach_m)
+    if not things:
+        return 0
+    step_deg = abs(math.degrees(turn)) / max(len(things) - 1, 1)
+    last_on: dict[int, int] = dict.fromkeys(things[0], 0)   # thing → the last ray on it
+    touches = 0
+    for ray, on in enumerate(things[1:], start=1):
+        for thing in on:
+            previous = last_on.get(thing)
+            if previous is None or (ray - previous - 1) * step_deg > same_contact_deg:
+                touches += 1
+            last_on[thing] = ray
+    return touches
+
+
+def things_swept(cspace: ConfigurationSpace, at: Point, heading: float, turn: float,
+                 reach_m: float) -> list[set[int]]:
+    """Per ray of a turn's sweep (as for ``sweep_hits``), the things it lies on
+    (``ConfigurationSpace.occupied_things``)."""
+    steps = max(2, int(abs(math.degrees(turn)) / _SWEEP_STEP_DEG) + 1)
+    angles = heading + np.linspace(0.0, turn, steps)
+    radii = np.arange(_SWEEP_FROM_M, _SWEEP_FROM_M + reach_m + 1e-9, cspace.grid.resolution)
+    points = np.asarray(at, dtype=np.float64)[None, None, :] + radii[None, :, None] * \
+        np.stack([np.cos(angles), np.sin(angles)], axis=-1)[:, None, :]
+    rows, cols = cspace.grid.cells(points.reshape(-1, 2))
+    height, width = cspace.grid.shape
+    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+    labels = np.zeros(len(rows), dtype=np.int32)
+    labels[inside] = cspace.occupied_things[rows[inside], cols[inside]]
+    return [set(row[row > 0].tolist()) for row in labels.reshape(steps, len(radii))]
 
 
 def roomier_turn_side(cspace: ConfigurationSpace, at: Point, heading: float, error: float,
-                      reach_m: float, max_extra_deg: float) -> int | None:
+                      reach_m: float, max_extra_deg: float, same_contact_deg: float = 0.0
+                      ) -> int | None:
     """The side (+1 left, −1 right) to turn in place at ``at`` through a bearing ``error``
     (rad, left positive) the long way round, when the held cane would come onto fewer
     things that way than the short way (``sweep_touches``: a user set down facing a wall,
@@ -234,11 +266,12 @@ def roomier_turn_side(cspace: ConfigurationSpace, at: Point, heading: float, err
     error = math.remainder(error, 2 * math.pi)
     if error == 0.0 or math.degrees(2 * math.pi - 2 * abs(error)) > max_extra_deg:
         return None
-    short = sweep_touches(cspace, at, heading, error, reach_m)
+    short = sweep_touches(cspace, at, heading, error, reach_m, same_contact_deg)
     if short == 0:
         return None
     side = -1 if error > 0 else 1
-    longer = sweep_touches(cspace, at, heading, error + side * 2 * math.pi, reach_m)
+    longer = sweep_touches(cspace, at, heading, error + side * 2 * math.pi, reach_m,
+                           same_contact_deg)
     return side if longer < short else None
 
 

@@ -105,6 +105,12 @@ class TurningConfig(FrozenModel):
     # past 240°, 3 s at 80°/s: a long turn a user told "left" still follows; 0: always the
     # short way, the paper's).
     long_way_max_extra_deg: float = Field(120.0, ge=0.0, le=360.0)
+    # Which way is roomier counts the things the held cane comes onto; one it leaves and
+    # comes back onto within this much of the turn is the same contact still going on (the
+    # two walls of a corner the tip slides round, 0.7 s at 60°/s), not a second: a user set
+    # down beside a wall who turns away along it, round the corner and on, touches the wall
+    # once — less than the box the short way sweeps.
+    same_contact_deg: float = Field(40.0, ge=0.0, le=360.0)
 
 class ReactiveConfig(FrozenModel):
     """The reactive stop (``navigation.reactive``): something the map did not have, right

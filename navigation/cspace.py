@@ -44,6 +44,14 @@ class ConfigurationSpace:
             return self.clearance
         return self.grid.distance_to_obstacle(unknown_is_obstacle=False)
 
+    @functools.cached_property
+    def occupied_things(self) -> NDArray[np.int32]:
+        """Per cell, which thing it is part of: the occupied cells' eight-connected
+        components, numbered from 1 (0: not occupied). A room's walls are one thing."""
+        labels, _ = ndimage.label(self.grid.states == CellState.OCCUPIED,
+                                  structure=np.ones((3, 3), bool))
+        return np.asarray(labels, dtype=np.int32)
+
     def is_free(self, x: float, y: float) -> bool:
         rows, cols = self.grid.shape
         col = math.floor((x - self.grid.origin[0]) / self.grid.resolution)

@@ -490,7 +490,8 @@ class Session:
         # The anticipated error is from the heading the codes already sent will leave.
         heading = body[2] + self.turns.turn_to_come(t)
         side = roomier_turn_side(self.cspace(), np.array(body[:2]), heading, error,
-                                 self.config.navigation.turn_sweep_reach_m, limit)
+                                 self.config.navigation.turn_sweep_reach_m, limit,
+                                 self.config.navigation.turning.same_contact_deg)
         if side is not None:
             log.info("turning %.0f° the long way round (%s): the short way's held cane "
                      "comes onto more", 360 - abs(math.degrees(error)),

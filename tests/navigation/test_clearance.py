@@ -17,6 +17,7 @@ from navigation.clearance import (
     segment_samples,
     sweep_hits,
     sweep_touches,
+    things_swept,
     turn_sweep_hits,
     walk_end_hits,
 )
@@ -192,3 +193,46 @@ def test_a_cane_resting_on_the_wall_at_the_start_of_a_turn_touches_nothing_new()
     assert sweep_hits(cspace, user, np.radians(-90), np.radians(90), REACH_M) > 0
     assert sweep_touches(cspace, user, np.radians(-90), np.radians(90), REACH_M) == 0
     assert sweep_touches(cspace, user, np.radians(-90), np.radians(150), REACH_M) == 1
+
+
+ALCOVE = """
+name: alcove
+description: a room with a narrow alcove in its south wall, and a post
+walls: [[0, 0], [2.1, 0], [2.1, -0.8], [2.5, -0.8], [2.5, 0], [6, 0], [6, 4], [0, 4]]
+objects:
+  - {id: post, class: box, pose: [2.3, 1.9, 0], size: [0.2, 0.2, 1.0]}
+start: {pose: [2.3, 0.7, 0.0]}
+"""
+SAME_CONTACT_DEG = NavConfig().turning.same_contact_deg
+
+
+def test_the_cane_back_on_the_same_wall_past_an_alcove_is_one_contact() -> None:
+    """Standing 0.7 m from the south wall with the cane on it (facing 135° right of east),
+    a turn left along the wall passes the alcove (the tip off the wall for a few degrees)
+    and comes back onto it: the contact still going on, nothing new, where the cane coming
+    back counts only past ``same_contact_deg``. So a turn to 60° goes that way, the long way
+    round, and not the short way past the post 1.2 m north; counted ray run by ray run,
+    the wall twice, it would not."""
+    cspace = _cspace(ALCOVE)
+    user = np.array([2.3, 0.7])
+    heading = np.radians(-135)
+    along_the_wall = np.radians(195)
+    on_and_off = _runs_on_and_off(cspace, user, heading, along_the_wall)
+    assert on_and_off == ["wall", "free", "wall", "free"]   # the alcove between
+    assert sweep_touches(cspace, user, heading, along_the_wall, REACH_M, SAME_CONTACT_DEG) == 0
+    assert sweep_touches(cspace, user, heading, along_the_wall, REACH_M, 0.0) == 1
+    error = np.radians(60) - heading   # 195°: the short way is right, past the post
+    assert roomier_turn_side(cspace, user, heading, error, REACH_M, 120.0,
+                             SAME_CONTACT_DEG) == 1
+    assert roomier_turn_side(cspace, user, heading, error, REACH_M, 120.0, 0.0) is None
+
+
+def _runs_on_and_off(cspace: ConfigurationSpace, at: np.ndarray, heading: float,
+                             turn: float) -> list[str]:
+    """The sweep's rays, run by run: on the wall or free (nothing else lies that way)."""
+    runs: list[str] = []
+    for on in things_swept(cspace, at, heading, turn, REACH_M):
+        state = "wall" if on else "free"
+        if not runs or runs[-1] != state:
+            runs.append(state)
+    return runs
