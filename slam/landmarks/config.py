@@ -89,6 +89,11 @@ class AssociationConfig(FrozenModel):
     # view: pitched 25° down, it sees the floor from about 0.6 m).
     tentative_view_margin_deg: float = Field(5.0, ge=0.0, lt=90.0)
     tentative_view_min_range_m: float = Field(0.6, ge=0.0)
+    # A tentative kept so past ``tentative_timeout_s`` joins only a sighting inside this
+    # tighter gate (χ² 0.95, 2 dof): a glimpse of a far table half hidden, kept 12 s out of
+    # view, took the next table seen there, 1 m off, inside the 0.999 gate, and the landmark
+    # of both misled the loop closure (a café's landmark RMSE 0.14 → 0.41 m).
+    tentative_stale_gate_chi2: float = Field(5.99, gt=0)
     # When the map is settled (``ObjectSlam.finish``), an expired tentative joins a
     # landmark that is the only one of a compatible class inside the χ² gate
     # (``gate_chi2``, the gates' capped covariances) and was never seen in one frame with

@@ -78,7 +78,10 @@ class TentativeTracks:
                     continue
                 if np.hypot(*(track.mean - w_xy)) > cfg.candidate_radius_m:
                     continue
-                costs[i, j] = mahalanobis2(track.mean - w_xy, track.covariance + w_cov)
+                cost = mahalanobis2(track.mean - w_xy, track.covariance + w_cov)
+                stale = t - track.last_t > cfg.tentative_timeout_s
+                if not stale or cost <= cfg.tentative_stale_gate_chi2:
+                    costs[i, j] = cost
         matched = dict(assign(costs, cfg.gate_chi2))
         confirmed = []
         for i, row in enumerate(free):

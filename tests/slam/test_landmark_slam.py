@@ -135,6 +135,28 @@ def test_a_glimpse_out_of_view_waits_for_the_turn_to_come_back() -> None:
     assert _glimpse_then_a_turn(D455_VIEW, 10.0, plain).stats.expired == 1
 
 
+def _chair_seen_at(xy: tuple[float, float], seen: Sightings) -> list[PlanarObservation]:
+    return [PlanarObservation("chair", np.array(xy), np.eye(2) * SIGMA**2, "seat",
+                              observation_id=seen.tag("a"))]
+
+
+def test_a_tentative_kept_out_of_view_joins_only_inside_the_tighter_gate() -> None:
+    """A glimpse at 2 m, then a sighting 0.22 m off it: inside the 0.999 gate of the two
+    5 cm sightings (0.26 m), outside the 0.95 one (0.17 m). Within the timeout it joins; kept
+    10 s out of view, the tentative is stale and the sighting starts its own."""
+    facing, away = (0.0, 0.0, 0.0), (0.0, 0.0, math.pi)
+    for away_s, tracks in ((1.0, 1), (10.0, 2)):
+        seen = Sightings()
+        slam = ObjectSlam()
+        slam.step(PlanarFrame(0.0, facing, _chair_seen_at((2.0, 0.0), seen), view=D455_VIEW))
+        steps = round(away_s / 0.1)
+        for k in range(1, steps + 1):
+            slam.step(PlanarFrame(0.1 * k, away, [], view=D455_VIEW))
+        slam.step(PlanarFrame(0.1 * (steps + 1), facing, _chair_seen_at((2.0, 0.22), seen),
+                              view=D455_VIEW))
+        assert len(slam.tentatives.tracks) == tracks, away_s
+
+
 def test_a_false_detection_in_view_still_expires() -> None:
     """A detection of nothing stays in view while the camera looks on: 3 s of it unseen
     and it is forgotten, as before."""
