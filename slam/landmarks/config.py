@@ -82,8 +82,11 @@ class AssociationConfig(FrozenModel):
     # the next (at half the detections missed, a café's chair walked round was glimpsed
     # twice 9 s in, then at 35 s and 46 s: five sightings in three tentatives, all expired,
     # and never a landmark). Not past this age, however long out of view (the odometry's
-    # drift grows). None: the plain timeout, in view or not.
-    tentative_max_age_s: float | None = Field(30.0, gt=0)
+    # drift grows). None: the plain timeout, in view or not — the default for now: at 30 s
+    # the association study's recall went 0.991 → 0.996 (the EKF's better figures 15 → 10),
+    # but the session's seat changed in two of the choice study's first four cafés (near
+    # ties, regret 0.02 and 0.05; both agree with it off), not yet understood.
+    tentative_max_age_s: float | None = Field(None, gt=0)
     # In view: this far inside the view's sides (an object cut by the frame's edge may go
     # undetected) and at least this far off (nearer, a low object is under the camera's
     # view: pitched 25° down, it sees the floor from about 0.6 m).

@@ -86,6 +86,8 @@ def test_false_detections_expire_and_chairs_are_kept_apart() -> None:
 
 # The simulated D455's view: 87° across (848 px wide), detections placed out to 5 m.
 D455_VIEW = planar_view(848, 424 / math.tan(math.radians(43.5)), 5.0)
+# Tentatives forgotten by their time in view, kept up to 30 s (off by default).
+VIEW_AWARE = SlamConfig.model_validate({"association": {"tentative_max_age_s": 30.0}})
 
 
 def test_the_view_is_the_cameras_half_angle_inside_its_margin_and_range() -> None:
@@ -99,8 +101,8 @@ def test_the_view_is_the_cameras_half_angle_inside_its_margin_and_range() -> Non
     assert D455_VIEW.contains(camera, points[1:2], 0.0, 0.6).tolist() == [True]
 
 
-def _glimpse_then_a_turn(view: PlanarView | None, away_s: float, config: SlamConfig | None = None
-                         ) -> ObjectSlam:
+def _glimpse_then_a_turn(view: PlanarView | None, away_s: float,
+                         config: SlamConfig = VIEW_AWARE) -> ObjectSlam:
     """A chair 2 m ahead seen once; the camera turned away from it (behind: out of view) for
     ``away_s`` with nothing detected; then turned back, the chair seen twice more."""
     rng = np.random.default_rng(11)
@@ -131,8 +133,7 @@ def test_a_glimpse_out_of_view_waits_for_the_turn_to_come_back() -> None:
     # same: the odometry has drifted since.
     old = _glimpse_then_a_turn(D455_VIEW, 31.0)
     assert old.stats.expired == 1 and old.live_landmarks() == []
-    plain = SlamConfig.model_validate({"association": {"tentative_max_age_s": None}})
-    assert _glimpse_then_a_turn(D455_VIEW, 10.0, plain).stats.expired == 1
+    assert _glimpse_then_a_turn(D455_VIEW, 10.0, SlamConfig()).stats.expired == 1  # default
 
 
 def _chair_seen_at(xy: tuple[float, float], seen: Sightings) -> list[PlanarObservation]:
@@ -147,7 +148,7 @@ def test_a_tentative_kept_out_of_view_joins_only_inside_the_tighter_gate() -> No
     facing, away = (0.0, 0.0, 0.0), (0.0, 0.0, math.pi)
     for away_s, tracks in ((1.0, 1), (10.0, 2)):
         seen = Sightings()
-        slam = ObjectSlam()
+        slam = ObjectSlam(VIEW_AWARE)
         slam.step(PlanarFrame(0.0, facing, _chair_seen_at((2.0, 0.0), seen), view=D455_VIEW))
         steps = round(away_s / 0.1)
         for k in range(1, steps + 1):
@@ -161,7 +162,7 @@ def test_a_false_detection_in_view_still_expires() -> None:
     """A detection of nothing stays in view while the camera looks on: 3 s of it unseen
     and it is forgotten, as before."""
     seen = Sightings()
-    slam = ObjectSlam()
+    slam = ObjectSlam(VIEW_AWARE)
     ahead = (0.0, 0.0, 0.0)
     fake = PlanarObservation("chair", np.array([2.0, 0.3]), np.eye(2) * SIGMA**2, "seat",
                              observation_id=seen.tag(None))
