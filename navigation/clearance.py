@@ -242,17 +242,20 @@ def things_swept(cspace: ConfigurationSpace, at: Point, heading: float, turn: fl
                  reach_m: float) -> list[set[int]]:
     """Per ray of a turn's sweep (as for ``sweep_hits``), the things it lies on
     (``ConfigurationSpace.occupied_things``)."""
-    steps = max(2, int(abs(math.degrees(turn)) / _SWEEP_STEP_DEG) + 1)
-    angles = heading + np.linspace(0.0, turn, steps)
-    radii = np.arange(_SWEEP_FROM_M, _SWEEP_FROM_M + reach_m + 1e-9, cspace.grid.resolution)
-    points = np.asarray(at, dtype=np.float64)[None, None, :] + radii[None, :, None] * \
-        np.stack([np.cos(angles), np.sin(angles)], axis=-1)[:, None, :]
+    angles = _sweep_angles(heading, turn)
+    points = _ray_points(cspace, np.asarray(at, dtype=np.float64), angles, reach_m)
     rows, cols = cspace.grid.cells(points.reshape(-1, 2))
     height, width = cspace.grid.shape
     inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
     labels = np.zeros(len(rows), dtype=np.int32)
     labels[inside] = cspace.occupied_things[rows[inside], cols[inside]]
-    return [set(row[row > 0].tolist()) for row in labels.reshape(steps, len(radii))]
+    return [set(row[row > 0].tolist()) for row in labels.reshape(points.shape[:2])]
+
+
+def _sweep_angles(heading: float, turn: float) -> NDArray[np.float64]:
+    """The headings of a turn's sweep: every 5° from ``heading`` through ``turn``."""
+    steps = max(2, int(abs(math.degrees(turn)) / _SWEEP_STEP_DEG) + 1)
+    return heading + np.linspace(0.0, turn, steps)
 
 
 def roomier_turn_side(cspace: ConfigurationSpace, at: Point, heading: float, error: float,
@@ -280,10 +283,8 @@ def _sweep_rays(cspace: ConfigurationSpace, at: Point, heading: float, turn: flo
                 ) -> NDArray[np.bool_]:
     """Per ray of a turn's sweep (every 5° from ``heading`` through ``turn``) and per cell
     out along it (from the hand to the cane's tip): whether it lies on an occupied cell."""
-    steps = max(2, int(abs(math.degrees(turn)) / _SWEEP_STEP_DEG) + 1)
-    angles = heading + np.linspace(0.0, turn, steps)
-    return _occupied_on_rays(cspace, np.asarray(at, dtype=np.float64), angles, reach_m,
-                             ignore_within)
+    return _occupied_on_rays(cspace, np.asarray(at, dtype=np.float64),
+                             _sweep_angles(heading, turn), reach_m, ignore_within)
 
 
 def walk_end_hits(cspace: ConfigurationSpace, at: Point, heading: float, reach_m: float,
@@ -313,15 +314,23 @@ def _occupied_on_rays(cspace: ConfigurationSpace, at: Point, angles: NDArray[np.
                       ) -> NDArray[np.bool_]:
     """Per ray at ``angles`` from ``at`` and per sample out along it (from the hand to the
     cane's tip, ``reach_m`` on from the hand, a cell apart): whether it is occupied."""
-    radii = np.arange(_SWEEP_FROM_M, _SWEEP_FROM_M + reach_m + 1e-9, cspace.grid.resolution)
-    points = at[None, None, :] + radii[None, :, None] * \
-        np.stack([np.cos(angles), np.sin(angles)], axis=-1)[:, None, :]
+    points = _ray_points(cspace, at, angles, reach_m)
     flat = points.reshape(-1, 2)
     occupied = cspace.grid.state_at(flat) == CellState.OCCUPIED
     if ignore_within is not None:
         centre, radius = ignore_within
         occupied &= np.hypot(*(flat - np.asarray(centre, dtype=np.float64)[:2]).T) > radius
-    return occupied.reshape(len(angles), len(radii))
+    return occupied.reshape(points.shape[:2])
+
+
+def _ray_points(cspace: ConfigurationSpace, at: Point, angles: NDArray[np.float64],
+                reach_m: float) -> NDArray[np.float64]:
+    """Samples (rays × samples × 2) on the rays at ``angles`` from ``at``, from the hand to
+    the cane's tip (``reach_m`` on from the hand), a cell apart."""
+    radii = np.arange(_SWEEP_FROM_M, _SWEEP_FROM_M + reach_m + 1e-9, cspace.grid.resolution)
+    return np.asarray(at[None, None, :] + radii[None, :, None]
+                      * np.stack([np.cos(angles), np.sin(angles)], axis=-1)[:, None, :],
+                      dtype=np.float64)
 
 
 def turn_touches(cspace: ConfigurationSpace, before: Point, at: Point, after: Point,

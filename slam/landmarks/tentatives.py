@@ -79,7 +79,10 @@ class TentativeTracks:
                 if np.hypot(*(track.mean - w_xy)) > cfg.candidate_radius_m:
                     continue
                 cost = mahalanobis2(track.mean - w_xy, track.covariance + w_cov)
-                stale = t - track.last_t > cfg.tentative_timeout_s
+                # Stale: kept past the timeout, which only the view-aware expiry does (the
+                # plain one forgets it first, bar a frame's rounding).
+                stale = cfg.tentative_max_age_s is not None and \
+                    t - track.last_t > cfg.tentative_timeout_s
                 if not stale or cost <= cfg.tentative_stale_gate_chi2:
                     costs[i, j] = cost
         matched = dict(assign(costs, cfg.gate_chi2))

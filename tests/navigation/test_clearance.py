@@ -228,7 +228,7 @@ def test_the_cane_back_on_the_same_wall_past_an_alcove_is_one_contact() -> None:
 
 
 def _runs_on_and_off(cspace: ConfigurationSpace, at: np.ndarray, heading: float,
-                             turn: float) -> list[str]:
+                     turn: float) -> list[str]:
     """The sweep's rays, run by run: on the wall or free (nothing else lies that way)."""
     runs: list[str] = []
     for on in things_swept(cspace, at, heading, turn, REACH_M):
