@@ -87,6 +87,13 @@ def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig
              if not recent[r].frames & old[c].frames]
     if len(pairs) < loop.min_matches:
         return False
+    moved_anchor = _moved_anchor(live, [recent[r] for r, _ in pairs],
+                                 [old[c] for _, c in pairs], transform, centre, chain,
+                                 2 * match_var, loop.anchor_chi2)
+    if moved_anchor is not None:
+        log.debug("loop refused: it moves landmark %d, seen before the old ones were last "
+                  "seen and since, %.2f m off itself", *moved_anchor)
+        return False
     for row, column in pairs:
         kept, gone = old[column], recent[row]
         landmarks.tie(kept, gone)
@@ -99,6 +106,38 @@ def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig
     graph.update()
     landmarks.refresh_means()
     return True
+
+
+def _moved_anchor(live: list[Landmark], matched_recent: list[Landmark],
+                  matched_old: list[Landmark], transform: tuple[float, float, float],
+                  centre: NDArray[np.float64], chain: KeyframeChain, pair_var: float,
+                  chi2: float) -> tuple[int, float] | None:
+    """The first landmark, of those the match leaves unpaired, that it moves off itself
+    although the landmark bridges the two maps, with how far; None when there is none.
+
+    A landmark seen when the matched old landmarks were last seen (or before) and again
+    after has both sightings in the graph: it holds the old map's frame and the recent one's
+    alike, so the true transform between them leaves it where it is, to within the pair's σ
+    and what the odometry may have drifted between its last sighting and the recent map's
+    first. A café's tables are alike, each with its chairs and often a bag: a table's group
+    newly seen matched onto a twin's 2.2 m away, while a chair seen from the walk's start
+    until just before would have moved 2.9 m off itself.
+    """
+    latest_old = max(lm.last_keyframe for lm in matched_old)
+    earliest_recent = min(lm.first_keyframe for lm in matched_recent)
+    paired = {lm.id for lm in matched_recent} | {lm.id for lm in matched_old}
+    for landmark in live:
+        if landmark.id in paired or landmark.first_keyframe > latest_old \
+                or landmark.last_keyframe <= latest_old:
+            continue
+        variance = pair_var
+        if landmark.last_keyframe < earliest_recent:
+            variance += chain.drift(landmark.last_keyframe, earliest_recent)[0]
+        here = landmark.mean - centre
+        shift = float(np.hypot(*(transform_point(transform, here) - here)))
+        if shift**2 / variance > chi2:
+            return landmark.id, shift
+    return None
 
 
 def sighting_gap(first: Landmark, second: Landmark) -> tuple[int, int] | None:

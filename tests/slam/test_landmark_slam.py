@@ -592,6 +592,59 @@ def test_loop_closure_by_map_matching_cuts_the_drift() -> None:
     assert with_duplicates < without_duplicates
 
 
+def _group_then_its_twin(config: SlamConfig, revisit: bool) -> tuple[ObjectSlam, Sightings]:
+    """A turn in place before a group of five chairs (a café table's, say), 60 m walked
+    there and back with the odometry's heading bias of 0.5° a metre, and a turn in place
+    again, before the group's twin 2 m along (or, ``revisit``, the group itself). A chair
+    behind the start is seen throughout, as a landmark tracked the whole way is."""
+    rng = np.random.default_rng(11)
+    seen = Sightings()
+    layout = [(-0.5, 0.0), (0.5, 0.1), (0.0, 0.55), (0.1, -0.5), (0.9, 0.6)]
+    group = {f"a{i}": (x, 3.0 + y) for i, (x, y) in enumerate(layout)}
+    twin = {f"b{i}": (x + 2.0, 3.0 + y) for i, (x, y) in enumerate(layout)}
+    tracked = {"k": (1.0, -1.5)}
+    turn = [(0.0, 0.0, math.radians(60 + 5 * i)) for i in range(13)]
+    out = [(0.4 * i, 0.0, 0.0) for i in range(1, 63)]
+    back = [(0.4 * i, 0.0, math.pi) for i in range(62, 0, -1)]
+    path = [(p, group) for p in turn] + [(p, {}) for p in out + back] \
+        + [(p, group if revisit else twin) for p in turn]
+    slam = ObjectSlam(config)
+    odometry = truth = path[0][0]
+    for k, (pose, in_view) in enumerate(path):
+        step = between_pose2(truth, pose)
+        distance = math.hypot(step[0], step[1])
+        odometry = compose_pose2(odometry, (step[0] * 1.01, step[1] + rng.normal(0, 0.005),
+                                            step[2] + math.radians(0.5) * distance
+                                            + rng.normal(0, 0.002)))
+        truth = pose
+        slam.step(PlanarFrame(0.5 * k, odometry, seen({**in_view, **tracked}, pose, rng)))
+    slam.finish()
+    return slam, seen
+
+
+def test_a_twin_group_is_not_matched_onto_the_first_while_a_tracked_chair_holds_the_frame(
+        ) -> None:
+    """Map matching finds a rigid transform putting the twin's five chairs onto the first
+    group's, with no rival; the chair tracked throughout would move 2 m off itself under it,
+    so the match is refused. The same walk back to the group itself still closes."""
+    from slam.landmarks.config import LoopClosureConfig
+
+    def mixed(slam: ObjectSlam, seen: Sightings) -> int:
+        return sum(len([o for o in c if o]) > 1 for c in landmark_sources(slam, seen.truth)
+                   .values())
+
+    slam, seen = _group_then_its_twin(SlamConfig(), revisit=False)
+    assert slam.stats.loop_closures == 0 and mixed(slam, seen) == 0
+    # Without the anchor test the same walk ties the twins (the test's premise).
+    unchecked = SlamConfig(loop_closure=LoopClosureConfig(anchor_chi2=1e12))
+    slam, seen = _group_then_its_twin(unchecked, revisit=False)
+    assert slam.stats.loop_closures == 1 and mixed(slam, seen) == 5
+    slam, seen = _group_then_its_twin(SlamConfig(), revisit=True)
+    owners = Counter(landmark_owner(slam, seen.truth, lm.id) for lm in slam.live_landmarks())
+    assert slam.stats.loop_closures == 1 and mixed(slam, seen) == 0
+    assert sorted(owners) == ["a0", "a1", "a2", "a3", "a4", "k"] and set(owners.values()) == {1}
+
+
 def test_a_generated_floor_loop_with_a_drifting_odometry() -> None:
     """floor:size=3,seed=1 walked round its corridor loop after the scan, with an odometry
     whose heading drifts like RGB-D odometry without an IMU (yaw-rate bias σ 0.3°/s; scale
