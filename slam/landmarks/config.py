@@ -111,9 +111,10 @@ class AssociationConfig(FrozenModel):
     # cached one is used — it only shrinks as the landmark is seen again).
     marginal_refresh_keyframes: int = Field(20, ge=1)
     # A pair refused as one of several it could be (``merge``'s rivals) waits twice as long
-    # each time it is refused so, up to this, while no tie is made: only a tie (a loop
-    # closure, a merge) tightens the drift between sightings far apart in time that made
-    # it ambiguous, and its joint marginal costs 7-10 ms at 1,000 keyframes.
+    # each time it is refused so, up to this, while no tie is made (after one, from twice
+    # the refresh again): only a tie (a loop closure, a merge) tightens the drift between
+    # sightings far apart in time that made it ambiguous, and its joint marginal costs
+    # 7-10 ms at 1,000 keyframes. A tie does not make it due at once (``RefusedMerge``).
     rivalled_merge_max_wait_keyframes: int = Field(320, ge=1)
     # Two landmarks closer than this (χ², 2 dof, 0.95) and never seen in one frame together
     # are one object: merged.

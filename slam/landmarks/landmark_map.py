@@ -55,16 +55,21 @@ class Landmark:
 @dataclass(frozen=True)
 class RefusedMerge:
     """A pair ``merge`` refused after their joint marginal: at ``keyframe``, not asked again
-    for ``wait`` keyframes; refused as rivalled, asked again as soon as a tie has been made
-    since (``ties``: the map's count then)."""
+    for ``wait`` keyframes (``ties``: the map's count of ties then, which sets the next wait
+    of a pair refused as rivalled).
+
+    A tie made since does not make a rivalled pair due at once. It did (e4051b3), and on
+    Victoria Park with its ids stripped, where some 1,500 ties are made, the rivalled pairs
+    were then asked at nearly every tie: 197 landmarks for the file's 151 (ARI 0.960)
+    against 160 (0.971) with the wait alone."""
 
     keyframe: int
     wait: int
     ties: int
     rivalled: bool = False
 
-    def due(self, keyframe: int, ties: int) -> bool:
-        return (self.rivalled and ties != self.ties) or keyframe - self.keyframe >= self.wait
+    def due(self, keyframe: int) -> bool:
+        return keyframe - self.keyframe >= self.wait
 
     def next_rivalled_wait(self, ties: int, refresh: int, longest: int) -> int:
         """The wait after this pair is refused as rivalled again: twice this one's while

@@ -88,8 +88,8 @@ def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig
     if len(pairs) < loop.min_matches:
         return False
     moved_anchor = _moved_anchor(live, [recent[r] for r, _ in pairs],
-                                 [old[c] for _, c in pairs], transform, centre, chain,
-                                 2 * match_var, loop.anchor_chi2)
+                                 [old[c] for _, c in pairs], transform, centre, reach,
+                                 chain, 2 * match_var, loop.anchor_chi2)
     if moved_anchor is not None:
         log.debug("loop refused: it moves landmark %d, seen before the old ones were last "
                   "seen and since, %.2f m off itself", *moved_anchor)
@@ -110,8 +110,8 @@ def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig
 
 def _moved_anchor(live: list[Landmark], matched_recent: list[Landmark],
                   matched_old: list[Landmark], transform: tuple[float, float, float],
-                  centre: NDArray[np.float64], chain: KeyframeChain, pair_var: float,
-                  chi2: float) -> tuple[int, float] | None:
+                  centre: NDArray[np.float64], reach: float, chain: KeyframeChain,
+                  pair_var: float, chi2: float) -> tuple[int, float] | None:
     """The first landmark, of those the match leaves unpaired, that it moves off itself
     although the landmark bridges the two maps, with how far; None when there is none.
 
@@ -119,7 +119,9 @@ def _moved_anchor(live: list[Landmark], matched_recent: list[Landmark],
     after has both sightings in the graph: it holds the old map's frame and the recent one's
     alike, so the true transform between them leaves it where it is, to within the pair's σ
     and what the odometry may have drifted between its last sighting and the recent map's
-    first. A café's tables are alike, each with its chairs and often a bag: a table's group
+    first. Only landmarks within the match's reach of the current position are asked: the
+    transform is the maps' offset here, and the loop's correction is spread along it (a
+    landmark 100 m off would move 1.7 m for a turn of 1°). A café's tables are alike, each with its chairs and often a bag: a table's group
     newly seen matched onto a twin's 2.2 m away, while a chair seen from the walk's start
     until just before would have moved 2.9 m off itself.
     """
@@ -134,6 +136,8 @@ def _moved_anchor(live: list[Landmark], matched_recent: list[Landmark],
         if landmark.last_keyframe < earliest_recent:
             variance += chain.drift(landmark.last_keyframe, earliest_recent)[0]
         here = landmark.mean - centre
+        if math.hypot(here[0], here[1]) > reach:
+            continue
         shift = float(np.hypot(*(transform_point(transform, here) - here)))
         if shift**2 / variance > chi2:
             return landmark.id, shift
@@ -211,8 +215,8 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
         return
     means = np.array([lm.mean for lm in live])
     keyframe = landmarks.graph.keyframes - 1
-    # The ties as the graph's estimate holds them: one made in this pass reaches iSAM2 at
-    # its end, and a rivalled pair asked again before would be asked on the old estimate.
+    # The ties as the graph's estimate holds them (one made in this pass reaches iSAM2 at
+    # its end): a refusal records them, and the next rivalled wait restarts after a tie.
     ties = landmarks.ties
     tied = False
     for first in changed:
@@ -234,7 +238,7 @@ def merge(landmarks: LandmarkMap, config: SlamConfig, chain: KeyframeChain,
             refused = landmarks.refused_merges.get(pair)
             if gap is not None and across:
                 if not everything and refused is not None \
-                        and not refused.due(keyframe, ties):
+                        and not refused.due(keyframe):
                     continue
                 joint = _separation_across(landmarks, chain, first, second, gap, cfg,
                                            overlap)

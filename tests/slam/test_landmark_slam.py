@@ -367,15 +367,14 @@ def test_a_lap_along_evenly_spaced_chairs_ties_no_two_chairs() -> None:
         assert sum(1 for k, _ in times if k < times[0][0] + 100) == 1, (pair, times)
 
 
-def test_a_rivalled_refusal_is_due_again_after_a_tie_or_its_wait() -> None:
+def test_a_rivalled_refusal_is_due_again_after_its_wait() -> None:
     from slam.landmarks.landmark_map import RefusedMerge
 
     rivalled = RefusedMerge(keyframe=100, wait=80, ties=3, rivalled=True)
-    assert not rivalled.due(179, ties=3) and rivalled.due(180, ties=3)
-    assert rivalled.due(101, ties=4)   # a tie may have settled the drift between them
+    assert not rivalled.due(179) and rivalled.due(180)
     refused = RefusedMerge(keyframe=100, wait=20, ties=3)
     # Refused by the χ² (not rivalled): the refresh, as every cached marginal.
-    assert not refused.due(119, ties=4) and refused.due(120, ties=3)
+    assert not refused.due(119) and refused.due(120)
     # Refused as rivalled again and again: 40, 80, 160, 320, 320 while nothing is tied;
     # after a tie, from twice the refresh again.
     waits, record = [], refused
