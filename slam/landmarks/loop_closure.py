@@ -121,9 +121,10 @@ def _moved_anchor(live: list[Landmark], matched_recent: list[Landmark],
     and what the odometry may have drifted between its last sighting and the recent map's
     first. Only landmarks within the match's reach of the current position are asked: the
     transform is the maps' offset here, and the loop's correction is spread along it (a
-    landmark 100 m off would move 1.7 m for a turn of 1°). A café's tables are alike, each with its chairs and often a bag: a table's group
-    newly seen matched onto a twin's 2.2 m away, while a chair seen from the walk's start
-    until just before would have moved 2.9 m off itself.
+    landmark 100 m off would move 1.7 m for a turn of 1°). A café's tables are alike, each
+    with its chairs and often a bag: a table's group newly seen matched onto a twin's 2.2 m
+    away, while a chair seen from the walk's start until just before would have moved 2.9 m
+    off itself.
     """
     latest_old = max(lm.last_keyframe for lm in matched_old)
     earliest_recent = min(lm.first_keyframe for lm in matched_recent)
