@@ -88,8 +88,8 @@ def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig
     if len(pairs) < loop.min_matches:
         return False
     moved_anchor = _moved_anchor(live, [recent[r] for r, _ in pairs],
-                                 [old[c] for _, c in pairs], transform, centre, reach,
-                                 chain, 2 * match_var, loop.anchor_chi2)
+                                 [old[c] for _, c in pairs], transform, centre, chain,
+                                 2 * match_var, loop.anchor_chi2)
     if moved_anchor is not None:
         log.debug("loop refused: it moves landmark %d, seen before the old ones were last "
                   "seen and since, %.2f m off itself", *moved_anchor)
@@ -110,35 +110,39 @@ def close_loops(landmarks: LandmarkMap, chain: KeyframeChain, config: SlamConfig
 
 def _moved_anchor(live: list[Landmark], matched_recent: list[Landmark],
                   matched_old: list[Landmark], transform: tuple[float, float, float],
-                  centre: NDArray[np.float64], reach: float, chain: KeyframeChain,
-                  pair_var: float, chi2: float) -> tuple[int, float] | None:
+                  centre: NDArray[np.float64], chain: KeyframeChain, pair_var: float,
+                  chi2: float) -> tuple[int, float] | None:
     """The first landmark, of those the match leaves unpaired, that it moves off itself
     although the landmark bridges the two maps, with how far; None when there is none.
 
     A landmark seen when the matched old landmarks were last seen (or before) and again
     after has both sightings in the graph: it holds the old map's frame and the recent one's
-    alike, so the true transform between them leaves it where it is, to within the pair's σ
-    and what the odometry may have drifted between its last sighting and the recent map's
-    first. Only landmarks within the match's reach of the current position are asked: the
-    transform is the maps' offset here, and the loop's correction is spread along it (a
-    landmark 100 m off would move 1.7 m for a turn of 1°). A café's tables are alike, each
-    with its chairs and often a bag: a table's group newly seen matched onto a twin's 2.2 m
-    away, while a chair seen from the walk's start until just before would have moved 2.9 m
-    off itself.
+    alike, so the true transform between them leaves it where it is — to within what the
+    transform, fitted to the pairs, is unsure of there (its turn acts through the distance
+    from the pairs: one table's group fixes the turn to a few degrees, and a landmark 100 m
+    off would move 1.7 m for 1°), the landmark's own σ as a pair's, and what the odometry may
+    have drifted between its last sighting and the recent map's first. A café's tables are
+    alike, each with its chairs and often a bag: a table's group newly seen matched onto a
+    twin's 2.2 m away, while a chair seen from the walk's start until just before would
+    have moved 2.9 m off itself.
     """
     latest_old = max(lm.last_keyframe for lm in matched_old)
     earliest_recent = min(lm.first_keyframe for lm in matched_recent)
     paired = {lm.id for lm in matched_recent} | {lm.id for lm in matched_old}
+    # The least-squares fit's uncertainty, isotropic pairs of variance pair_var: its
+    # translation at the pairs' centroid pair_var / n, its turn pair_var / Σ r².
+    pairs_at = np.array([lm.mean for lm in matched_recent]) - centre
+    centroid = pairs_at.mean(axis=0)
+    spread = float(np.sum((pairs_at - centroid) ** 2))
     for landmark in live:
         if landmark.id in paired or landmark.first_keyframe > latest_old \
                 or landmark.last_keyframe <= latest_old:
             continue
-        variance = pair_var
+        here = landmark.mean - centre
+        lever2 = float(np.sum((here - centroid) ** 2))
+        variance = pair_var * (1.0 + 1.0 / len(pairs_at) + lever2 / max(spread, 1e-6))
         if landmark.last_keyframe < earliest_recent:
             variance += chain.drift(landmark.last_keyframe, earliest_recent)[0]
-        here = landmark.mean - centre
-        if math.hypot(here[0], here[1]) > reach:
-            continue
         shift = float(np.hypot(*(transform_point(transform, here) - here)))
         if shift**2 / variance > chi2:
             return landmark.id, shift
