@@ -167,9 +167,10 @@ class LoopClosureConfig(FrozenModel):
     # the maps allowed beyond the heading drift of the odometry chain.
     match_sigma_m: float = Field(0.1, gt=0)
     match_chi2: float = Field(5.99, gt=0)
-    # A landmark seen lately that was already mapped when the matched old ones were last
-    # seen holds both maps' frame (the graph has both its sightings): the match may move
-    # it no further than this χ² (0.999, 2 dof) of the two maps' σ allows.
+    # A landmark that bridges the two maps (seen when the matched old ones were last seen,
+    # and again after) holds both maps' frame, the graph having both its sightings: the
+    # match may move it no further than this χ² (0.999, 2 dof) of what the fitted transform
+    # is unsure of there, its σ and the drift since it was last seen allow.
     anchor_chi2: float = Field(13.82, gt=0)
     max_rotation_rad: float = Field(math.radians(2.0), gt=0)
     # A relocalised pose must be one the drift allows: χ² 0.99 quantile, 3 dof. Not 0.999:
