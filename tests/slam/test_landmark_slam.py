@@ -536,6 +536,18 @@ def _rectangle(corners: list[tuple[float, float]], step_m: float
     return path
 
 
+def _biased_odometry(odometry: tuple[float, float, float], truth: tuple[float, float, float],
+                     pose: tuple[float, float, float], rng: np.random.Generator
+                     ) -> tuple[float, float, float]:
+    """The odometry after the true step ``truth`` → ``pose``: 1 % long, a heading bias of
+    0.5° a metre, a little white noise (the loop does not close by itself)."""
+    step = between_pose2(truth, pose)
+    distance = math.hypot(step[0], step[1])
+    return compose_pose2(odometry, (step[0] * 1.01, step[1] + rng.normal(0, 0.005),
+                                    step[2] + math.radians(0.5) * distance
+                                    + rng.normal(0, 0.002)))
+
+
 def _loop_walk(loop_closure: bool, seed: int = 3) -> tuple[float, int, ObjectSlam]:
     """A 12 × 8 m rectangle walked twice at 0.4 m per keyframe past 40 irregularly placed
     chairs, with an odometry heading bias of 0.5° per metre (the loop does not close by
@@ -561,11 +573,7 @@ def _loop_walk(loop_closure: bool, seed: int = 3) -> tuple[float, int, ObjectSla
     odometry, truth = path[0], path[0]
     truths = []
     for k, pose in enumerate(path):
-        step = between_pose2(truth, pose)
-        distance = math.hypot(step[0], step[1])
-        odometry = compose_pose2(odometry, (step[0] * 1.01, step[1] + rng.normal(0, 0.005),
-                                      step[2] + math.radians(0.5) * distance
-                                      + rng.normal(0, 0.002)))
+        odometry = _biased_odometry(odometry, truth, pose, rng)
         truth = pose
         world = {str(i): c for i, c in enumerate(chairs)
                  if math.hypot(c[0] - pose[0], c[1] - pose[1]) < 3.5}
@@ -610,11 +618,7 @@ def _group_then_its_twin(config: SlamConfig, revisit: bool) -> tuple[ObjectSlam,
     slam = ObjectSlam(config)
     odometry = truth = path[0][0]
     for k, (pose, in_view) in enumerate(path):
-        step = between_pose2(truth, pose)
-        distance = math.hypot(step[0], step[1])
-        odometry = compose_pose2(odometry, (step[0] * 1.01, step[1] + rng.normal(0, 0.005),
-                                            step[2] + math.radians(0.5) * distance
-                                            + rng.normal(0, 0.002)))
+        odometry = _biased_odometry(odometry, truth, pose, rng)
         truth = pose
         slam.step(PlanarFrame(0.5 * k, odometry, seen({**in_view, **tracked}, pose, rng)))
     slam.finish()
