@@ -89,8 +89,11 @@ def test_the_demo_finds_the_preferred_seat_and_reaches_it(room: str, seed: int,
     assert report["explanation"].startswith(f"Chose {ranking[0]['id']} ")
 
 
-@pytest.mark.parametrize("seed", [2, 3, 4, 5])
-@pytest.mark.parametrize("room", ["room1", "room2", "room3"])
+# Two starts a room, the four seeds spread over the rooms (each seed draws a start in the
+# room's start area); the demo test above walks seeds 0 and 1 in every room. All twelve
+# pairs passed at 0161aea; six keep every seed and room at half the CI time (CI ran 909 s).
+@pytest.mark.parametrize(("room", "seed"), [("room1", 2), ("room1", 5), ("room2", 3),
+                                            ("room2", 4), ("room3", 2), ("room3", 5)])
 def test_with_exploring_off_the_paper_rooms_choose_their_expected_seat(room: str,
                                                                        seed: int) -> None:
     """The paper's behaviour (scan in place, no walk further to look): its rooms' expected

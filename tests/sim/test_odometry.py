@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -36,8 +37,16 @@ def _open_walk(seed: int, config: OdometryConfig | None = None, legs: int = 12
     return error, odometry.distance_travelled, odometry
 
 
+@functools.cache
+def _default_walk(seed: int) -> tuple[float, float]:
+    """A 12-leg walk with the default odometry: error and distance. Cached: the two drift
+    tests share their long walks (same seeds, same draws)."""
+    error, distance, _ = _open_walk(seed)
+    return error, distance
+
+
 def test_drift_is_about_one_percent_of_distance_travelled() -> None:
-    ratios = np.array([e / d for e, d, _ in (_open_walk(seed) for seed in range(20))])
+    ratios = np.array([e / d for e, d in (_default_walk(seed) for seed in range(20))])
     # "About 1 %" (PERF.md 1f: users report 25 cm per 25 m, 0.8 m per 50–60 m). 20 walks of
     # ~67 m: the median (1.2 % with these seeds) lies inside 0.6–1.6 %; single walks spread
     # from ~0.1 % to ~3.3 %.
@@ -47,7 +56,7 @@ def test_drift_is_about_one_percent_of_distance_travelled() -> None:
 
 def test_drift_grows_with_distance_and_knobs_scale_it() -> None:
     short = np.mean([_open_walk(s, legs=3)[0] for s in range(10)])
-    long = np.mean([_open_walk(s, legs=12)[0] for s in range(10)])
+    long = np.mean([_default_walk(s)[0] for s in range(10)])
     assert long > 2 * short
     quiet = OdometryConfig(scale_error_sigma=0, yaw_scale_error_sigma=0, yaw_bias_sigma_deg_s=0,
                            yaw_bias_walk_deg_s_per_sqrt_s=0, translation_noise_m_per_sqrt_m=0,
