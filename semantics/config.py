@@ -218,6 +218,9 @@ class ProjectionConfig(FrozenModel):
     # chair with a 0.05 m back: 0.2); where the floor is known and the back rest shows, the
     # centre is put from it (``projection._back_rest_centre``).
     back_to_centre_m: dict[str, float] = Field(default_factory=lambda: {"chair": 0.2})
+    # … from the back rest's middle: what the camera sees is its face toward it, half this
+    # nearer (a moulded or wooden back rest is 2-6 cm thick; the simulator's is 0.05).
+    back_rest_thickness_m: float = Field(0.05, ge=0)
     # … where what stands above the seat runs at least this far on the floor plan: a back rest
     # is a chair's width (0.4-0.45 m) from any side, while a chair seen in profile shows only
     # its back post, a few centimetres edge-on, whose "slab" points nowhere in particular (a

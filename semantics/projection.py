@@ -325,7 +325,8 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
                                  to_centre, sigma_depth, config.min_back_rest_width_m,
                                  math.cos(math.radians(config.max_back_rest_turn_deg)),
                                  config.face_on_back_rest_thickness_m,
-                                 config.min_face_on_back_rest_width_m)
+                                 config.min_face_on_back_rest_width_m,
+                                 config.back_rest_thickness_m)
     points[2] = along_of_points
     points[0] = across_of_points
     # The footprint from the spread across the line of sight, the height from the spread in
@@ -469,6 +470,10 @@ _RING_KERNEL = np.ones((5, 5), dtype=np.uint8)
 _LATTICE_RING_KERNEL = np.ones((3, 3), dtype=np.uint8)
 # The spread of the points is taken between these percentiles (robust to stray pixels).
 _LOW_SHARE, _HIGH_SHARE = 0.05, 0.95
+# A back rest's ends along it: its points this many percent from either end, and how far the
+# depth noise moves them (the standard normal's 98th percentile).
+_END_LOW_PERCENT = 2.0
+_END_Z = 2.054
 _LOW_SHARE_Z = 1.645   # the standard normal's 95th percentile: how far noise moves the 5th
 # A table top's extent: between its points this many from either end (a stray pixel or
 # two does not stretch it; its far rows are few, and a share of the points would drop them).
@@ -566,6 +571,13 @@ def _both(first: Callable[[NDArray[np.bool_]], bool],
     return lambda members: first(members) and second(members)
 
 
+def _denoised_extent(seen: float, sigma: float, z: float) -> float:
+    """An extent between two percentiles (``z`` standard deviations from the middle each)
+    with Gaussian noise of ``sigma`` taken out, as spreads in quadrature."""
+    spread = seen / (2.0 * z)
+    return 2.0 * z * math.sqrt(max(spread * spread - sigma * sigma, 0.0))
+
+
 def _order_statistics(count: int) -> tuple[int, int]:
     """The sample ranks of the low and high percentiles among ``count`` sorted samples."""
     return round(_LOW_SHARE * (count - 1)), round(_HIGH_SHARE * (count - 1))
@@ -600,7 +612,8 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
                       along: NDArray[np.float32], heights: NDArray[np.floating],
                       to_centre: float, sigma_depth: float, min_width: float = 0.0,
                       min_facing: float = 0.8, face_on_thickness: float = 0.0,
-                      min_face_on_width: float = 0.0) -> tuple[float | None, float] | None:
+                      min_face_on_width: float = 0.0, back_thickness: float = 0.0
+                      ) -> tuple[float | None, float] | None:
     """A backed seat's centre from its back rest, as (across, level along) coordinates, or
     None where no back rest shows. ``depths`` are the points' camera depths, ``across`` and
     ``along`` their level coordinates across and along the line of sight.
@@ -637,11 +650,19 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
     # Its ends along it: the middle is halfway between them (the near end of a slab seen at
     # a slant holds far more pixels per metre than the far end: a mean leans to it, 0.1 m at
     # 1.5 m).
-    ends = np.percentile(direction @ plan, (2.0, 98.0))
+    ends = np.percentile(direction @ plan, (_END_LOW_PERCENT, 100.0 - _END_LOW_PERCENT))
+    # How long it is, the depth noise taken out: the noise runs along the ray and widens the
+    # ends by its share along the slab. A back post or a back rest seen edge-on, a few
+    # centimetres deep, spreads 4 σ along the ray by the noise alone (0.24 m at 4 m) and
+    # passed for a back rest running away from the camera, its near edge taken for the
+    # middle. (A chair side-on 4.5 m out: 0.14 -> 0.12 m near. What is left is a back rest
+    # that does run away from the camera, its near edge holding most of its pixels.)
+    length = _denoised_extent(float(ends[1] - ends[0]), sigma_depth * abs(float(direction[1])),
+                              _END_Z)
     # Spreads' ratio 1:3 or rounder, or the depth noise accounting for more than the spread
     # along the line of sight holds (a real chair's 0.3 m blob was put 0.24 m off by its
     # "turn"), is no slab to read a turn from; one shorter than ``min_width`` is a back post.
-    if values[0] > values[1] / 9.0 or values[0] < 0.0 or float(ends[1] - ends[0]) < min_width:
+    if values[0] > values[1] / 9.0 or values[0] < 0.0 or length < min_width:
         # A back rest facing the camera with part of it hidden is short, but as thin along
         # the line of sight as a back rest is.
         if face_on_thickness <= 0.0 or cov[1, 1] > face_on_thickness**2:
@@ -665,6 +686,10 @@ def _back_rest_centre(depths: NDArray[np.float32], across: NDArray[np.float32],
             return None   # seen from the side, or something low in front of it
         offset = float(normal[1])   # the side away from the camera (+ along)
     centre = mean + math.copysign(to_centre, offset) * normal
+    # What is seen of it is its face toward the camera; its middle, from which the centre is
+    # measured, lies half ``back_thickness`` behind (seen from the front or from behind
+    # alike, a chair 4.5 m out had been put that much near: 0.025 m).
+    centre = centre + math.copysign(0.5 * back_thickness, float(normal[1])) * normal
     return (None if partial else float(centre[0])), float(centre[1])
 
 
