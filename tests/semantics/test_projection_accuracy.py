@@ -8,6 +8,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from experiments.chair_placement import chair_errors
 from seatcane_common.planes import FloorPlane
 from semantics.backends import SimulatedBackend
 from semantics.config import CentreAcross, ProjectionConfig
@@ -140,36 +141,21 @@ def test_a_chair_is_placed_by_its_back_rest_from_any_side() -> None:
     assert float(np.median(new)) <= 0.6 * float(np.median(before))
 
 
-def _radial_errors(view_deg: float, config: ProjectionConfig, seeds: range) -> list[float]:
-    """Signed errors along the line of sight (+: too far) of a lone chair 3 m out, turned
-    ``view_deg`` from facing the camera (0: its front, 180: its back)."""
-    venue = venue_from_dict({
-        "name": "lone_chair", "walls": [[0, 0], [12, 0], [12, 12], [0, 12]],
-        "objects": [{"id": "c", "class": "chair",
-                     "pose": [8.0, 6.0, round(math.pi - math.radians(view_deg), 4)]}],
-        "start": {"pose": [5.0, 6.0, 0.0], "yaw_jitter": 0.3}})
-    errors = []
-    for seed in seeds:
-        for obs, pose in _scan_observations(venue, seed, config, with_floor=True):
-            world = (pose[:3, :3] @ obs.position + pose[:3, 3])[:2]
-            sight = np.array([8.0, 6.0]) - pose[:2, 3]
-            errors.append(float((world - [8.0, 6.0]) @ sight / np.linalg.norm(sight)))
-    return errors
-
-
 def test_a_back_rest_is_measured_from_its_middle_not_the_face_in_view() -> None:
     """From the front the camera sees the back rest's front face, from behind its rear face:
     either is half the back rest's thickness nearer than its middle, from which the seat's
     centre lies ``back_to_centre_m``."""
     for view in (0.0, 180.0):
-        face = _radial_errors(view, ProjectionConfig(back_rest_thickness_m=0.0), range(4))
-        middle = _radial_errors(view, ProjectionConfig(), range(4))
+        face = chair_errors(3.0, view, range(3), ProjectionConfig(back_rest_thickness_m=0.0))
+        middle = chair_errors(3.0, view, range(3), ProjectionConfig())
         assert len(middle) >= 20
-        # Measured (3 m, 4 seeds, ~21 views each): from the face -0.024 / -0.030 m, from the
-        # middle 0.000 / -0.011 m (from behind, a few views show no back rest and fall back
-        # to the near surface, 4-8 cm near): ±0.015 m is that and the views' noise.
-        assert abs(float(np.mean(middle))) <= 0.015, view
-        assert float(np.mean(face)) < float(np.mean(middle)) - 0.012, view
+        # Measured (3 m, 3 seeds, 28-29 views each): from the face -0.024 / -0.027 m, from
+        # the middle 0.001 / -0.004 m (from behind, a view or two shows no back rest and
+        # falls back to the near surface, a few cm near): ±0.012 m is that and the views'
+        # noise (σ 0.002-0.013 m a view).
+        along_face, along_middle = float(np.mean(face[:, 0])), float(np.mean(middle[:, 0]))
+        assert abs(along_middle) <= 0.012, view
+        assert along_face < along_middle - 0.015, view
 
 
 def test_a_chair_half_hidden_behind_a_screen_is_centred_from_its_seen_end() -> None:
