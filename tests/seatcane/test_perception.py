@@ -66,11 +66,13 @@ def test_earlier_detections_are_applied_at_their_own_frame(monkeypatch: pytest.M
     [observation] = fed[2].observations
     assert observation.observation_id == observation_id(0, 0)   # frame 0's, not frame 2's
     # A flat face square to the camera, above the floor, is a chair's back rest seen from
-    # behind: its centre lies 0.2 m behind it (``projection.back_to_centre_m``), 2.2 m ahead
-    # of the first camera; from the later pose, (1, 0) facing +y, that is 1.2 m to the right,
-    # level with it (2 cm: a lattice sample's worth).
+    # behind: the back rest's middle lies half its thickness behind the face
+    # (``projection.back_rest_thickness_m``), the centre 0.2 m behind that
+    # (``projection.back_to_centre_m``), 2.225 m ahead of the first camera; from the later
+    # pose, (1, 0) facing +y, that is 1.225 m to the right, level with it (2 cm: a lattice
+    # sample's worth).
     assert observation.xy[0] == pytest.approx(0.0, abs=0.02)
-    assert observation.xy[1] == pytest.approx(-1.2, abs=0.02)
+    assert observation.xy[1] == pytest.approx(-1.225, abs=0.02)
 
 
 def test_the_grid_is_fused_at_the_landmark_maps_pose_not_the_odometrys(
