@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,15 +21,36 @@ from numpy.typing import NDArray
 from seatcane_common.planes import FloorPlane
 from semantics.backends import SimulatedBackend
 from semantics.config import ProjectionConfig
-from semantics.projection import project_all
+from semantics.projection import Observation, ProjectionStats, project_all
 from sim.camera import SimCamera
 from sim.detector import SimulatedDetector
 from sim.kinematics import ScanMotion
 from sim.scene import VenueScene
+from sim.venues import Venue
 from sim.venues.loader import venue_from_dict
 
 START = (5.0, 6.0)
 FRAME_STEP_S = 0.25
+
+
+def scan_observations(venue: Venue, seed: int, config: ProjectionConfig | None = None, *,
+                      with_floor: bool = True, stats: ProjectionStats | None = None,
+                      frame_step_s: float = FRAME_STEP_S
+                      ) -> Iterator[tuple[Observation, NDArray[np.float64]]]:
+    """Every observation of a true object over a full scan from the venue's start (seeded),
+    with the true camera pose (venue frame) it was seen from."""
+    rng = np.random.default_rng(seed)
+    camera = SimCamera(VenueScene(venue), rng=rng)
+    detector = SimulatedBackend(SimulatedDetector(venue, rng=np.random.default_rng(seed + 10)))
+    scan = ScanMotion(venue.start.sample(rng))
+    for t in np.arange(0.0, scan.duration, frame_step_s):
+        pose = scan.camera_pose(float(t))
+        image = camera.render(pose, float(t))
+        floor = FloorPlane.from_pose(pose, 0.0) if with_floor else None
+        for obs in project_all(detector.detect(image), image.depth, image.intrinsics,
+                               float(t), config=config, stats=stats, floor=floor):
+            if obs.true_object_id is not None:
+                yield obs, pose
 
 
 def chair_errors(reach: float, view_deg: float, seeds: Sequence[int],
@@ -45,23 +66,12 @@ def chair_errors(reach: float, view_deg: float, seeds: Sequence[int],
         "start": {"pose": [START[0], START[1], 0.0], "yaw_jitter": 0.3}})
     rows = []
     for seed in seeds:
-        rng = np.random.default_rng(seed)
-        camera = SimCamera(VenueScene(venue), rng=rng)
-        detector = SimulatedBackend(SimulatedDetector(venue, rng=np.random.default_rng(seed + 10)))
-        scan = ScanMotion(venue.start.sample(rng))
-        for t in np.arange(0.0, scan.duration, FRAME_STEP_S):
-            pose = scan.camera_pose(float(t))
-            image = camera.render(pose, float(t))
-            for obs in project_all(detector.detect(image), image.depth, image.intrinsics,
-                                   float(t), config=config,
-                                   floor=FloorPlane.from_pose(pose, 0.0)):
-                if obs.true_object_id != "c":
-                    continue
-                error = (pose[:3, :3] @ obs.position + pose[:3, 3])[:2] - chair
-                sight = chair - pose[:2, 3]
-                sight = sight / np.linalg.norm(sight)
-                rows.append((float(error @ sight),
-                             float(sight[0] * error[1] - sight[1] * error[0])))
+        for obs, pose in scan_observations(venue, seed, config):
+            error = (pose[:3, :3] @ obs.position + pose[:3, 3])[:2] - chair
+            sight = chair - pose[:2, 3]
+            sight = sight / np.linalg.norm(sight)
+            rows.append((float(error @ sight),
+                         float(sight[0] * error[1] - sight[1] * error[0])))
     return np.array(rows, dtype=np.float64).reshape(-1, 2)
 
 

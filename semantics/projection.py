@@ -345,9 +345,8 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
     # percentile lies 1.6 σ in front of it (7 cm at 3 m), its 95th as far behind. Taken
     # out as for normal spreads (the seen spread is the surface's and the noise's in
     # quadrature), so a surface deep in itself, whose ends are not noise, keeps them.
-    seen_spread = (far - near) / (2.0 * _LOW_SHARE_Z)
-    own_spread = math.sqrt(max(seen_spread**2 - sigma_depth**2, 0.0))
-    noise_spread = _LOW_SHARE_Z * (seen_spread - own_spread)
+    noise_spread = 0.5 * ((far - near) - _denoised_extent(far - near, sigma_depth,
+                                                           _LOW_SHARE_Z))
     near, far = near + noise_spread, far - noise_spread
     half_depth = max(radius, 0.5 * (far - near))
     if top_across is not None:

@@ -8,15 +8,9 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from experiments.chair_placement import chair_errors
-from seatcane_common.planes import FloorPlane
-from semantics.backends import SimulatedBackend
+from experiments.chair_placement import chair_errors, scan_observations
 from semantics.config import CentreAcross, ProjectionConfig
-from semantics.projection import Observation, ProjectionStats, project_all
-from sim.camera import SimCamera
-from sim.detector import SimulatedDetector
-from sim.kinematics import ScanMotion
-from sim.scene import VenueScene
+from semantics.projection import Observation, ProjectionStats
 from sim.venues import Venue, load_venue
 from sim.venues.generate import VenueData
 from sim.venues.loader import venue_from_dict
@@ -25,20 +19,9 @@ from sim.venues.loader import venue_from_dict
 def _scan_observations(venue: Venue, seed: int, config: ProjectionConfig | None = None,
                        with_floor: bool = False, stats: ProjectionStats | None = None
                        ) -> Iterator[tuple[Observation, np.ndarray]]:
-    """Every observation of a true object over a full scan from the venue's start (seeded),
-    with the camera's pose."""
-    rng = np.random.default_rng(seed)
-    camera = SimCamera(VenueScene(venue), rng=rng)
-    detector = SimulatedBackend(SimulatedDetector(venue, rng=np.random.default_rng(seed + 10)))
-    scan = ScanMotion(venue.start.sample(rng))
-    for t in np.arange(0.0, scan.duration, 0.5):
-        pose = scan.camera_pose(float(t))
-        image = camera.render(pose, float(t))
-        floor = FloorPlane.from_pose(pose, 0.0) if with_floor else None
-        for obs in project_all(detector.detect(image), image.depth, image.intrinsics,
-                               float(t), config=config, stats=stats, floor=floor):
-            if obs.true_object_id is not None:
-                yield obs, pose
+    """Every observation of a true object over a full scan, a frame each 0.5 s."""
+    return scan_observations(venue, seed, config, with_floor=with_floor, stats=stats,
+                             frame_step_s=0.5)
 
 
 def test_position_error_and_nees_on_the_simulated_rooms() -> None:
