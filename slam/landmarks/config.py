@@ -106,6 +106,22 @@ class AssociationConfig(FrozenModel):
     # a café's sightings, recall the EKF baseline (which keeps every sighting) does not
     # lose. A glimpse placed across a loop closes it: not done with loop closure off.
     absorb_expired: bool = True
+    # ... and the expired tentatives left over that are one object between them (a chair
+    # glimpsed now and then through a gap, never three times inside the timeout: the
+    # study's "missed" landmarks) become a landmark: tracks of compatible classes, never
+    # seen in one frame, each inside the other's gate (``tentative_stale_gate_chi2``, the
+    # tighter one: they are fused across time, the odometry chain's drift between them in
+    # the gate), grouped nearest first; a group seen in ``confirm_hits`` frames in all
+    # joins the one landmark it gates, or becomes one where it gates none. Same condition
+    # as ``absorb_expired`` (loop closure on). A contrario: a group is kept only when
+    # fewer than ``confirm_expired_max_chance`` groups as large would form by chance
+    # among the expired tracks of its class, were they strewn uniformly over the mapped
+    # area (``tentatives.chance_groups``). At 2 false detections a frame the pass, without
+    # it, made four landmarks of nothing, fed three chairs false sightings and found no
+    # chair: its seven groups' figures were 4.3–13.6; the real objects' in three cafés
+    # 0.013–0.23 (a chair glimpsed five times, two people). 1: the usual a contrario bound.
+    confirm_expired: bool = True
+    confirm_expired_max_chance: float = Field(1.0, gt=0)
     # Landmark covariances are refreshed from iSAM2 at most every this many keyframes (a
     # marginal of an old landmark costs milliseconds in a large graph; between refreshes the
     # cached one is used — it only shrinks as the landmark is seen again).

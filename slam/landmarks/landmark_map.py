@@ -88,6 +88,7 @@ class SlamStats:
     expired: int = 0
     expired_observations: int = 0
     absorbed: int = 0        # expired tentatives whose measurements joined a landmark
+    confirmed_late: int = 0  # landmarks made when the map was settled, of expired tentatives
     rejected: int = 0
     merged: int = 0
     dropped: int = 0         # landmarks whose every measurement was proven wrong

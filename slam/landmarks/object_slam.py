@@ -15,9 +15,12 @@ landmarks that turn out to be one object.
 from __future__ import annotations
 
 import logging
+import math
+from collections import Counter
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import ConvexHull, QhullError
 
 from seatcane_common.transforms import between_pose2
 from slam.landmarks.association import (
@@ -41,7 +44,7 @@ from slam.landmarks.planar import (
     rotation,
     transform_point,
 )
-from slam.landmarks.tentatives import Anchored, Tentative, TentativeTracks
+from slam.landmarks.tentatives import Anchored, Tentative, TentativeTracks, chance_groups
 
 log = logging.getLogger(__name__)
 
@@ -209,14 +212,8 @@ class ObjectSlam:
         café walked round loses 2–3 % of its sightings so)."""
         placed = []
         live = self.map.live()
-        cap = self.config.association.gate_max_sd_m
         for track in self.tentatives.lost:
-            sightings = [self._to_world(self.graph.pose(record.keyframe), record.xy,
-                                        record.covariance) for record in track.buffered]
-            mean, covariance = sightings[0][0], capped_covariance(sightings[0][1], cap)
-            for xy, own in sightings[1:]:
-                mean, covariance = information_fuse(mean, covariance, xy,
-                                                    capped_covariance(own, cap))
+            mean, covariance, _ = self._settled_estimate(track)
             landmark = self._only_landmark(track, mean, covariance, live)
             if landmark is not None:
                 self._join(track, landmark)
@@ -226,15 +223,140 @@ class ObjectSlam:
             self.graph.update()
             self.graph.settle()
 
+    def _settled_estimate(self, track: Tentative) -> tuple[NDArray[np.float64],
+                                                            NDArray[np.float64],
+                                                            NDArray[np.float64]]:
+        """A track's sightings fused at the settled poses: its mean, with the gates' capped
+        covariance and with the projection's own."""
+        cap = self.config.association.gate_max_sd_m
+        sightings = [self._to_world(self.graph.pose(record.keyframe), record.xy,
+                                    record.covariance) for record in track.buffered]
+        mean, own = sightings[0]
+        covariance = capped_covariance(own, cap)
+        for xy, cov in sightings[1:]:
+            fused, covariance = information_fuse(mean, covariance, xy,
+                                                 capped_covariance(cov, cap))
+            own = information_fuse(mean, own, xy, cov)[1]
+            mean = fused
+        return mean, covariance, own
+
+    def _confirm_lost(self) -> None:
+        """The expired tentatives still unplaced that are one object between them become
+        a landmark (``AssociationConfig.confirm_expired``): a chair glimpsed now and then,
+        never ``confirm_hits`` times inside the timeout, is mapped as the EKF baseline maps
+        it, and a false detection, which does not come back to one place, stays lost."""
+        cfg = self.config.association
+        groups = []
+        for track in self.tentatives.lost:
+            mean, covariance, own = self._settled_estimate(track)
+            groups.append(Tentative(track.id, track.role, mean, covariance, own,
+                                    track.last_t, Counter(track.classes), set(track.frames),
+                                    list(track.buffered), track.last_keyframe))
+        by_id = {group.id: group for group in groups}
+        members = {group.id: [group.id] for group in groups}
+        costs: dict[tuple[int, int], float] = {}
+
+        def gate(first: Tentative, second: Tentative) -> None:
+            cost = self._tracks_cost(first, second)
+            if cost <= cfg.tentative_stale_gate_chi2:
+                costs[(first.id, second.id)] = cost
+
+        for a, first in enumerate(groups):
+            for second in groups[a + 1:]:
+                gate(first, second)
+        while costs:
+            (a, b), _ = min(costs.items(), key=lambda item: item[1])
+            first, second = by_id[a], by_id.pop(b)
+            first.mean, first.covariance = information_fuse(
+                first.mean, first.covariance, second.mean, second.covariance)
+            first.full_covariance = information_fuse(
+                first.mean, first.full_covariance, second.mean, second.full_covariance)[1]
+            first.classes.update(second.classes)
+            first.frames |= second.frames
+            first.buffered = sorted(first.buffered + second.buffered,
+                                    key=lambda record: record.keyframe)
+            first.last_keyframe = max(first.last_keyframe, second.last_keyframe)
+            first.last_t = max(first.last_t, second.last_t)
+            members[a] += members.pop(b)
+            costs = {pair: cost for pair, cost in costs.items()
+                     if a not in pair and b not in pair}
+            for other in by_id.values():
+                if other.id != a:
+                    gate(first, other)
+        groups = list(by_id.values())
+        live = self.map.live()
+        singles = {track.id: self._settled_estimate(track) for track in self.tentatives.lost}
+        area = mapped_area([estimate[0] for estimate in singles.values()]
+                           + [landmark.mean for landmark in live])
+        placed: set[int] = set()
+        for group in groups:
+            if len(group.frames) < cfg.confirm_hits:
+                continue
+            cls = group.classes.most_common(1)[0][0]
+            alike = sum(1 for track in self.tentatives.lost if compatible(
+                track.classes.most_common(1)[0][0], track.role, cls, group.role,
+                cfg.seat_classes_interchangeable))
+            pair = 2.0 * np.mean([singles[i][1] for i in members[group.id]], axis=0)
+            gate_area = math.pi * cfg.tentative_stale_gate_chi2 * math.sqrt(
+                max(float(np.linalg.det(pair)), 0.0))
+            chance = chance_groups(alike, area, gate_area, len(members[group.id]))
+            if chance > cfg.confirm_expired_max_chance:
+                log.debug("expired tracks %s (%s) left lost: %.2f such groups by chance",
+                          members[group.id], cls, chance)
+                continue
+            if self._gated_landmarks(group, group.mean, group.covariance, live):
+                landmark = self._only_landmark(group, group.mean, group.covariance, live)
+                if landmark is None:
+                    continue   # several it could be: left lost, as one track would be
+                self._join(group, landmark)
+            else:
+                self._confirm(group)
+                self.stats.confirmed_late += 1
+            placed.update(members[group.id])
+        if placed:
+            self.tentatives.lost = [t for t in self.tentatives.lost if t.id not in placed]
+            self.graph.update()
+            self.graph.settle()
+            self.map.refresh_means(set(self.landmarks))
+
+    def _tracks_cost(self, first: Tentative, second: Tentative) -> float:
+        """χ² of two (fused) tracks being one object: inf where their classes are
+        incompatible, a frame saw both, or they lie farther apart than the candidate
+        radius; the odometry chain's uncertainty between their nearest sightings is in it."""
+        cfg = self.config.association
+        if first.frames & second.frames or not compatible(
+                first.classes.most_common(1)[0][0], first.role,
+                second.classes.most_common(1)[0][0], second.role,
+                cfg.seat_classes_interchangeable) \
+                or np.hypot(*(first.mean - second.mean)) > cfg.candidate_radius_m:
+            return float("inf")
+        pairs = [(abs(a.keyframe - b.keyframe), a, b) for a in first.buffered
+                 for b in second.buffered]
+        _, near, far = min(pairs, key=lambda pair: pair[0])
+        since, until = sorted((near.keyframe, far.keyframe))
+        jacobian = point_jacobian_wrt_pose(self.graph.pose(far.keyframe), far.xy)
+        innovation = first.covariance + second.covariance \
+            + jacobian @ self.chain.relative(since, until) @ jacobian.T
+        return mahalanobis2(first.mean - second.mean, innovation)
+
     def _only_landmark(self, track: Tentative, mean: NDArray[np.float64],
                        covariance: NDArray[np.float64], candidates: list[Landmark]
                        ) -> Landmark | None:
         """The one landmark among ``candidates`` of a compatible class, never seen in a
         frame with the track, inside the χ² gate (``gate_chi2``) of the track at
-        ``mean``, ``covariance``; None when none or several are. The gate holds the
-        landmark's marginal and the odometry chain's uncertainty between the track's last
-        sighting and the landmark's nearest (the chain's alone: loose where a loop closed
-        between, which only makes a second candidate likelier and the pass more careful)."""
+        ``mean``, ``covariance``; None when none or several are (``_gated_landmarks``)."""
+        gated = self._gated_landmarks(track, mean, covariance, candidates)
+        return gated[0] if len(gated) == 1 else None
+
+    def _gated_landmarks(self, track: Tentative, mean: NDArray[np.float64],
+                         covariance: NDArray[np.float64], candidates: list[Landmark]
+                         ) -> list[Landmark]:
+        """The landmarks among ``candidates`` of a compatible class, never seen in a frame
+        with the track, inside the χ² gate (``gate_chi2``) of the track at ``mean``,
+        ``covariance``. The gate holds the landmark's marginal and the odometry chain's
+        uncertainty between the track's last sighting and the landmark's nearest (the
+        chain's alone: loose where a loop closed between, which only makes a second
+        candidate likelier and the pass more careful)."""
         cfg = self.config.association
         last = track.buffered[-1]
         jacobian = point_jacobian_wrt_pose(self.graph.pose(last.keyframe), last.xy)
@@ -253,7 +375,7 @@ class ObjectSlam:
                 + jacobian @ self.chain.relative(since, until) @ jacobian.T
             if mahalanobis2(landmark.mean - mean, innovation) <= cfg.gate_chi2:
                 gated.append(landmark)
-        return gated[0] if len(gated) == 1 else None
+        return gated
 
     def _join(self, track: Tentative, landmark: Landmark) -> None:
         """The track's measurements become the landmark's (``finish`` checks their
@@ -310,6 +432,8 @@ class ObjectSlam:
             for landmark in self.map.live():   # the gates take the settled marginals
                 self.map.refresh_covariance(landmark)
             self._absorb_lost()
+            if self.config.association.confirm_expired and self.tentatives.lost:
+                self._confirm_lost()
         self.map.reject([r for r in self.graph.measurements if not r.removed])
         self._refresh_all()
         if self.config.loop_closure.enabled:
@@ -349,3 +473,13 @@ class ObjectSlam:
 
     def trajectory(self) -> list[tuple[float, Pose2]]:
         return [(t, self.graph.pose(i)) for i, t in enumerate(self.keyframe_times)]
+
+
+def mapped_area(points: list[NDArray[np.float64]]) -> float:
+    """The area (m²) of the convex hull of ``points``; 0 for fewer than three or a line."""
+    if len(points) < 3:
+        return 0.0
+    try:
+        return float(ConvexHull(np.asarray(points)).volume)
+    except QhullError:
+        return 0.0

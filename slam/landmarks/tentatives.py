@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.stats import poisson
 
 from slam.landmarks.association import assign, compatible, information_fuse, mahalanobis2
 from slam.landmarks.config import AssociationConfig
@@ -152,3 +153,14 @@ class TentativeTracks:
     @property
     def expired_records(self) -> list[MeasurementRecord]:
         return [record for track in self.lost for record in track.buffered]
+
+
+def chance_groups(tracks: int, area_m2: float, gate_area_m2: float, members: int) -> float:
+    """How many groups of ``members`` tracks would form by chance (the expected number),
+    were ``tracks`` unrelated sightings strewn uniformly over ``area_m2`` and a group every
+    ``members − 1`` of them inside one track's gate of ``gate_area_m2``: the number of
+    tracks times the Poisson tail of the others in a gate."""
+    if members <= 1 or tracks <= 1:
+        return float(tracks)
+    density = (tracks - 1) / max(area_m2, gate_area_m2)
+    return float(tracks * poisson.sf(members - 2, density * gate_area_m2))
