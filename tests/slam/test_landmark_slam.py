@@ -20,8 +20,9 @@ from slam.eval.truth import landmark_owner, landmark_sources
 from slam.landmarks.association import assign, capped_covariance, compatible, mahalanobis2
 from slam.landmarks.config import PlaceRecognitionConfig, RegistrationWorkerMode, SlamConfig
 from slam.landmarks.map_output import write_landmarks_json, write_tum
-from slam.landmarks.object_slam import ObjectSlam
+from slam.landmarks.object_slam import ObjectSlam, mapped_area
 from slam.landmarks.planar import PlanarFrame, PlanarObservation, PlanarView, planar_view
+from slam.landmarks.tentatives import chance_groups
 from tests.slam.walks import landmark_walk
 
 SIGMA = 0.05  # m: the simulated observations below
@@ -224,6 +225,72 @@ def test_a_glimpse_two_landmarks_could_be_stays_lost() -> None:
     slam, _ = _glimpse_after_an_excursion(SlamConfig(), chairs, (2.0, 0.05), 0.35)
     assert len(slam.live_landmarks()) == 2
     assert slam.stats.absorbed == 0 and len(slam.expired_records) == 1
+
+
+def _glimpsed_now_and_then(config: SlamConfig, false_sightings: int
+                           ) -> tuple[ObjectSlam, Sightings]:
+    """A chair at (3, 1) glimpsed once every 5 s, three times (each glimpse a tentative of
+    one sighting that expires: the timeout is 3 s), among ``false_sightings`` false chairs
+    strewn uniformly over a 10 × 10 m room, two a frame from the start."""
+    rng = np.random.default_rng(21)
+    seen = Sightings()
+    slam = ObjectSlam(config)
+    origin = (0.0, 0.0, 0.0)
+    strewn = iter(rng.uniform(-5.0, 5.0, (false_sightings, 2)))
+    frames = max(40, false_sightings // 2 + 1)
+    for k in range(frames):
+        t = 0.5 * k
+        observations = [PlanarObservation("chair", np.array(xy), np.eye(2) * SIGMA**2, "seat",
+                                          observation_id=seen.tag(None))
+                        for xy in itertools.islice(strewn, 2)]
+        if k in (10, 20, 30):
+            xy = np.array([3.0, 1.0]) + rng.normal(0.0, SIGMA, 2)
+            observations.append(PlanarObservation("chair", xy, np.eye(2) * SIGMA**2, "seat",
+                                                  observation_id=seen.tag("g")))
+        slam.step(PlanarFrame(t, origin, observations))
+    slam.finish()
+    return slam, seen
+
+
+def test_a_chair_glimpsed_now_and_then_is_mapped_when_the_map_is_settled() -> None:
+    """Three glimpses 5 s apart never make a tentative of three sightings; when the map is
+    settled they are one object between them (``confirm_expired``), and its sightings
+    count for recall. Off, all three are lost."""
+    slam, seen = _glimpsed_now_and_then(SlamConfig(), false_sightings=20)
+    sources = [c for c in landmark_sources(slam, seen.truth).values() if c]
+    assert sources == [Counter({"g": 3})]
+    assert slam.stats.confirmed_late == 1
+    assert np.linalg.norm(slam.live_landmarks()[0].mean - [3.0, 1.0]) < 3 * SIGMA
+    off = SlamConfig.model_validate({"association": {"confirm_expired": False}})
+    lost, seen_off = _glimpsed_now_and_then(off, false_sightings=20)
+    assert lost.live_landmarks() == []
+    assert Counter(seen_off.truth[r.observation_id] for r in lost.expired_records)["g"] == 3
+
+
+def test_sightings_that_often_fall_together_by_chance_make_no_late_landmark() -> None:
+    """Among 400 false sightings strewn over the room (2 a frame) three glimpses in one
+    place are what chance makes too (``confirm_expired_max_chance``): no landmark of them,
+    nor of any chance group of false ones. Sparse, the same three are kept (above)."""
+    slam, seen = _glimpsed_now_and_then(SlamConfig(), false_sightings=400)
+    assert slam.stats.confirmed_late == 0
+    assert all(seen.truth[r.observation_id] is None or seen.truth[r.observation_id] == "g"
+               for r in slam.expired_records)
+    assert sum(1 for r in slam.expired_records if seen.truth[r.observation_id] == "g") == 3
+
+
+def test_chance_groups_is_the_poisson_tail_of_strewn_tracks() -> None:
+    # 100 tracks on 100 m², a gate of 0.5 m²: μ = 99/100 × 0.5 = 0.495 others in a gate;
+    # a group of three needs two of them: 100 × P(N ≥ 2).
+    mu = 0.495
+    assert chance_groups(100, 100.0, 0.5, 3) == pytest.approx(
+        100 * (1 - math.exp(-mu) * (1 + mu)), rel=1e-9)
+    assert chance_groups(100, 100.0, 0.5, 4) < chance_groups(100, 100.0, 0.5, 3)
+    assert chance_groups(400, 100.0, 0.5, 3) > chance_groups(100, 100.0, 0.5, 3)
+    # A map with no area (a line of points) counts the gate itself as the area.
+    assert chance_groups(3, 0.0, 0.5, 3) == pytest.approx(3 * (1 - math.exp(-2) * 3))
+    assert mapped_area([np.array(p) for p in [(0, 0), (2, 0), (0, 2), (2, 2)]]) == \
+        pytest.approx(4.0)
+    assert mapped_area([np.array(p) for p in [(0, 0), (1, 1), (2, 2)]]) == 0.0
 
 
 def _half_hidden_table_pair(config: SlamConfig) -> tuple[ObjectSlam, Counter[int]]:
