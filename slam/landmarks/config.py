@@ -106,6 +106,13 @@ class AssociationConfig(FrozenModel):
     # a café's sightings, recall the EKF baseline (which keeps every sighting) does not
     # lose. A glimpse placed across a loop closes it: not done with loop closure off.
     absorb_expired: bool = True
+    # ... or, several landmarks inside that wide gate, the nearest when every other is
+    # farther by this much χ² (6: 20 times less likely, the covariances alike). The gate
+    # holds the odometry's drift since the landmark was seen, so on a revisit a table's
+    # neighbouring chairs 1 m off pass it too: in two cafés every glimpse of a mapped chair
+    # left lost lay at χ² 0.0–0.4 from its own landmark and 6.2–13.5 from the next. None:
+    # only the one landmark inside the gate.
+    absorb_margin_chi2: float | None = Field(6.0, gt=0)
     # ... and the expired tentatives left over that are one object between them (a chair
     # glimpsed now and then through a gap, never three times inside the timeout: the
     # study's "missed" landmarks) become a landmark: tracks of compatible classes, never

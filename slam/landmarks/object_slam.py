@@ -342,21 +342,28 @@ class ObjectSlam:
     def _only_landmark(self, track: Tentative, mean: NDArray[np.float64],
                        covariance: NDArray[np.float64], candidates: list[Landmark]
                        ) -> Landmark | None:
-        """The one landmark among ``candidates`` of a compatible class, never seen in a
-        frame with the track, inside the χ² gate (``gate_chi2``) of the track at
-        ``mean``, ``covariance``; None when none or several are (``_gated_landmarks``)."""
+        """The landmark among ``candidates`` the track at ``mean``, ``covariance`` can only
+        be: the one of a compatible class, never seen in a frame with it, inside the χ²
+        gate (``gate_chi2``), or of several the nearest by ``absorb_margin_chi2`` at least;
+        None when none is, or several with none so much nearer (``_gated_landmarks``)."""
         gated = self._gated_landmarks(track, mean, covariance, candidates)
-        return gated[0] if len(gated) == 1 else None
+        if len(gated) == 1:
+            return gated[0][1]
+        margin = self.config.association.absorb_margin_chi2
+        if len(gated) < 2 or margin is None:
+            return None
+        gated.sort(key=lambda pair: pair[0])
+        return gated[0][1] if gated[1][0] - gated[0][0] >= margin else None
 
     def _gated_landmarks(self, track: Tentative, mean: NDArray[np.float64],
                          covariance: NDArray[np.float64], candidates: list[Landmark]
-                         ) -> list[Landmark]:
+                         ) -> list[tuple[float, Landmark]]:
         """The landmarks among ``candidates`` of a compatible class, never seen in a frame
         with the track, inside the χ² gate (``gate_chi2``) of the track at ``mean``,
-        ``covariance``. The gate holds the landmark's marginal and the odometry chain's
-        uncertainty between the track's last sighting and the landmark's nearest (the
-        chain's alone: loose where a loop closed between, which only makes a second
-        candidate likelier and the pass more careful)."""
+        ``covariance``, with their χ². The gate holds the landmark's marginal and the
+        odometry chain's uncertainty between the track's last sighting and the landmark's
+        nearest (the chain's alone: loose where a loop closed between, which only makes a
+        second candidate likelier and the pass more careful)."""
         cfg = self.config.association
         last = track.buffered[-1]
         jacobian = point_jacobian_wrt_pose(self.graph.pose(last.keyframe), last.xy)
@@ -373,8 +380,9 @@ class ObjectSlam:
             since, until = sorted((nearest, last.keyframe))
             innovation = landmark.covariance + covariance \
                 + jacobian @ self.chain.relative(since, until) @ jacobian.T
-            if mahalanobis2(landmark.mean - mean, innovation) <= cfg.gate_chi2:
-                gated.append(landmark)
+            cost = mahalanobis2(landmark.mean - mean, innovation)
+            if cost <= cfg.gate_chi2:
+                gated.append((cost, landmark))
         return gated
 
     def _join(self, track: Tentative, landmark: Landmark) -> None:
