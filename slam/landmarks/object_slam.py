@@ -246,10 +246,11 @@ class ObjectSlam:
         never ``confirm_hits`` times inside the timeout, is mapped as the EKF baseline maps
         it, and a false detection, which does not come back to one place, stays lost."""
         cfg = self.config.association
+        singles = {track.id: self._settled_estimate(track) for track in self.tentatives.lost}
         groups = []
         for track in self.tentatives.lost:
-            mean, covariance, own = self._settled_estimate(track)
-            groups.append(Tentative(track.id, track.role, mean, covariance, own,
+            mean, covariance, own = singles[track.id]
+            groups.append(Tentative(track.id, track.role, mean.copy(), covariance, own,
                                     track.last_t, Counter(track.classes), set(track.frames),
                                     list(track.buffered), track.last_keyframe))
         by_id = {group.id: group for group in groups}
@@ -285,7 +286,6 @@ class ObjectSlam:
                     gate(first, other)
         groups = list(by_id.values())
         live = self.map.live()
-        singles = {track.id: self._settled_estimate(track) for track in self.tentatives.lost}
         area = mapped_area([estimate[0] for estimate in singles.values()]
                            + [landmark.mean for landmark in live])
         placed: set[int] = set()
