@@ -205,11 +205,12 @@ class ObjectSlam:
         log.debug("landmark %d (%s) confirmed after %d frames", landmark.id, landmark.cls,
                   len(track.frames))
 
-    def _absorb_lost(self) -> None:
+    def _absorb_lost(self) -> list[MeasurementRecord]:
         """The final pass over the tentatives that expired unplaced: on the settled map,
         each goes to the one landmark it can only be. Most were glimpses of an object on a
         revisit, before the loop closed, when its landmark was old and no candidate (a
-        café walked round loses 2–3 % of its sightings so)."""
+        café walked round loses 2–3 % of its sightings so). Returns the measurements
+        placed."""
         placed = []
         live = self.map.live()
         for track in self.tentatives.lost:
@@ -222,6 +223,7 @@ class ObjectSlam:
             self.tentatives.lost = [t for t in self.tentatives.lost if t not in placed]
             self.graph.update()
             self.graph.settle()
+        return [record for track in placed for record in track.buffered]
 
     def _settled_estimate(self, track: Tentative) -> tuple[NDArray[np.float64],
                                                             NDArray[np.float64],
@@ -447,6 +449,15 @@ class ObjectSlam:
         if self.config.loop_closure.enabled:
             merge(self.map, self.config, self.chain, everything=True)
         self._refresh_all()
+        if self.config.association.absorb_expired and self.config.loop_closure.enabled \
+                and self.tentatives.lost:
+            # Again on the merged map: two landmarks of one object, merged only now, both
+            # passed a glimpse's gate, and it had joined neither (a table's glimpse 0.6 m
+            # from its landmark, lost; two of a café's three such in one trial).
+            placed = self._absorb_lost()
+            if placed:
+                self.map.reject(placed)
+                self._refresh_all()
 
     def _refresh_all(self) -> None:
         for landmark in self.landmarks.values():
