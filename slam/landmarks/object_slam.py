@@ -269,17 +269,8 @@ class ObjectSlam:
                 gate(first, second)
         while costs:
             (a, b), _ = min(costs.items(), key=lambda item: item[1])
-            first, second = by_id[a], by_id.pop(b)
-            first.mean, first.covariance = information_fuse(
-                first.mean, first.covariance, second.mean, second.covariance)
-            first.full_covariance = information_fuse(
-                first.mean, first.full_covariance, second.mean, second.full_covariance)[1]
-            first.classes.update(second.classes)
-            first.frames |= second.frames
-            first.buffered = sorted(first.buffered + second.buffered,
-                                    key=lambda record: record.keyframe)
-            first.last_keyframe = max(first.last_keyframe, second.last_keyframe)
-            first.last_t = max(first.last_t, second.last_t)
+            first = by_id[a]
+            first.merge(by_id.pop(b))
             members[a] += members.pop(b)
             costs = {pair: cost for pair, cost in costs.items()
                      if a not in pair and b not in pair}
@@ -306,14 +297,15 @@ class ObjectSlam:
                 log.debug("expired tracks %s (%s) left lost: %.2f such groups by chance",
                           members[group.id], cls, chance)
                 continue
-            if self._gated_landmarks(group, group.mean, group.covariance, live):
-                landmark = self._only_landmark(group, group.mean, group.covariance, live)
+            gated = self._gated_landmarks(group, group.mean, group.covariance, live)
+            if not gated:
+                self._confirm(group)
+                self.stats.confirmed_late += 1
+            else:
+                landmark = self._decisive(gated)
                 if landmark is None:
                     continue   # several it could be: left lost, as one track would be
                 self._join(group, landmark)
-            else:
-                self._confirm(group)
-                self.stats.confirmed_late += 1
             placed.update(members[group.id])
         if placed:
             self.tentatives.lost = [t for t in self.tentatives.lost if t.id not in placed]
@@ -348,14 +340,18 @@ class ObjectSlam:
         be: the one of a compatible class, never seen in a frame with it, inside the χ²
         gate (``gate_chi2``), or of several the nearest by ``absorb_margin_chi2`` at least;
         None when none is, or several with none so much nearer (``_gated_landmarks``)."""
-        gated = self._gated_landmarks(track, mean, covariance, candidates)
+        return self._decisive(self._gated_landmarks(track, mean, covariance, candidates))
+
+    def _decisive(self, gated: list[tuple[float, Landmark]]) -> Landmark | None:
+        """Of the landmarks gated (with their χ²), the only one, or the nearest where
+        every other is ``absorb_margin_chi2`` farther at least; else None."""
         if len(gated) == 1:
             return gated[0][1]
         margin = self.config.association.absorb_margin_chi2
         if len(gated) < 2 or margin is None:
             return None
-        gated.sort(key=lambda pair: pair[0])
-        return gated[0][1] if gated[1][0] - gated[0][0] >= margin else None
+        ordered = sorted(gated, key=lambda pair: pair[0])
+        return ordered[0][1] if ordered[1][0] - ordered[0][0] >= margin else None
 
     def _gated_landmarks(self, track: Tentative, mean: NDArray[np.float64],
                          covariance: NDArray[np.float64], candidates: list[Landmark]
@@ -437,8 +433,9 @@ class ObjectSlam:
         self.map.refresh_means(set(self.landmarks))
         # Placing a glimpse of a revisit in the landmark seen before the loop is a loop
         # closure: not done without loop closure (the baseline that measures it).
-        if self.config.association.absorb_expired and self.config.loop_closure.enabled \
-                and self.tentatives.lost:
+        places_lost = self.config.association.absorb_expired \
+            and self.config.loop_closure.enabled
+        if places_lost and self.tentatives.lost:
             for landmark in self.map.live():   # the gates take the settled marginals
                 self.map.refresh_covariance(landmark)
             self._absorb_lost()
@@ -449,8 +446,7 @@ class ObjectSlam:
         if self.config.loop_closure.enabled:
             merge(self.map, self.config, self.chain, everything=True)
         self._refresh_all()
-        if self.config.association.absorb_expired and self.config.loop_closure.enabled \
-                and self.tentatives.lost:
+        if places_lost and self.tentatives.lost:
             # Again on the merged map: two landmarks of one object, merged only now, both
             # passed a glimpse's gate, and it had joined neither (a table's glimpse 0.6 m
             # from its landmark, lost; two of a café's three such in one trial).

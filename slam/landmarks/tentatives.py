@@ -48,6 +48,19 @@ class Tentative:
     # Time in the camera's view since last seen (s): the detector's misses, not the turn's.
     unseen_in_view_s: float = 0.0
 
+    def merge(self, other: Tentative) -> None:
+        """Take ``other``'s sightings in: two tracks of one object, fused."""
+        self.full_covariance = information_fuse(self.mean, self.full_covariance,
+                                                other.mean, other.full_covariance)[1]
+        self.mean, self.covariance = information_fuse(self.mean, self.covariance,
+                                                      other.mean, other.covariance)
+        self.classes.update(other.classes)
+        self.frames |= other.frames
+        self.buffered = sorted(self.buffered + other.buffered,
+                               key=lambda record: record.keyframe)
+        self.last_keyframe = max(self.last_keyframe, other.last_keyframe)
+        self.last_t = max(self.last_t, other.last_t)
+
 
 class TentativeTracks:
     def __init__(self, config: AssociationConfig, stats: SlamStats) -> None:
