@@ -204,6 +204,13 @@ class ProjectionConfig(FrozenModel):
     whole_half_width_m: dict[str, float] = Field(
         default_factory=lambda: {"chair": 0.25, "dining table": 0.3})
     side_occluded_share: float = Field(0.3, gt=0, le=1)
+    # What hides an end is looked for this many pixels past it (at least three cells of
+    # the sampling lattice): two masks that touch in the image lie apart by what each lost at
+    # its edge — a segmenter's boundary is a few pixels off, and the simulator's masks shrink
+    # by up to 2 px each. A stranger seated on a café chair 4 m out, their mask 3-4 px from
+    # the chair's, hid its left end unseen at 3 px, and the chair went 0.18 m to its right
+    # (generated cafés' seat RMSE, scan only: 0.0895 -> 0.0829 m at 5 px; 7 px no better).
+    occluder_gap_px: int = Field(5, ge=1)
     # A table whose top is seen (``table_top``) but hidden at one end by something nearer (on
     # ``side_occluded_share`` of its rows): the end there is the occluder's edge, and the
     # table is taken to be this half width at least, its middle that far in from the end

@@ -305,7 +305,8 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         if prior_half_width is not None and top_cells is not None:
             region = np.zeros(lattice.shape, dtype=bool)
             region[top_cells] = True
-            image_left, image_right = _top_ends_hidden(region, depth_lattice, bin_width)
+            image_left, image_right = _top_ends_hidden(
+                region, depth_lattice, bin_width, _look_cells(config.occluder_gap_px, step))
             share = config.side_occluded_share
             if (image_left >= share) != (image_right >= share):
                 # The image's right is +across where the axis points right.
@@ -387,7 +388,8 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         beside = None
         if instances is not None and detection.mask is not None and detection.instance_mask:
             beside = instances[top:bottom:step, left:right:step] > lattice
-        ends = _end_occlusion(lattice, depth_lattice, mode, bin_width, is_floor, beside)
+        ends = _end_occlusion(lattice, depth_lattice, mode, bin_width, is_floor, beside,
+                              _look_cells(config.occluder_gap_px, step))
         share = config.side_occluded_share
         if radius < whole:
             # Hidden by what is nearer beside one end, the background past the other?
@@ -493,11 +495,11 @@ def _table_top(heights: NDArray[np.floating], floor: FloorPlane, config: Project
     return band
 
 
-def _top_ends_hidden(region: NDArray[np.bool_], depth: NDArray[np.floating], bin_width: float
-                     ) -> tuple[float, float]:
+def _top_ends_hidden(region: NDArray[np.bool_], depth: NDArray[np.floating], bin_width: float,
+                     look_cells: int = 3) -> tuple[float, float]:
     """The shares of a table top's rows (``region``, on the lattice of ``depth``) whose left
     and whose right end have something nearer just past them — nearer than the top's own
-    depth at that end by more than a depth bin, within three cells: a chair's back in front of
+    depth at that end by more than a depth bin, within ``look_cells``: a chair's back in front of
     the desk, not the background or the floor beyond it. (The top is a thin band seen at a
     grazing angle, its depth running along it: a single surface depth, as the mask's end test
     uses, would call a near end hidden and miss a far one's occluder.)"""
@@ -509,7 +511,7 @@ def _top_ends_hidden(region: NDArray[np.bool_], depth: NDArray[np.floating], bin
     for ends, direction in ((first, -1), (last, 1)):
         limit = depth[rows, ends] - bin_width
         hidden = np.zeros(rows.size, dtype=bool)
-        for offset in (1, 2, 3):
+        for offset in range(1, look_cells + 1):
             cells = ends + direction * offset
             inside = (cells >= 0) & (cells < width)
             values = np.zeros(rows.size)
@@ -707,12 +709,14 @@ def _end_occlusion(region: NDArray[np.bool_], depth: NDArray[np.floating], mode:
                    bin_width: float, is_floor: Callable[[NDArray[np.intp], NDArray[np.intp],
                                                           NDArray[np.floating]],
                                                          NDArray[np.bool_]] | None,
-                   beside: NDArray[np.bool_] | None = None) -> _EndOcclusion:
+                   beside: NDArray[np.bool_] | None = None, look_cells: int = 3
+                   ) -> _EndOcclusion:
     """``region`` and ``depth`` on the same lattice; ``is_floor`` tells the floor's cells
     (by lattice row, column and depth), which lie nearer just below anything on it and hide
     nothing; ``beside``, the cells of other objects' instance masks, which hide what they
-    border unless they lie beyond the surface. A few cells past each end are looked at: the
-    camera drops the flying pixels at a depth jump, and the edge's own pixels are mixed."""
+    border unless they lie beyond the surface. ``look_cells`` past each end are looked at: the
+    camera drops the flying pixels at a depth jump, the edge's own pixels are mixed, and two
+    masks that touch lie apart by what each lost at its edge."""
     nearer, farther = mode - 3 * bin_width, mode + 3 * bin_width
     height, width = region.shape
 
@@ -721,7 +725,7 @@ def _end_occlusion(region: NDArray[np.bool_], depth: NDArray[np.floating], mode:
         near = np.zeros(lines.size, dtype=bool)
         far = np.zeros(lines.size, dtype=bool)
         limit = width if along_rows else height
-        for offset in (1, 2, 3):
+        for offset in range(1, look_cells + 1):
             cells = ends + step * offset
             inside = (cells >= 0) & (cells < limit)
             values = np.zeros(lines.size)
@@ -750,6 +754,12 @@ def _end_occlusion(region: NDArray[np.bool_], depth: NDArray[np.floating], mode:
     lowest = height - 1 - np.argmax(region[::-1, cols], axis=0)
     return _EndOcclusion(shares(rows, first, -1, True), shares(rows, last, 1, True),
                          shares(cols, lowest, 1, False)[0])
+
+
+def _look_cells(gap_px: int, step: int) -> int:
+    """How many cells of a lattice of ``step`` pixels cover ``gap_px`` past an end: three at
+    least (the edge's mixed pixels and the camera's dropped ones at a depth jump)."""
+    return max(3, math.ceil(gap_px / step))
 
 
 def _instance_counts(detections: Sequence[Detection], shape: tuple[int, ...]

@@ -185,6 +185,27 @@ def test_a_chair_beside_the_stranger_on_it_is_centred_from_its_seen_end() -> Non
     assert together[0].covariance[0, 0] >= (whole - 0.05) ** 2
 
 
+def test_a_stranger_whose_mask_stops_short_of_the_chair_still_hides_its_end() -> None:
+    # Two masks that touch in the image lie apart by what each lost at its edge (a
+    # segmenter's boundary is a few pixels off): the stranger's mask ends 4 px short of the
+    # strip, their body's depth running on to it. Looked for 3 px past the end, nothing hides
+    # it and the chair is centred on what shows; at the default 5 px, from its seen end.
+    depth, k, chair, person = _strip_beside_a_stranger()
+    assert person.mask is not None
+    person.mask[:, 396:400] = False
+    short = Detection("person", 0.9, (330.0, 150.0, 396.0, 330.0), person.mask)
+    right_end = (412 - k.ppx) / k.fx * 3.0
+    strip_middle = (406 - k.ppx) / k.fx * 3.0
+    config = ProjectionConfig()
+    near = project_all([chair, short], depth, k, config=config)
+    narrow = project_all([chair, short], depth, k,
+                         config=ProjectionConfig(occluder_gap_px=3))
+    # Within 2 cm: the lattice's quantisation of the strip's ends at 3 m (as above).
+    assert near[0].position[0] == pytest.approx(
+        right_end - config.whole_half_width_m["chair"], abs=0.02)
+    assert narrow[0].position[0] == pytest.approx(strip_middle, abs=0.02)
+
+
 def test_a_back_post_seen_edge_on_is_not_taken_for_a_back_rest() -> None:
     # A chair in profile shows its back post above its seat: a few centimetres on the
     # floor plan, a little longer one way than the other (a "slab" by the spreads' ratio)
