@@ -36,13 +36,12 @@ class OdometryNoise(FrozenModel):
 
     translation_sigma_per_m: float = Field(0.02, gt=0)     # m of error per m travelled
     translation_floor_sigma_m: float = Field(0.005, gt=0)  # however short the step
-    # rad of error per rad turned: twice the T265-like source's turn-scale error (0.25 %). At
-    # 2 %, eight times it, a scan's stretch of keyframes that saw nothing was free to turn
-    # a degree, and one chair's biased bearing at the first keyframe turned it: the map
-    # rotated 1.2° where the odometry was 0.3° off (café 6, seed 3: seat RMSE 0.115 ->
-    # 0.094 m). Over the association sweep, landmark RMSE 0.0946 -> 0.0922 m, recall
-    # 0.9950 -> 0.9954; at drift ×8 (the source's 2 %) 0.132 -> 0.150 m, the EKF's 0.638.
-    yaw_sigma_per_rad: float = Field(0.005, gt=0)
+    # rad of error per rad turned (8x the T265-like source's 0.25 %). Twice the source's,
+    # 0.005, was tried (2026-12-25): a scan's keyframes that saw nothing could no longer turn
+    # the map to fit one biased bearing (café 6, seed 3: seat RMSE 0.115 -> 0.094 m; the
+    # association sweep's landmark RMSE 0.0946 -> 0.0922 m), but in the session's walks a
+    # classroom trial of the choice study then chose a seat of regret 0.90. Not kept.
+    yaw_sigma_per_rad: float = Field(0.02, gt=0)
     yaw_sigma_rad_per_s: float = Field(math.radians(0.1), ge=0)  # heading wander with time
     yaw_floor_sigma_rad: float = Field(math.radians(0.2), gt=0)
     # A bias of the heading rate the source may carry (σ, rad/s). Its heading error grows
