@@ -305,8 +305,7 @@ def project(detection: Detection, depth: NDArray[np.floating], intrinsics: Pinho
         if prior_half_width is not None and top_cells is not None:
             region = np.zeros(lattice.shape, dtype=bool)
             region[top_cells] = True
-            image_left, image_right = _top_ends_hidden(
-                region, depth_lattice, bin_width, _look_cells(config.occluder_gap_px, step))
+            image_left, image_right = _top_ends_hidden(region, depth_lattice, bin_width)
             share = config.side_occluded_share
             if (image_left >= share) != (image_right >= share):
                 # The image's right is +across where the axis points right.
