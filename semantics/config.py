@@ -209,7 +209,7 @@ class ProjectionConfig(FrozenModel):
     # its edge — a segmenter's boundary is a few pixels off, and the simulator's masks shrink
     # by up to 2 px each. A stranger seated on a café chair 4 m out, their mask 3-4 px from
     # the chair's, hid its left end unseen at 3 px, and the chair went 0.18 m to its right
-    # (generated cafés' seat RMSE, scan only: 0.0895 -> 0.0829 m at 5 px; 7 px no better).
+    # (generated cafés' seat RMSE, scan only: 0.0895 -> 0.0831 m at 5 px; 7 px no better).
     # Not for a table top's hidden ends (``hidden_end_half_width_m``), which stay at three
     # cells: looked for as far past them, two of the choice study's 8 cafés and classrooms
     # re-run chose other seats (classroom r0, café r1; not traced) and the cafés' seat RMSE

@@ -494,11 +494,11 @@ def _table_top(heights: NDArray[np.floating], floor: FloorPlane, config: Project
     return band
 
 
-def _top_ends_hidden(region: NDArray[np.bool_], depth: NDArray[np.floating], bin_width: float,
-                     look_cells: int = 3) -> tuple[float, float]:
+def _top_ends_hidden(region: NDArray[np.bool_], depth: NDArray[np.floating], bin_width: float
+                     ) -> tuple[float, float]:
     """The shares of a table top's rows (``region``, on the lattice of ``depth``) whose left
     and whose right end have something nearer just past them — nearer than the top's own
-    depth at that end by more than a depth bin, within ``look_cells``: a chair's back in front of
+    depth at that end by more than a depth bin, within three cells: a chair's back in front of
     the desk, not the background or the floor beyond it. (The top is a thin band seen at a
     grazing angle, its depth running along it: a single surface depth, as the mask's end test
     uses, would call a near end hidden and miss a far one's occluder.)"""
@@ -510,7 +510,7 @@ def _top_ends_hidden(region: NDArray[np.bool_], depth: NDArray[np.floating], bin
     for ends, direction in ((first, -1), (last, 1)):
         limit = depth[rows, ends] - bin_width
         hidden = np.zeros(rows.size, dtype=bool)
-        for offset in range(1, look_cells + 1):
+        for offset in (1, 2, 3):
             cells = ends + direction * offset
             inside = (cells >= 0) & (cells < width)
             values = np.zeros(rows.size)
