@@ -80,6 +80,16 @@ class AssociationConfig(FrozenModel):
     # Tentative landmarks: seen in this many frames to enter the graph; forgotten when not
     # seen for this long before that (a false detection does not come back).
     confirm_hits: int = Field(3, ge=1)
+    # Things that move with people (by the class's role): a person shifts, leans, turns,
+    # sits with the legs forward, and what is seen of them is a different part from each
+    # side; a bag is picked up, hung on a chair back, half hidden by it. Their factors'
+    # σ gets this much more (m, added in quadrature), so they are mapped where they are but
+    # do not steer the trajectory the way the furniture does. Traced on a generated café
+    # (association sweep, miss_rate 0.1, seed 2): people's sightings lay 6-7 cm nearer the
+    # camera than the person, a bag's 8-9 cm (a chair's 2 cm), every one of them in every
+    # trial traced, and the map they steered was 1.7 % too small (the odometry's 0.5 %).
+    movable_sigma_m: dict[str, float] = Field(
+        default_factory=lambda: {"human": 0.3, "occupied": 0.15})
     tentative_timeout_s: float = Field(3.0, gt=0)
     # ... unseen for that long *while in view* (``PlanarFrame.view``, where the source knows
     # its camera): an object glimpsed at the edge of a turn and out of view until the turn

@@ -44,6 +44,16 @@ class MeasurementRecord:
     slot: int = -1          # index in iSAM2's factor list, once added
     removed: bool = False
     observation_id: int = -1   # the observation's tag (PlanarObservation.observation_id)
+    # Added in quadrature to the factor's σ (``association.movable_sigma_m``): a person's,
+    # a bag's. The residual checks judge the measurement by the factor's covariance.
+    extra_sigma_m: float = 0.0
+
+    @property
+    def factor_covariance(self) -> NDArray[np.float64]:
+        """What the factor trusts: the observation's covariance, never tighter than
+        ``MIN_MEASUREMENT_SIGMA_M``, plus ``extra_sigma_m``."""
+        return self.covariance + np.eye(2) * (MIN_MEASUREMENT_SIGMA_M**2
+                                              + self.extra_sigma_m**2)
 
 
 class LandmarkGraph:
@@ -102,8 +112,7 @@ class LandmarkGraph:
 
     def add_measurement(self, record: MeasurementRecord) -> None:
         """A bearing-range factor from keyframe to landmark, Huber-robust."""
-        cov = record.covariance + np.eye(2) * MIN_MEASUREMENT_SIGMA_M**2
-        bearing, rng, cov_br = bearing_range(record.xy, cov)
+        bearing, rng, cov_br = bearing_range(record.xy, record.factor_covariance)
         base = gtsam.noiseModel.Gaussian.Covariance(cov_br)
         noise = gtsam.noiseModel.Robust.Create(
             gtsam.noiseModel.mEstimator.Huber.Create(self.config.huber_k), base)

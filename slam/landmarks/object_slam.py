@@ -170,7 +170,8 @@ class ObjectSlam:
             obs = observations[row]
             xy, cov = anchored[row]
             record = MeasurementRecord(keyframe, landmark.id, xy, cov,
-                                       observation_id=obs.observation_id)
+                                       observation_id=obs.observation_id,
+                                       extra_sigma_m=cfg.movable_sigma_m.get(obs.role, 0.0))
             self.graph.add_measurement(record)
             self._since_check.append(record)
             landmark.classes[obs.cls] += 1

@@ -105,7 +105,8 @@ class TentativeTracks:
             obs = observations[row]
             xy, cov = anchored[row]
             w_xy, w_cov = world[row]
-            record = MeasurementRecord(keyframe, -1, xy, cov, observation_id=obs.observation_id)
+            record = MeasurementRecord(keyframe, -1, xy, cov, observation_id=obs.observation_id,
+                                       extra_sigma_m=cfg.movable_sigma_m.get(obs.role, 0.0))
             own_cov = uncapped[row][1]
             if i in matched:
                 track = tracks[matched[i]]

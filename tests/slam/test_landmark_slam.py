@@ -854,3 +854,42 @@ def test_a_table_seen_twice_far_apart_in_time_is_one_table() -> None:
     slam.finish()
     tables = [lm for lm in slam.live_landmarks() if lm.cls == "dining table"]
     assert len(tables) == 1, [lm.mean for lm in tables]
+
+
+def _walk_on_while_a_person_leans(config: SlamConfig) -> float:
+    """Standing, then walking 1.2 m toward a chair and a person seated beside it; the
+    odometry exact, the chair seen where it is. The person is seen where they sit at first,
+    then, leaning over (or what is seen of them another part), a centimetre further to the
+    side each frame of the walk. The walk's worst sideways error, m."""
+    rng = np.random.default_rng(11)
+    seen = Sightings()
+    chair, person = (3.0, 0.4), (3.0, -0.4)
+    slam = ObjectSlam(config)
+    poses = [(0.0, 0.0, math.radians(0.5 * k)) for k in range(30)]
+    poses += [(0.04 * k, 0.0, 0.0) for k in range(1, 31)]
+    worst = 0.0
+    for k, pose in enumerate(poses):
+        observations = seen({"chair": chair}, pose, rng)
+        where = (person[0], person[1] - 0.01 * max(0, k - 29))
+        local = np.array(between_pose2(pose, (*where, 0.0))[:2])
+        observations.append(PlanarObservation(
+            "person", local + rng.normal(0.0, SIGMA, 2), np.eye(2) * SIGMA**2, "human",
+            observation_id=seen.tag("person")))
+        slam.step(PlanarFrame(0.2 * k, pose, observations))
+    slam.finish()
+    for t, estimate in slam.trajectory():
+        worst = max(worst, abs(estimate[1] - poses[round(t / 0.2)][1]))
+    return worst
+
+
+def test_a_person_seen_elsewhere_does_not_steer_the_trajectory() -> None:
+    """People (and bags) are mapped but do not steer the trajectory as the furniture does:
+    what is seen of them moves with them (``association.movable_sigma_m``)."""
+    default = _walk_on_while_a_person_leans(SlamConfig())
+    steered = _walk_on_while_a_person_leans(SlamConfig.model_validate(
+        {"association": {"movable_sigma_m": {}}}))
+    # The premise: trusted as the chair is, the person leaning 0.3 m pulls the walk 1.4-1.8
+    # cm sideways (seeds 1, 2, 3, 11).
+    assert steered > 0.01
+    # Loosened, the chair holds it: 0.1-0.5 cm over those seeds (the chair's own noise).
+    assert default < 0.4 * steered
