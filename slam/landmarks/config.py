@@ -82,14 +82,18 @@ class AssociationConfig(FrozenModel):
     confirm_hits: int = Field(3, ge=1)
     # Things that move with people (by the class's role): a person shifts, leans, turns,
     # sits with the legs forward, and what is seen of them is a different part from each
-    # side; a bag is picked up, hung on a chair back, half hidden by it. Their factors'
-    # σ gets this much more (m, added in quadrature), so they are mapped where they are but
-    # do not steer the trajectory the way the furniture does. Traced on a generated café
-    # (association sweep, miss_rate 0.1, seed 2): people's sightings lay 6-7 cm nearer the
-    # camera than the person, a bag's 8-9 cm (a chair's 2 cm), every one of them in every
-    # trial traced, and the map they steered was 1.7 % too small (the odometry's 0.5 %).
-    movable_sigma_m: dict[str, float] = Field(
-        default_factory=lambda: {"human": 0.3, "occupied": 0.15})
+    # side; a bag is picked up, hung on a chair back, half hidden by it. This much (m) is
+    # added in quadrature to their factors' σ, so that they would be mapped where they are
+    # but not steer the trajectory as the furniture does. Off by default (2026-12-25):
+    # traced on a generated café (association sweep, miss rate 0.1, seed 2) people's
+    # sightings lay 6-7 cm nearer the camera than the person, a bag's 8-9 cm (a chair's 2
+    # cm), and the map they steered was 1.7 % small (the odometry's 0.5 %); with
+    # {"human": 0.3, "occupied": 0.15} the sweep's landmark RMSE went 0.0970 -> 0.0864 m and
+    # its losing figures 9 -> 4, but the choice study's 100 fell to 92 % with a room-3 trial
+    # choosing the chair beside the seated stranger. That run also loosened the residual
+    # check by the same σ (a person's wrong sighting 1 m off then stayed); the check now
+    # keeps the observation's own covariance, and the factor-only setting is unmeasured.
+    movable_sigma_m: dict[str, float] = Field(default_factory=dict)
     tentative_timeout_s: float = Field(3.0, gt=0)
     # ... unseen for that long *while in view* (``PlanarFrame.view``, where the source knows
     # its camera): an object glimpsed at the edge of a turn and out of view until the turn

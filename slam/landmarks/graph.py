@@ -45,7 +45,8 @@ class MeasurementRecord:
     removed: bool = False
     observation_id: int = -1   # the observation's tag (PlanarObservation.observation_id)
     # Added in quadrature to the factor's σ (``association.movable_sigma_m``): a person's,
-    # a bag's. The residual checks judge the measurement by the factor's covariance.
+    # a bag's. The residual check judges the observation by its own covariance: a factor
+    # loosened so as not to steer the poses is no licence for a sighting a metre off.
     extra_sigma_m: float = 0.0
 
     @property

@@ -174,7 +174,7 @@ class LandmarkMap:
                 poses[record.keyframe] = self.graph.pose(record.keyframe)
             pose = poses[record.keyframe]
             predicted = rotation(pose[2]).T @ (landmark.mean - np.array(pose[:2]))
-            if mahalanobis2(predicted - record.xy, record.factor_covariance) > limit:
+            if mahalanobis2(predicted - record.xy, record.covariance) > limit:
                 wrong.append(record)
         for record in wrong:
             self.graph.remove_measurement(record)

@@ -882,14 +882,14 @@ def _walk_on_while_a_person_leans(config: SlamConfig) -> float:
     return worst
 
 
-def test_a_person_seen_elsewhere_does_not_steer_the_trajectory() -> None:
-    """People (and bags) are mapped but do not steer the trajectory as the furniture does:
-    what is seen of them moves with them (``association.movable_sigma_m``)."""
-    default = _walk_on_while_a_person_leans(SlamConfig())
-    steered = _walk_on_while_a_person_leans(SlamConfig.model_validate(
-        {"association": {"movable_sigma_m": {}}}))
+def test_a_person_seen_elsewhere_need_not_steer_the_trajectory() -> None:
+    """People (and bags) loosened in the graph are mapped but do not steer the trajectory
+    as the furniture does (``association.movable_sigma_m``; off by default)."""
+    loosened = _walk_on_while_a_person_leans(SlamConfig.model_validate(
+        {"association": {"movable_sigma_m": {"human": 0.3, "occupied": 0.15}}}))
+    steered = _walk_on_while_a_person_leans(SlamConfig())
     # The premise: trusted as the chair is, the person leaning 0.3 m pulls the walk 1.4-1.8
     # cm sideways (seeds 1, 2, 3, 11).
     assert steered > 0.01
     # Loosened, the chair holds it: 0.1-0.5 cm over those seeds (the chair's own noise).
-    assert default < 0.4 * steered
+    assert loosened < 0.4 * steered
