@@ -89,10 +89,10 @@ class AssociationConfig(FrozenModel):
     # sightings lay 6-7 cm nearer the camera than the person, a bag's 8-9 cm (a chair's 2
     # cm), and the map they steered was 1.7 % small (the odometry's 0.5 %); with
     # {"human": 0.3, "occupied": 0.15} the sweep's landmark RMSE went 0.0970 -> 0.0864 m and
-    # its losing figures 9 -> 4, but the choice study's 100 fell to 92 % with a room-3 trial
-    # choosing the chair beside the seated stranger. That run also loosened the residual
-    # check by the same σ (a person's wrong sighting 1 m off then stayed); the check now
-    # keeps the observation's own covariance, and the factor-only setting is unmeasured.
+    # its losing figures 9 -> 4, but in the choice study two café and classroom trials that
+    # agree without it chose other seats (regret 0.15 each; the study's 100 at 92 % with it,
+    # not run without). Its first run also loosened the residual check by the same σ; the
+    # check now keeps the observation's own covariance (a sighting 1 m off is no less wrong).
     movable_sigma_m: dict[str, float] = Field(default_factory=dict)
     tentative_timeout_s: float = Field(3.0, gt=0)
     # ... unseen for that long *while in view* (``PlanarFrame.view``, where the source knows
