@@ -93,6 +93,11 @@ class ConfigurationSpace:
         """The free cells connected to (x, y), or None when (x, y) is not free."""
         if not self.is_free(x, y):
             return None
-        labels, _ = ndimage.label(self.free_mask, structure=np.ones((3, 3), bool))
+        # Side by side only, as the search moves: it steps diagonally only where both cells
+        # beside the step are free too, so two regions touching at a corner are apart for
+        # it. Labelled with the corners, a seat's approach point behind such a pinch was
+        # taken for reachable, the search found no way, and the seat was dropped as "no
+        # path within the budget" (room 3, choice trial r9, after f77a4cf).
+        labels, _ = ndimage.label(self.free_mask)
         rows, cols = self.grid.cells(np.array([[x, y]]))
         return labels == labels[rows[0], cols[0]]

@@ -291,3 +291,22 @@ def test_a_seat_against_the_wall_of_the_next_room_still_gets_its_narrow_door_sai
     plan = plan_to_seat(_two_rooms(0.9), (2.2, 3.3, 0.0), (3.6, 3.3), 0.3, "chair", config)
     assert plan.plan.found
     assert plan.narrow and "narrow passage" in plan.overview
+
+
+def test_two_rooms_touching_at_a_corner_are_apart_for_the_search() -> None:
+    """The search steps diagonally only where both cells beside the step are free, so the
+    flood fill that says what is reachable must not join two regions that touch at a corner
+    only: the answer is "goal enclosed", and an approach point there is not offered (it was
+    taken for reachable, the search found no way, and the seat was dropped as "no path within
+    the budget": room 3, choice trial r9)."""
+    states = np.full((60, 60), CellState.OCCUPIED, dtype=np.int8)
+    states[10:30, 10:30] = CellState.FREE
+    states[30:50, 30:50] = CellState.FREE   # its corner cell touches the first's, diagonally
+    cspace = ConfigurationSpace(GridMap(states, 0.05, (0.0, 0.0)), 0.01)
+    assert cspace.free_mask[29, 29] and cspace.free_mask[30, 30]   # the premise: the pinch
+    assert not cspace.free_mask[29, 30] and not cspace.free_mask[30, 29]
+    start, goal = np.array([1.0, 1.0]), np.array([2.0, 2.0])
+    result = plan_path(cspace, start, goal, NavConfig())
+    assert not result.found and result.reason is NoPathReason.GOAL_ENCLOSED
+    component = cspace.component_of(*start)
+    assert component is not None and not component[40, 40] and component[20, 20]
