@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import yaml
-from pydantic import Field, PositiveFloat, ValidationError
+from pydantic import Field, PositiveFloat, ValidationError, model_validator
 
 from haptics.config import HapticsConfig
 from navigation.config import NavConfig
@@ -21,6 +21,7 @@ from seatcane_common.cane import CaneGeometry
 from seatcane_common.config_base import FrozenModel, read_yaml_mapping
 from seatcane_common.errors import SeatcaneError
 from semantics.config import SemanticsConfig
+from semantics.roles import ClassRole
 from slam.grid.config import GridConfig
 from slam.landmarks.config import SlamConfig
 from slam.odometry.config import TrackingConfig
@@ -181,6 +182,17 @@ class SeatcaneConfig(FrozenModel):
     tum: TumConfig = Field(default_factory=TumConfig)
     source: SourceConfig = Field(default_factory=SourceConfig)
     odometry: TrackingConfig = Field(default_factory=TrackingConfig)
+
+    @model_validator(mode="after")
+    def _movable_roles_are_roles(self) -> SeatcaneConfig:
+        # The backend knows roles only as the perception's strings: a class name there
+        # ("person" for "human") would loosen nothing, silently.
+        roles = {str(role) for role in ClassRole}
+        unknown = sorted(set(self.slam.association.movable_sigma_m) - roles)
+        if unknown:
+            raise ValueError(f"slam.association.movable_sigma_m is keyed by role "
+                             f"({', '.join(sorted(roles))}), not {', '.join(unknown)}")
+        return self
 
 
 def load_config(path: Path | None = None, overrides: dict[str, Any] | None = None, *,

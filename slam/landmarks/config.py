@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from enum import StrEnum
 
-from pydantic import Field, model_validator
+from pydantic import Field, NonNegativeFloat, model_validator
 
 from seatcane_common.config_base import FrozenModel
 
@@ -93,7 +93,8 @@ class AssociationConfig(FrozenModel):
     # agree without it chose other seats (regret 0.15 each; the study's 100 at 92 % with it,
     # not run without). Its first run also loosened the residual check by the same σ; the
     # check now keeps the observation's own covariance (a sighting 1 m off is no less wrong).
-    movable_sigma_m: dict[str, float] = Field(default_factory=dict)
+    # Keyed by role (``semantics.roles.ClassRole``; the root config checks the keys).
+    movable_sigma_m: dict[str, NonNegativeFloat] = Field(default_factory=dict)
     tentative_timeout_s: float = Field(3.0, gt=0)
     # ... unseen for that long *while in view* (``PlanarFrame.view``, where the source knows
     # its camera): an object glimpsed at the edge of a turn and out of view until the turn
@@ -186,6 +187,10 @@ class AssociationConfig(FrozenModel):
     # associate with any seat landmark. Other roles need the same class.
     seat_classes_interchangeable: bool = True
 
+
+    def extra_sigma_m(self, role: str) -> float:
+        """What a factor of this role gets added to its σ (``movable_sigma_m``)."""
+        return self.movable_sigma_m.get(role, 0.0)
 
 class LoopClosureConfig(FrozenModel):
     """Loop closure: matching the landmarks seen lately to those not seen for long, and

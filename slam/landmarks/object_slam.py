@@ -171,7 +171,7 @@ class ObjectSlam:
             xy, cov = anchored[row]
             record = MeasurementRecord(keyframe, landmark.id, xy, cov,
                                        observation_id=obs.observation_id,
-                                       extra_sigma_m=cfg.movable_sigma_m.get(obs.role, 0.0))
+                                       extra_sigma_m=cfg.extra_sigma_m(obs.role))
             self.graph.add_measurement(record)
             self._since_check.append(record)
             landmark.classes[obs.cls] += 1

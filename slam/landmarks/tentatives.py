@@ -106,7 +106,7 @@ class TentativeTracks:
             xy, cov = anchored[row]
             w_xy, w_cov = world[row]
             record = MeasurementRecord(keyframe, -1, xy, cov, observation_id=obs.observation_id,
-                                       extra_sigma_m=cfg.movable_sigma_m.get(obs.role, 0.0))
+                                       extra_sigma_m=cfg.extra_sigma_m(obs.role))
             own_cov = uncapped[row][1]
             if i in matched:
                 track = tracks[matched[i]]

@@ -169,6 +169,20 @@ def test_config_round_trip_and_errors(tmp_path: Path) -> None:
         load_config(tmp_path / "missing.yaml")
 
 
+def test_movable_sigma_is_keyed_by_role_and_never_negative(tmp_path: Path) -> None:
+    path = tmp_path / "config.yaml"
+    # A class name where a role belongs would loosen nothing, silently.
+    path.write_text("slam: {association: {movable_sigma_m: {person: 0.3}}}\n")
+    with pytest.raises(ConfigError, match=r"keyed by role .* not person"):
+        load_config(path)
+    path.write_text("slam: {association: {movable_sigma_m: {human: -0.3}}}\n")
+    with pytest.raises(ConfigError, match="greater than or equal to 0"):
+        load_config(path)
+    path.write_text("slam: {association: {movable_sigma_m: {human: 0.3}}}\n")
+    assert load_config(path).slam.association.extra_sigma_m("human") == 0.3
+    assert load_config(path).slam.association.extra_sigma_m("seat") == 0.0
+
+
 def test_haptics_commands() -> None:
     listing = runner.invoke(app, ["haptics", "ports"])
     assert listing.exit_code == 0, listing.output
